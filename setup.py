@@ -1,0 +1,30 @@
+"""ament_python package definition for trb_ros."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'trb_ros'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='trb_ros developers',
+    maintainer_email='trb_ros@example.com',
+    description='Live CS/FDS train-rail-bridge spectra for ROS 2 Jazzy',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'trb-spectra = trb_ros.tools.spectra_cli:main',
+            'trb-bench = trb_ros.tools.bench:main',
+        ],
+    },
+)
