@@ -1,0 +1,27 @@
+"""The train-rail-bridge (TRB) spectral model: dynamic flexibility method, CS and FDS pads.
+
+Public catalogue (everything else is private):
+
+Parameters
+    :class:`TRBParameters` (groups :class:`Vehicle`, :class:`Rail`, :class:`Fastener`,
+    :class:`Bridge`, :class:`Excitation`, :class:`Analysis`), :data:`PARAMETER_SPECS`,
+    :func:`load_parameter_file`, :class:`ParameterError`.
+Model
+    :class:`TRBModel` (cached stages), :func:`compute_spectra`, :class:`SpectraResult`,
+    :class:`BandTable`, :func:`band_summary`.
+Names of axes
+    :data:`MODELS` (CS, FDS), :data:`COMPONENTS`, :data:`BANDS`.
+
+This package imports numpy, scipy and PyYAML only (never rclpy).
+"""
+from ._bands import BANDS, BandTable, band_summary
+from ._io import FileFormatError, load_parameter_file, read_parameter_file
+from ._pads import MODELS
+from ._params import (PARAMETER_SPECS, Analysis, Bridge, Excitation, Fastener, ParameterError,
+                      ParamSpec, Rail, TRBParameters, Vehicle)
+from ._response import COMPONENTS, SpectraResult, TRBModel, compute_spectra
+
+__all__ = ['BANDS', 'BandTable', 'band_summary', 'FileFormatError', 'load_parameter_file',
+           'read_parameter_file', 'MODELS', 'PARAMETER_SPECS', 'Analysis', 'Bridge',
+           'Excitation', 'Fastener', 'ParameterError', 'ParamSpec', 'Rail', 'TRBParameters',
+           'Vehicle', 'COMPONENTS', 'SpectraResult', 'TRBModel', 'compute_spectra']

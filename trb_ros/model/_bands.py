@@ -1,0 +1,70 @@
+"""Band-level summaries of acceleration spectra (model-notes §5).
+
+The acceleration PSD is S_a(f) = A(f)²/(0.2308 f) (m²/s⁴/Hz), A(f) the spectral
+acceleration amplitude (m/s²) read as the RMS in a base-10 third-octave band of
+relative width 0.2308.  A band's RMS is √(∫ S_a df) by the trapezoidal rule over the
+grid points in [lower edge, upper edge] (edges inclusive); its peak is the largest
+A(f) at those points; its level is 20 lg(rms / 1 µm/s²) dB.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ['BANDS', 'THIRD_OCTAVE_WIDTH', 'A_REF_M_S2', 'BandTable', 'band_summary']
+
+BANDS = ('low', 'medium', 'high')
+#: Relative bandwidth of a base-10 third-octave band, 10^(1/20) - 10^(-1/20).
+THIRD_OCTAVE_WIDTH = 0.2308
+#: Reference acceleration of the dB levels (m/s²).
+A_REF_M_S2 = 1e-6
+
+
+@dataclass(frozen=True)
+class BandTable:
+    """Band figures, each an array of shape ``lead + (3,)`` with the band axis last.
+
+    Attributes
+    ----------
+    rms_m_s2 : RMS acceleration in the band (m/s²).
+    peak_m_s2 : largest spectral amplitude A(f) in the band (m/s²).
+    peak_hz : frequency of that peak (Hz).
+    level_db : 20 lg(rms / 1e-6 m/s²) (dB).
+    edges_hz : the 4 band edges (Hz).
+    """
+
+    rms_m_s2: np.ndarray
+    peak_m_s2: np.ndarray
+    peak_hz: np.ndarray
+    level_db: np.ndarray
+    edges_hz: tuple
+
+
+def band_summary(frequency_hz, acceleration_m_s2, edges_hz) -> BandTable:
+    """Band RMS, peak and level of spectra ``acceleration_m_s2`` (..., n_freq) on ``frequency_hz``.
+
+    Raises ValueError when a band holds fewer than two grid points.
+    """
+    f = np.asarray(frequency_hz, float)
+    A = np.asarray(acceleration_m_s2, float)
+    psd = A ** 2 / (THIRD_OCTAVE_WIDTH * f)
+    lead = A.shape[:-1]
+    rms = np.empty(lead + (len(edges_hz) - 1,))
+    peak = np.empty_like(rms)
+    peak_f = np.empty_like(rms)
+    tol = 1e-9 * max(1.0, float(f[-1]))
+    for b, (lo, hi) in enumerate(zip(edges_hz[:-1], edges_hz[1:])):
+        idx = np.nonzero((f >= lo - tol) & (f <= hi + tol))[0]
+        if idx.size < 2:
+            raise ValueError(f'band [{lo:g}, {hi:g}] Hz holds {idx.size} grid points; '
+                             'allowed: at least 2 (make analysis.df_hz smaller)')
+        sl = slice(idx[0], idx[-1] + 1)
+        rms[..., b] = np.sqrt(np.trapezoid(psd[..., sl], f[sl], axis=-1))
+        j = np.argmax(A[..., sl], axis=-1)
+        peak[..., b] = np.take_along_axis(A[..., sl], j[..., None], axis=-1)[..., 0]
+        peak_f[..., b] = f[sl][j]
+    with np.errstate(divide='ignore'):
+        level = 20 * np.log10(rms / A_REF_M_S2)
+    return BandTable(rms_m_s2=rms, peak_m_s2=peak, peak_hz=peak_f, level_db=level,
+                     edges_hz=tuple(float(e) for e in edges_hz))

@@ -1,0 +1,476 @@
+"""Model parameters: every parameter declared once, with type, default, range and unit.
+
+The dataclasses below are the single source of truth.  Each field carries its
+specification in ``dataclasses.field(metadata=...)``; :data:`PARAMETER_SPECS`
+(the flat catalogue used by the command-line tools and by the ROS node to
+declare its parameters) is derived from them, never written twice.
+
+Names are dotted, ``<group>.<field>`` (``fastener.stiffness_n_per_m``), except
+``speed_mps`` at the top level.  Units are SI and appear in the names.
+Vehicle values are for the whole coach (primary suspension per wheelset,
+secondary per bogie); rail and pad values are per rail; bridge values are for
+the whole deck carrying ``bridge.rails`` rails.
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+__all__ = [
+    'ParameterError', 'ParamSpec', 'Vehicle', 'Rail', 'Fastener', 'Bridge',
+    'Excitation', 'Analysis', 'TRBParameters', 'PARAMETER_SPECS', 'TREADS',
+    'ROUGHNESS_SPECTRA',
+]
+
+#: Wheel tread types of Eq. (19a, b).
+TREADS = ('tapered', 'worn')
+#: Irregularity spectra known to :mod:`trb_ros.model._irregularity`.
+ROUGHNESS_SPECTRA = ('paper_eq27', 'iso3095_limit')
+
+
+class ParameterError(ValueError):
+    """A parameter value outside its allowed range, or an unknown name.
+
+    The message is one line naming the parameter, the value and what is
+    allowed.  Attributes ``name``, ``value`` and ``allowed`` carry the same.
+    """
+
+    def __init__(self, name: str, value: Any, allowed: str, message: str | None = None):
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+        super().__init__(message or f'{name} = {value!r} is not allowed; allowed: {allowed}')
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """Specification of one parameter.
+
+    Attributes
+    ----------
+    name : str
+        Dotted name, e.g. ``'fastener.stiffness_n_per_m'``.
+    kind : {'float', 'int', 'str', 'bool', 'float_list'}
+        Value type.
+    default : Any
+        Default value (the paper's case, see ``shared/reference/parameters.md``).
+    unit : str
+        SI unit ('' when dimensionless).
+    description : str
+        What it is, with its source.
+    low, high : float or None
+        Range limits; ``low_open``/``high_open`` make them exclusive.
+    choices : tuple of str or None
+        Allowed values of a string parameter.
+    stage : {'geometry', 'vehicle', 'pad', 'speed'}
+        Which cached stage of the model a change invalidates.
+    """
+
+    name: str
+    kind: str
+    default: Any
+    unit: str
+    description: str
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[str, ...] | None = None
+    stage: str = 'geometry'
+
+    def allowed(self) -> str:
+        """Human-readable allowed range."""
+        if self.choices is not None:
+            return 'one of ' + ', '.join(repr(c) for c in self.choices)
+        if self.kind == 'bool':
+            return 'true or false'
+        if self.low is None and self.high is None:
+            return 'any finite number' if self.kind in ('float', 'int') else self.kind
+        lo = '-inf' if self.low is None else _fmt(self.low)
+        hi = 'inf' if self.high is None else _fmt(self.high)
+        lb = '(' if (self.low_open or self.low is None) else '['
+        rb = ')' if (self.high_open or self.high is None) else ']'
+        unit = f' {self.unit}' if self.unit else ''
+        return f'{lb}{lo}, {hi}{rb}{unit}'
+
+    def check(self, value: Any) -> Any:
+        """Return ``value`` coerced to this parameter's type, or raise ParameterError."""
+        if self.kind == 'float':
+            return self._check_number(_as_float(self, value))
+        if self.kind == 'int':
+            if isinstance(value, bool) or not (
+                    isinstance(value, int) or (isinstance(value, float) and value.is_integer())):
+                raise ParameterError(self.name, value, 'an integer in ' + self.allowed())
+            return int(self._check_number(int(value)))
+        if self.kind == 'bool':
+            if not isinstance(value, bool):
+                raise ParameterError(self.name, value, 'true or false')
+            return value
+        if self.kind == 'str':
+            if not isinstance(value, str):
+                raise ParameterError(self.name, value, self.allowed())
+            if self.choices is not None and value not in self.choices:
+                close = difflib.get_close_matches(value, self.choices, n=1)
+                hint = f" (did you mean '{close[0]}'?)" if close else ''
+                raise ParameterError(self.name, value, self.allowed(),
+                                     f'{self.name} = {value!r} is unknown{hint}; '
+                                     f'allowed: {self.allowed()}')
+            return value
+        if self.kind == 'float_list':
+            if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__'):
+                raise ParameterError(self.name, value, 'a list of numbers')
+            return tuple(self._check_number(_as_float(self, v), whole=value) for v in value)
+        raise AssertionError(self.kind)
+
+    def _check_number(self, x, whole=None):
+        shown = x if whole is None else list(whole)
+        if not math.isfinite(x):
+            raise ParameterError(self.name, shown, 'a finite number in ' + self.allowed())
+        bad = ((self.low is not None and (x < self.low or (self.low_open and x == self.low)))
+               or (self.high is not None and (x > self.high or (self.high_open and x == self.high))))
+        if bad:
+            raise ParameterError(self.name, shown, self.allowed(),
+                                 f'{self.name} = {_fmt_value(shown)} is out of range; '
+                                 f'allowed: {self.allowed()}')
+        return x
+
+
+def _fmt(x: float) -> str:
+    return f'{x:g}'
+
+
+def _fmt_value(v):
+    if isinstance(v, list):
+        return '[' + ', '.join(_fmt(float(x)) for x in v) + ']'
+    return _fmt(v) if isinstance(v, (int, float)) else repr(v)
+
+
+def _as_float(spec: ParamSpec, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(spec.name, value, 'a number in ' + spec.allowed())
+    return float(value)
+
+
+def _p(default, unit, description, *, kind='float', low=None, high=None, low_open=False,
+       high_open=False, choices=None, stage='geometry'):
+    """Declare a parameter field (its spec lives in the field's metadata)."""
+    spec = dict(kind=kind, default=default, unit=unit, description=description, low=low,
+                high=high, low_open=low_open, high_open=high_open, choices=choices, stage=stage)
+    return field(default=default, metadata={'spec': spec})
+
+
+_POS = dict(low=0.0, low_open=True)          # strictly positive
+_LOSS = dict(low=0.0, high=1.0, high_open=True)  # loss factor in [0, 1)
+
+
+class _Group:
+    """Base of the keyword-only parameter groups: validate every field on construction."""
+
+    _prefix = ''
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            spec = _spec_of(self._prefix, f)
+            object.__setattr__(self, f.name, spec.check(getattr(self, f.name)))
+        self._check()
+
+    def _check(self):
+        pass
+
+
+def _spec_of(prefix: str, f: dataclasses.Field) -> ParamSpec:
+    name = f'{prefix}.{f.name}' if prefix else f.name
+    return ParamSpec(name=name, **f.metadata['spec'])
+
+
+@dataclass(frozen=True, kw_only=True)
+class Vehicle(_Group):
+    """Metro coach A, whole coach (paper Table 1). Masses in kg, inertias in kg·m²."""
+
+    _prefix = 'vehicle'
+    car_body_mass_kg: float = _p(46.0e+3, 'kg', 'Car-body mass (paper Table 1)', **_POS,
+                                 stage='vehicle')
+    car_body_pitch_inertia_kg_m2: float = _p(
+        1.959e+6, 'kg*m^2', 'Car-body pitch moment of inertia (paper Table 1)', **_POS,
+        stage='vehicle')
+    bogie_mass_kg: float = _p(4.36e+3, 'kg', 'Mass of one bogie frame (paper Table 1)', **_POS,
+                              stage='vehicle')
+    bogie_pitch_inertia_kg_m2: float = _p(
+        1.47e+3, 'kg*m^2', 'Pitch moment of inertia of one bogie (paper Table 1)', **_POS,
+        stage='vehicle')
+    wheelset_mass_kg: float = _p(1.77e+3, 'kg', 'Mass of one wheelset (paper Table 1)', **_POS,
+                                 stage='vehicle')
+    primary_stiffness_n_per_m: float = _p(
+        2.976e+6, 'N/m', 'Primary suspension stiffness per wheelset, both sides (Table 1)',
+        **_POS, stage='vehicle')
+    primary_damping_n_s_per_m: float = _p(
+        15.0e+3, 'N*s/m', 'Primary suspension damping per wheelset, both sides (Table 1)',
+        low=0.0, stage='vehicle')
+    secondary_stiffness_n_per_m: float = _p(
+        1.06e+6, 'N/m', 'Secondary suspension stiffness per bogie, both sides (Table 1)',
+        **_POS, stage='vehicle')
+    secondary_damping_n_s_per_m: float = _p(
+        30.0e+3, 'N*s/m', 'Secondary suspension damping per bogie, both sides (Table 1)',
+        low=0.0, stage='vehicle')
+    bogie_centre_spacing_m: float = _p(
+        15.625, 'm', 'Distance between bogie centres, 2*l_c (Table 1)', **_POS)
+    wheelbase_m: float = _p(2.5, 'm', 'Bogie wheelbase, 2*l_t (Table 1)', **_POS)
+    wheel_radius_m: float = _p(0.42, 'm', 'Wheel rolling radius R of Eq. (19)', **_POS,
+                               stage='vehicle')
+    tread: str = _p('tapered', '', 'Wheel tread type: Eq. (19a) tapered or (19b) worn',
+                    kind='str', choices=TREADS, stage='vehicle')
+    position_m: float = _p(15.0, 'm', 'Coach centre measured from the left bearing')
+
+    def _check(self):
+        if self.wheelbase_m >= self.bogie_centre_spacing_m:
+            raise ParameterError('vehicle.wheelbase_m', self.wheelbase_m,
+                                 f'(0, {self.bogie_centre_spacing_m:g}) m, less than '
+                                 'vehicle.bogie_centre_spacing_m')
+
+    def wheel_positions_m(self):
+        """Wheelset positions x_1..x_4 from the left bearing, leading wheelset first (m).
+
+        The coach runs towards +x: wheel 1 leads, so t_j = (x_1 - x_j)/V (Eqs. 23-24).
+        """
+        lc = self.bogie_centre_spacing_m / 2.0
+        lt = self.wheelbase_m / 2.0
+        x = self.position_m
+        return (x + lc + lt, x + lc - lt, x - lc + lt, x - lc - lt)
+
+    def static_wheel_load_n(self, g: float = 9.81) -> float:
+        """Static load of one wheel p_0 = coach weight / 8 (N), Eq. (21)."""
+        total = self.car_body_mass_kg + 2 * self.bogie_mass_kg + 4 * self.wheelset_mass_kg
+        return total * g / 8.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Rail(_Group):
+    """CHN60 rail, per rail (Timoshenko beam of Eqs. 4-7)."""
+
+    _prefix = 'rail'
+    youngs_modulus_pa: float = _p(2.1e+11, 'Pa', "Young's modulus E_r", **_POS)
+    shear_modulus_pa: float = _p(8.1e+10, 'Pa', 'Shear modulus G_r = E/(2(1+nu)), nu = 0.3',
+                                 **_POS)
+    area_m2: float = _p(7.745e-3, 'm^2', 'Cross-section area A_r (CHN60)', **_POS)
+    second_moment_m4: float = _p(3.217e-5, 'm^4', 'Second moment of area I_r (CHN60)', **_POS)
+    density_kg_m3: float = _p(7850.0, 'kg/m^3', 'Density rho_r', **_POS)
+    shear_coefficient: float = _p(0.4, '', 'Timoshenko shear coefficient kappa', low=0.0,
+                                  high=1.0, low_open=True)
+    loss_factor: float = _p(0.01, '', 'Rail loss factor eta_r (E and G both complex)', **_LOSS)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Fastener(_Group):
+    """Rail pad / fastener, per rail seat (Eqs. 14a and 28)."""
+
+    _prefix = 'fastener'
+    spacing_m: float = _p(0.6, 'm', 'Fastener spacing a; pads at x = a/2 + n*a', **_POS)
+    stiffness_n_per_m: float = _p(4.0e+7, 'N/m', 'Pad stiffness K_0 (CS value; FDS value at f_0)',
+                                  **_POS, stage='pad')
+    loss_factor: float = _p(0.25, '', 'Pad loss factor eta_f of Eq. (14a)', **_LOSS,
+                            stage='pad')
+    reference_frequency_hz: float = _p(4.0, 'Hz', 'Reference frequency f_0 of Eq. (28)', **_POS,
+                                       stage='pad')
+    slope: float = _p(0.1306, '', 'Log-log slope k of Eq. (28) (Maes et al. 2006)', low=0.0,
+                      high=1.0, stage='pad')
+    hold_below_reference: bool = _p(
+        True, '', 'FDS: hold K = K_0 below f_0 (the initial low-frequency stiffness); '
+        'false extends Eq. (28) below f_0', kind='bool', stage='pad')
+
+
+@dataclass(frozen=True, kw_only=True)
+class Bridge(_Group):
+    """Simply supported deck on elastic bearings (Eqs. 9-12, 26), whole deck."""
+
+    _prefix = 'bridge'
+    span_m: float = _p(30.0, 'm', 'Span L_b between bearings', **_POS)
+    bending_stiffness_n_m2: float = _p(2.22e+11, 'N*m^2', 'Deck bending stiffness E_b*I_b',
+                                       **_POS)
+    mass_per_length_kg_m: float = _p(14.0e+3, 'kg/m', 'Deck mass per length m_b', **_POS)
+    loss_factor: float = _p(0.05, '', 'Deck loss factor eta_b', **_LOSS)
+    bearing_stiffness_n_per_m: float = _p(3.0e+9, 'N/m', 'Bearing stiffness k_z, per end',
+                                          **_POS)
+    bearing_loss_factor: float = _p(0.25, '', 'Bearing loss factor eta_z of Eq. (14b)', **_LOSS)
+    rails: int = _p(2, '', 'Rails carried by the deck (each rail sees 1/rails of the deck)',
+                    kind='int', low=1, high=16)
+    approach_length_m: float = _p(
+        10.0, 'm', 'Rail on pads over rigid ground beyond each bearing', low=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Excitation(_Group):
+    """Vertical rail irregularity (Eq. 27 and alternatives)."""
+
+    _prefix = 'excitation'
+    roughness: str = _p('paper_eq27', '',
+                        'Irregularity spectrum: paper_eq27 (GB/T 5111 fit, Eq. 27) or '
+                        'iso3095_limit (ISO 3095:2013 third-octave limit curve)',
+                        kind='str', choices=ROUGHNESS_SPECTRA, stage='speed')
+
+
+@dataclass(frozen=True, kw_only=True)
+class Analysis(_Group):
+    """Frequency grid, bands and response point."""
+
+    _prefix = 'analysis'
+    f_min_hz: float = _p(1.0, 'Hz', 'Lowest analysis frequency', **_POS)
+    f_max_hz: float = _p(200.0, 'Hz', 'Highest analysis frequency', **_POS, high=2000.0)
+    df_hz: float = _p(0.25, 'Hz', 'Frequency step', **_POS)
+    band_edges_hz: tuple = _p((1.0, 10.0, 60.0, 200.0), 'Hz',
+                              'Edges of the low, medium and high bands (4 increasing values)',
+                              kind='float_list', **_POS)
+    output_position_m: float = _p(15.0, 'm', 'Rail and deck response point from the left bearing')
+
+    def _check(self):
+        if self.f_min_hz >= self.f_max_hz:
+            raise ParameterError('analysis.f_min_hz', self.f_min_hz,
+                                 f'(0, {self.f_max_hz:g}) Hz, below analysis.f_max_hz')
+        span = self.f_max_hz - self.f_min_hz
+        if self.df_hz > span / 4:
+            raise ParameterError('analysis.df_hz', self.df_hz,
+                                 f'(0, {span / 4:g}] Hz, at least 4 steps over the grid')
+        if round(span / self.df_hz) > 200000:
+            raise ParameterError('analysis.df_hz', self.df_hz,
+                                 f'[{span / 200000:g}, {span / 4:g}] Hz, at most 200000 steps')
+        e = self.band_edges_hz
+        if len(e) != 4:
+            raise ParameterError('analysis.band_edges_hz', list(e),
+                                 '4 increasing values (edges of low, medium, high)')
+        if any(b <= a for a, b in zip(e, e[1:])):
+            raise ParameterError('analysis.band_edges_hz', list(e),
+                                 'strictly increasing values',
+                                 f'analysis.band_edges_hz = {_fmt_value(list(e))} is not '
+                                 'increasing; allowed: 4 strictly increasing values')
+        if e[0] < self.f_min_hz - 1e-9 or e[-1] > self.f_max_hz + 1e-9:
+            raise ParameterError('analysis.band_edges_hz', list(e),
+                                 f'values within [{self.f_min_hz:g}, {self.f_max_hz:g}] Hz '
+                                 '(analysis.f_min_hz to analysis.f_max_hz)',
+                                 f'analysis.band_edges_hz = {_fmt_value(list(e))} is out of '
+                                 f'range; allowed: values within [{self.f_min_hz:g}, '
+                                 f'{self.f_max_hz:g}] Hz')
+
+    def frequencies_hz(self):
+        """The grid f_min_hz:df_hz:f_max_hz (Hz), end point included when on the grid."""
+        import numpy as np
+        n = int(math.floor((self.f_max_hz - self.f_min_hz) / self.df_hz + 1e-9)) + 1
+        return self.f_min_hz + self.df_hz * np.arange(n)
+
+
+_GROUPS = {'vehicle': Vehicle, 'rail': Rail, 'fastener': Fastener, 'bridge': Bridge,
+           'excitation': Excitation, 'analysis': Analysis}
+
+
+@dataclass(frozen=True, kw_only=True)
+class TRBParameters:
+    """All parameters of one train-rail-bridge case (defaults: the paper's case).
+
+    Build from dotted names with :meth:`from_flat` or a ROS 2 parameter file with
+    :func:`trb_ros.model.load_parameter_file`; change with :meth:`replace`.
+    """
+
+    speed_mps: float = _p(80.0 / 3.6, 'm/s', 'Train speed V (paper: 80 km/h)', **_POS,
+                          high=150.0, stage='speed')
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    rail: Rail = field(default_factory=Rail)
+    fastener: Fastener = field(default_factory=Fastener)
+    bridge: Bridge = field(default_factory=Bridge)
+    excitation: Excitation = field(default_factory=Excitation)
+    analysis: Analysis = field(default_factory=Analysis)
+
+    def __post_init__(self):
+        spec = _TOP_SPEC['speed_mps']
+        object.__setattr__(self, 'speed_mps', spec.check(self.speed_mps))
+        for g, cls in _GROUPS.items():
+            if not isinstance(getattr(self, g), cls):
+                raise TypeError(f'{g} must be a {cls.__name__}')
+        b, v, a = self.bridge, self.vehicle, self.analysis
+        lo, hi = -b.approach_length_m, b.span_m + b.approach_length_m
+        xs = v.wheel_positions_m()
+        if min(xs) < lo or max(xs) > hi:
+            # the coach centre range that keeps all four wheels on the modelled (padded) rail
+            half = v.bogie_centre_spacing_m / 2 + v.wheelbase_m / 2
+            raise ParameterError(
+                'vehicle.position_m', v.position_m, f'[{lo + half:g}, {hi - half:g}] m',
+                f'vehicle.position_m = {v.position_m:g} puts the coach (wheels at '
+                f'{min(xs):g}..{max(xs):g} m) off the modelled rail [{lo:g}, {hi:g}] m; '
+                f'allowed: [{lo + half:g}, {hi - half:g}] m')
+        if not 0.0 <= a.output_position_m <= b.span_m:
+            raise ParameterError('analysis.output_position_m', a.output_position_m,
+                                 f'[0, {b.span_m:g}] m (on the deck)',
+                                 f'analysis.output_position_m = {a.output_position_m:g} is off '
+                                 f'the deck; allowed: [0, {b.span_m:g}] m')
+        if self.fastener.spacing_m > b.span_m / 2:
+            raise ParameterError('fastener.spacing_m', self.fastener.spacing_m,
+                                 f'(0, {b.span_m / 2:g}] m, at least two pads on the deck')
+
+    # -- flat (dotted-name) view -------------------------------------------------------
+    @classmethod
+    def from_flat(cls, values: Mapping[str, Any], base: 'TRBParameters | None' = None
+                  ) -> 'TRBParameters':
+        """Build from ``{'speed_mps': 20.0, 'fastener.slope': 0.1, ...}`` over ``base``.
+
+        Raises
+        ------
+        ParameterError
+            For an unknown name (with a did-you-mean) or a value out of range.
+        """
+        base = base or cls()
+        groups: dict[str, dict[str, Any]] = {g: {} for g in _GROUPS}
+        top: dict[str, Any] = {}
+        for name, value in values.items():
+            if name not in PARAMETER_SPECS:
+                close = difflib.get_close_matches(name, list(PARAMETER_SPECS), n=1, cutoff=0.6)
+                hint = f"; did you mean '{close[0]}'?" if close else ''
+                raise ParameterError(name, value, 'a known parameter name',
+                                     f"unknown parameter '{name}'{hint}")
+            if '.' in name:
+                g, f = name.split('.', 1)
+                groups[g][f] = value
+            else:
+                top[name] = value
+        kwargs = dict(top)
+        for g, changes in groups.items():
+            cur = getattr(base, g)
+            kwargs[g] = dataclasses.replace(cur, **changes) if changes else cur
+        return dataclasses.replace(base, **kwargs)
+
+    def replace(self, **values) -> 'TRBParameters':
+        """Return a copy with dotted names changed; use ``**{'fastener.slope': 0.2}``."""
+        return self.from_flat(values, base=self)
+
+    def to_flat(self) -> dict[str, Any]:
+        """All parameters as ``{dotted name: value}`` (lists for list parameters)."""
+        out: dict[str, Any] = {'speed_mps': self.speed_mps}
+        for g in _GROUPS:
+            grp = getattr(self, g)
+            for f in dataclasses.fields(grp):
+                v = getattr(grp, f.name)
+                out[f'{g}.{f.name}'] = list(v) if isinstance(v, tuple) else v
+        return out
+
+    def stage_key(self, stage: str) -> tuple:
+        """Values of all parameters of the given stage (for caching)."""
+        flat = self.to_flat()
+        return tuple((n, tuple(v) if isinstance(v, list) else v) for n, v in flat.items()
+                     if PARAMETER_SPECS[n].stage == stage)
+
+
+def _collect_specs() -> dict[str, ParamSpec]:
+    specs = {}
+    for f in dataclasses.fields(TRBParameters):
+        if 'spec' in f.metadata:
+            specs[f.name] = _spec_of('', f)
+    for g, cls in _GROUPS.items():
+        for f in dataclasses.fields(cls):
+            s = _spec_of(g, f)
+            specs[s.name] = s
+    return specs
+
+
+_TOP_SPEC = {f.name: _spec_of('', f) for f in dataclasses.fields(TRBParameters)
+             if 'spec' in f.metadata}
+#: Flat catalogue of every parameter, ``{dotted name: ParamSpec}``, in declaration order.
+PARAMETER_SPECS: dict[str, ParamSpec] = _collect_specs()

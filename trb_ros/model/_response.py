@@ -1,0 +1,211 @@
+"""Wheel-rail coupling and the responses of the coupled system (paper Eqs. 23-25).
+
+The contact forces follow from displacement compatibility at the four contact points:
+
+    R(ω) = (β^V + β^TB + β^c) P_wr,   R_j = r(ω) e^{-iω t_j}                  (Eqs. 24, 25)
+
+with t_j = (x_1 - x_j)/V and wheelset 1 leading.  Responses: the coach from the wheel
+forces -P (Eq. 2), the rail and the deck from +P (Eqs. 8, 12, 16).  Spectral
+acceleration amplitudes are A(f) = ω²|Z(ω)| (m/s²).
+
+:class:`TRBModel` keeps every stage that a change leaves valid (model-notes §7):
+geometry (rail, pads spacing, bridge, wheel positions, grid), vehicle, pads, and
+speed/excitation.  A new speed reuses everything but the last stage.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._bands import BANDS, BandTable, band_summary
+from ._bridge import bridge_modes
+from ._contact import contact_stiffness
+from ._coupling import RailBridge, pad_positions_m
+from ._irregularity import roughness_amplitude_m
+from ._pads import MODELS, pad_stiffness
+from ._params import TRBParameters
+from ._rail import rail_waves
+from ._vehicle import vehicle_matrices, vehicle_receptance
+
+__all__ = ['COMPONENTS', 'SpectraResult', 'TRBModel', 'compute_spectra']
+
+#: Response components, in the order used on every component axis.
+COMPONENTS = ('car_body', 'bogie', 'wheelset', 'rail', 'bridge')
+#: How far above f_max the deck's modal basis reaches (model-notes §3: at least 5×).
+MODE_CUTOFF_FACTOR = 5.0
+
+
+@dataclass(frozen=True)
+class SpectraResult:
+    """CS and FDS spectra and band summaries of one case.
+
+    Axis order of every array: model (``MODELS`` = CS, FDS) × component
+    (``COMPONENTS`` = car_body, bogie, wheelset, rail, bridge) × frequency or band.
+
+    Attributes
+    ----------
+    frequency_hz : (n_freq,) float
+        Frequency axis (Hz).
+    displacement_m : (2, 5, n_freq) complex
+        Spectral displacement amplitudes Z(ω) (m), downward positive: car-body centre
+        bounce, leading-bogie centre bounce, leading wheelset, rail and deck at
+        ``analysis.output_position_m``.
+    acceleration_m_s2 : (2, 5, n_freq) float
+        Spectral acceleration amplitudes A(f) = ω²|Z| (m/s²).
+    bands : BandTable
+        Arrays of shape (2, 5, 3) (band axis: low, medium, high).
+    contact_force_n : (2, n_freq, 4) complex
+        Dynamic wheel-rail forces P_wr of Eq. (25) (N), wheelsets 1-4.
+    bridge_frequencies_hz : (n,) float
+        Undamped natural frequencies of the deck on its bearings up to f_max (Hz).
+    parameters : TRBParameters
+        The inputs.
+    """
+
+    frequency_hz: np.ndarray
+    displacement_m: np.ndarray
+    acceleration_m_s2: np.ndarray
+    bands: BandTable
+    contact_force_n: np.ndarray
+    bridge_frequencies_hz: np.ndarray
+    parameters: TRBParameters
+    models: tuple = MODELS
+    components: tuple = COMPONENTS
+    band_names: tuple = BANDS
+
+    def spectrum(self, model: str, component: str) -> np.ndarray:
+        """A(f) in m/s² of one model and component."""
+        return self.acceleration_m_s2[self.models.index(model), self.components.index(component)]
+
+    def band(self, model: str, component: str, band: str) -> dict:
+        """``{'rms_m_s2', 'peak_m_s2', 'peak_hz', 'level_db'}`` of one band."""
+        i, j, k = (self.models.index(model), self.components.index(component),
+                   self.band_names.index(band))
+        b = self.bands
+        return {'rms_m_s2': float(b.rms_m_s2[i, j, k]), 'peak_m_s2': float(b.peak_m_s2[i, j, k]),
+                'peak_hz': float(b.peak_hz[i, j, k]), 'level_db': float(b.level_db[i, j, k])}
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (the ``trb-spectra --json`` format)."""
+        return {
+            'frequency_hz': self.frequency_hz.tolist(),
+            'spectra': {m: {c: self.spectrum(m, c).tolist() for c in self.components}
+                        for m in self.models},
+            'bands': {m: {c: {b: self.band(m, c, b) for b in self.band_names}
+                          for c in self.components} for m in self.models},
+            'bridge_frequencies_hz': self.bridge_frequencies_hz.tolist(),
+            'parameters': self.parameters.to_flat(),
+        }
+
+
+@dataclass
+class _Stages:
+    keys: dict = field(default_factory=dict)
+    geometry: object = None
+    vehicle: object = None
+    pads: object = None
+
+
+class TRBModel:
+    """The dynamic flexibility model with stage caching.
+
+    Parameters
+    ----------
+    share : float
+        Fraction of the coach on the modelled rail (0.5: one rail of two).
+    lumped : bool
+        Model the whole coach on all rails lumped into one beam (rail A and I, pad
+        stiffness and contact stiffness multiplied by the number of rails, the whole deck);
+        must give the same accelerations as the default per-rail model.
+
+    Examples
+    --------
+    >>> model = TRBModel()
+    >>> result = model.compute(TRBParameters())
+    >>> faster = model.compute(TRBParameters().replace(speed_mps=25.0))  # reuses the flexibility
+    """
+
+    def __init__(self, *, lumped: bool = False):
+        self.lumped = lumped
+        self._s = _Stages()
+
+    # -- stages ----------------------------------------------------------------------------
+    def _geometry(self, p: TRBParameters):
+        key = p.stage_key('geometry')
+        if self._s.keys.get('geometry') != key:
+            f = p.analysis.frequencies_hz()
+            omega = 2 * np.pi * f
+            n_r = p.bridge.rails
+            scale = float(n_r) if self.lumped else 1.0
+            waves = rail_waves(p.rail, omega, stiffness_scale=scale)
+            modes = bridge_modes(p.bridge, MODE_CUTOFF_FACTOR * p.analysis.f_max_hz,
+                                 rails=1 if self.lumped else None)
+            x_p, deck = pad_positions_m(p)
+            rb = RailBridge(waves, modes, x_p, deck, p.vehicle.wheel_positions_m(),
+                            p.analysis.output_position_m, omega)
+            self._s.geometry = (f, omega, rb, modes.natural_frequencies_hz(p.analysis.f_max_hz))
+            self._s.keys = {'geometry': key}
+        return self._s.geometry
+
+    def _vehicle(self, p: TRBParameters):
+        key = (self._s.keys['geometry'], p.stage_key('vehicle'))
+        if self._s.keys.get('vehicle') != key:
+            f, omega, rb, _ = self._s.geometry
+            share = 1.0 if self.lumped else 1.0 / p.bridge.rails
+            M, C, K = vehicle_matrices(p.vehicle, share=share)
+            H = vehicle_receptance(M, C, K, omega)            # (nf, 10, 4)
+            kc = contact_stiffness(p.vehicle) * (p.bridge.rails if self.lumped else 1)
+            self._s.vehicle = (H, kc)
+            self._s.keys['vehicle'] = key
+            self._s.keys.pop('pads', None)
+        return self._s.vehicle
+
+    def _pads(self, p: TRBParameters):
+        key = (self._s.keys['vehicle'], p.stage_key('pad'))
+        if self._s.keys.get('pads') != key:
+            f, omega, rb, _ = self._s.geometry
+            H, kc = self._s.vehicle
+            scale = p.bridge.rails if self.lumped else 1
+            beta_v = H[:, 6:, :]                                 # Eq. (3)
+            beta_c = np.eye(4) / kc                              # Eq. (22)
+            Kf = np.stack([pad_stiffness(p.fastener, f, m) * scale for m in MODELS], axis=1)
+            Y = []
+            for tb in rb.solve_many(1.0 / Kf):                     # Eqs. (16), (17), (14a), (28)
+                total = beta_v + tb.beta_tb + beta_c[None]          # Eq. (25)
+                # responses per unit contact force: coach (forces -P), rail and deck (+P)
+                T = np.concatenate([-H[:, [0, 2, 6], :], tb.rail_out[:, None, :],
+                                    tb.deck_out[:, None, :]], axis=1)   # (nf, 5, 4)
+                inv = np.linalg.inv(total)
+                Y.append((T @ inv, inv))
+            self._s.pads = Y
+            self._s.keys['pads'] = key
+        return self._s.pads
+
+    # -- public ----------------------------------------------------------------------------
+    def compute(self, params: TRBParameters) -> SpectraResult:
+        """CS and FDS spectra and bands of ``params``, reusing what is still valid."""
+        p = params
+        f, omega, rb, bridge_f = self._geometry(p)
+        self._vehicle(p)
+        Y = self._pads(p)
+        V = p.speed_mps
+        r = roughness_amplitude_m(f, V, p.excitation.roughness)          # Eq. (27)
+        x = np.asarray(p.vehicle.wheel_positions_m())
+        t = (x[0] - x) / V                                               # Eqs. (23), (24)
+        R = r[:, None] * np.exp(-1j * omega[:, None] * t[None, :])       # (nf, 4), Eq. (24)
+        Z = np.empty((len(MODELS), len(COMPONENTS), f.size), complex)
+        P = np.empty((len(MODELS), f.size, 4), complex)
+        for i, (YT, inv) in enumerate(Y):
+            Z[i] = np.einsum('fcj,fj->cf', YT, R)
+            P[i] = np.einsum('fij,fj->fi', inv, R)                        # Eq. (25)
+        A = omega ** 2 * np.abs(Z)
+        bands = band_summary(f, A, p.analysis.band_edges_hz)
+        return SpectraResult(frequency_hz=f, displacement_m=Z, acceleration_m_s2=A,
+                             bands=bands, contact_force_n=P, bridge_frequencies_hz=bridge_f,
+                             parameters=p)
+
+
+def compute_spectra(params: TRBParameters | None = None, **kwargs) -> SpectraResult:
+    """One-shot :meth:`TRBModel.compute` (no caching between calls)."""
+    return TRBModel(**kwargs).compute(params or TRBParameters())
