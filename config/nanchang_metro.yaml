@@ -1,0 +1,54 @@
+# Default case of trb_ros: metro coach A at 80 km/h on the Nanchang Metro channel bridge.
+# Sources of every value: shared/reference/parameters.md (paper Table 1; Table 2 reconstructed).
+# SI units, named in each parameter. Floats carry a decimal point and signed exponents
+# (4.0e+7) so that rcl's parser and PyYAML read the same number.
+trb_spectra:
+  ros__parameters:
+    speed_mps: 22.22222222222222  # Train speed V (paper: 80 km/h) [m/s]
+    vehicle:
+      car_body_mass_kg: 46000.0  # Car-body mass (paper Table 1) [kg]
+      car_body_pitch_inertia_kg_m2: 1.959e+06  # Car-body pitch moment of inertia (paper Table 1) [kg*m^2]
+      bogie_mass_kg: 4360.0  # Mass of one bogie frame (paper Table 1) [kg]
+      bogie_pitch_inertia_kg_m2: 1470.0  # Pitch moment of inertia of one bogie (paper Table 1) [kg*m^2]
+      wheelset_mass_kg: 1770.0  # Mass of one wheelset (paper Table 1) [kg]
+      primary_stiffness_n_per_m: 2.976e+06  # Primary suspension stiffness per wheelset, both sides (Table 1) [N/m]
+      primary_damping_n_s_per_m: 15000.0  # Primary suspension damping per wheelset, both sides (Table 1) [N*s/m]
+      secondary_stiffness_n_per_m: 1.06e+06  # Secondary suspension stiffness per bogie, both sides (Table 1) [N/m]
+      secondary_damping_n_s_per_m: 30000.0  # Secondary suspension damping per bogie, both sides (Table 1) [N*s/m]
+      bogie_centre_spacing_m: 15.625  # Distance between bogie centres, 2*l_c (Table 1) [m]
+      wheelbase_m: 2.5  # Bogie wheelbase, 2*l_t (Table 1) [m]
+      wheel_radius_m: 0.42  # Wheel rolling radius R of Eq. (19) [m]
+      tread: tapered  # Wheel tread type: Eq. (19a) tapered or (19b) worn
+      position_m: 15.0  # Coach centre measured from the left bearing [m]
+    rail:
+      youngs_modulus_pa: 2.1e+11  # Young's modulus E_r [Pa]
+      shear_modulus_pa: 8.1e+10  # Shear modulus G_r = E/(2(1+nu)), nu = 0.3 [Pa]
+      area_m2: 0.007745  # Cross-section area A_r (CHN60) [m^2]
+      second_moment_m4: 3.217e-05  # Second moment of area I_r (CHN60) [m^4]
+      density_kg_m3: 7850.0  # Density rho_r [kg/m^3]
+      shear_coefficient: 0.4  # Timoshenko shear coefficient kappa
+      loss_factor: 0.01  # Rail loss factor eta_r (E and G both complex)
+    fastener:
+      spacing_m: 0.6  # Fastener spacing a; pads at x = a/2 + n*a [m]
+      stiffness_n_per_m: 4.0e+07  # Pad stiffness K_0 (CS value; FDS value at f_0) [N/m]
+      loss_factor: 0.25  # Pad loss factor eta_f of Eq. (14a)
+      reference_frequency_hz: 4.0  # Reference frequency f_0 of Eq. (28) [Hz]
+      slope: 0.1306  # Log-log slope k of Eq. (28) (Maes et al. 2006)
+      hold_below_reference: true  # FDS: hold K = K_0 below f_0 (the initial low-frequency stiffness); false extends Eq. (28) below f_0
+    bridge:
+      span_m: 30.0  # Span L_b between bearings [m]
+      bending_stiffness_n_m2: 2.22e+11  # Deck bending stiffness E_b*I_b [N*m^2]
+      mass_per_length_kg_m: 14000.0  # Deck mass per length m_b [kg/m]
+      loss_factor: 0.05  # Deck loss factor eta_b
+      bearing_stiffness_n_per_m: 3.0e+09  # Bearing stiffness k_z, per end [N/m]
+      bearing_loss_factor: 0.25  # Bearing loss factor eta_z of Eq. (14b)
+      rails: 2  # Rails carried by the deck (each rail sees 1/rails of the deck)
+      approach_length_m: 10.0  # Rail on pads over rigid ground beyond each bearing [m]
+    excitation:
+      roughness: paper_eq27  # Irregularity spectrum: paper_eq27 (GB/T 5111 fit, Eq. 27) or iso3095_limit (ISO 3095:2013 third-octave limit curve)
+    analysis:
+      f_min_hz: 1.0  # Lowest analysis frequency [Hz]
+      f_max_hz: 200.0  # Highest analysis frequency [Hz]
+      df_hz: 0.125  # Frequency step (0.125 Hz resolves the car-body bounce peak; see README) [Hz]
+      band_edges_hz: [1.0, 10.0, 60.0, 200.0]  # Edges of the low, medium and high bands (4 increasing values) [Hz]
+      output_position_m: 15.0  # Rail and deck response point from the left bearing [m]

@@ -1,0 +1,139 @@
+"""The coupled model: paper checks, reciprocity, static limit, lumping, caching, grid, units."""
+import numpy as np
+import pytest
+
+from trb_ros.model import (BANDS, COMPONENTS, MODELS, TRBModel, TRBParameters, band_summary,
+                           compute_spectra)
+from trb_ros.model._pads import pad_stiffness
+
+
+@pytest.fixture(scope='module')
+def default():
+    return compute_spectra(TRBParameters())
+
+
+def _peak(res, model, comp, lo=0.0, hi=1e9):
+    f = res.frequency_hz
+    A = res.spectrum(model, comp)
+    sel = (f >= lo) & (f <= hi)
+    i = np.argmax(np.where(sel, A, -1))
+    return f[i], A[i]
+
+
+def test_result_axes_and_units(default):
+    r = default
+    assert r.models == MODELS == ('CS', 'FDS')
+    assert r.components == COMPONENTS
+    assert r.acceleration_m_s2.shape == (2, 5, r.frequency_hz.size)
+    assert r.bands.rms_m_s2.shape == (2, 5, 3)
+    # A = ω²|Z| with ω in rad/s (not f in Hz)
+    np.testing.assert_allclose(r.acceleration_m_s2,
+                               (2 * np.pi * r.frequency_hz) ** 2 * np.abs(r.displacement_m))
+    assert r.frequency_hz[0] == 1.0 and r.frequency_hz[-1] == 200.0
+
+
+def test_paper_checks_on_default_case(default):
+    r = default
+    # paper Figs. 3-4 and Sec. III: car body 1 Hz, bogie 7 Hz, bridge 6.6 Hz
+    assert _peak(r, 'CS', 'car_body')[0] == pytest.approx(1.0, abs=0.3)
+    assert _peak(r, 'CS', 'bogie', hi=20)[0] == pytest.approx(7.0, abs=1.0)
+    assert r.bridge_frequencies_hz[0] == pytest.approx(6.6, abs=0.1)
+    # CS and FDS identical below ~10 Hz (within 1 %)
+    low = r.frequency_hz < 10
+    np.testing.assert_allclose(r.acceleration_m_s2[1][:, low], r.acceleration_m_s2[0][:, low],
+                               rtol=0.01)
+    # FDS shifts the dominant wheel-rail peak up and makes it larger (paper 54 -> 61 Hz)
+    f_cs, a_cs = _peak(r, 'CS', 'wheelset', 10, 200)
+    f_fds, a_fds = _peak(r, 'FDS', 'wheelset', 10, 200)
+    assert f_fds > f_cs and a_fds > a_cs
+    assert 40 < f_cs < 60 and 50 < f_fds < 70
+
+
+def test_reciprocity_of_flexibility_matrices():
+    m = TRBModel()
+    p = TRBParameters()
+    m.compute(p)
+    f, omega, rb, _ = m._s.geometry
+    for model in MODELS:
+        tb = rb.solve(1 / pad_stiffness(p.fastener, f, model))
+        np.testing.assert_allclose(tb.beta_tb, np.swapaxes(tb.beta_tb, 1, 2), rtol=1e-8,
+                                   atol=1e-8 * np.abs(tb.beta_tb).max())
+    H = m._s.vehicle[0][:, 6:, :]
+    np.testing.assert_allclose(H, np.swapaxes(H, 1, 2), rtol=1e-9, atol=0)
+
+
+def test_fast_pad_solver_equals_dense_eq16():
+    cases = [TRBParameters(),
+             TRBParameters().replace(**{'bridge.span_m': 24.0, 'fastener.spacing_m': 0.625}),
+             TRBParameters().replace(**{'fastener.stiffness_n_per_m': 1.0e7,
+                                        'analysis.f_max_hz': 1000.0, 'analysis.df_hz': 2.0})]
+    for p in cases:
+        m = TRBModel()
+        m.compute(p)
+        f, omega, rb, _ = m._s.geometry
+        s = 1 / pad_stiffness(p.fastener, f, 'FDS')
+        fast, dense = rb.solve(s), rb.solve_dense(s)
+        for name in ('beta_tb', 'rail_out', 'deck_out'):
+            a, b = getattr(fast, name), getattr(dense, name)
+            assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b)), name
+
+
+def test_static_limit_coach_follows_the_irregularity():
+    # f -> 0 with negligible delays between the wheels: the coach rides the irregularity
+    p = TRBParameters().replace(**{'speed_mps': 150.0, 'analysis.f_min_hz': 0.01,
+                                   'analysis.f_max_hz': 0.05, 'analysis.df_hz': 0.01,
+                                   'analysis.band_edges_hz': [0.01, 0.02, 0.03, 0.05]})
+    r = compute_spectra(p)
+    from trb_ros.model._irregularity import roughness_amplitude_m
+    rough = roughness_amplitude_m(r.frequency_hz, p.speed_mps)
+    for c in ('car_body', 'bogie', 'wheelset'):
+        ratio = np.abs(r.displacement_m[0, COMPONENTS.index(c)]) / rough
+        # quasi-static transmissibility 1/(1 - (f/f_n)²) -> 1, f_n ≈ 1 Hz (car-body bounce)
+        np.testing.assert_allclose(ratio, 1.0, rtol=3e-3)
+        assert ratio[0] == pytest.approx(1.0, abs=2e-4)
+    # ... and the wheel-rail force vanishes like ω² (inertia of the coach)
+    P = np.abs(r.contact_force_n[0, :, 0])
+    assert P[-1] / P[0] == pytest.approx((0.05 / 0.01) ** 2 * rough[-1] / rough[0], rel=0.05)
+
+
+def test_half_coach_on_one_rail_equals_whole_coach_on_two_rails(default):
+    lumped = compute_spectra(TRBParameters(), lumped=True)
+    for a, b in zip(lumped.acceleration_m_s2.reshape(10, -1),
+                    default.acceleration_m_s2.reshape(10, -1)):
+        np.testing.assert_allclose(a, b, rtol=1e-7, atol=1e-9 * b.max())
+
+
+def test_cached_stages_equal_fresh_computation():
+    p = TRBParameters()
+    m = TRBModel()
+    m.compute(p)
+    for change in ({'speed_mps': 15.0}, {'fastener.stiffness_n_per_m': 2.5e7},
+                   {'fastener.slope': 0.2, 'fastener.loss_factor': 0.1},
+                   {'vehicle.car_body_mass_kg': 40e3}, {'excitation.roughness': 'iso3095_limit'},
+                   {'bridge.span_m': 25.0}):
+        q = p.replace(**change)
+        np.testing.assert_allclose(m.compute(q).acceleration_m_s2,
+                                   compute_spectra(q).acceleration_m_s2, rtol=1e-10)
+
+
+def test_grid_independence():
+    # halving df_hz changes no band RMS by more than 1 % (default 0.125 Hz; see README for
+    # why not 0.25 Hz: the car-body bounce peak is narrower than that step)
+    p = TRBParameters()
+    a = compute_spectra(p).bands.rms_m_s2
+    b = compute_spectra(p.replace(**{'analysis.df_hz': p.analysis.df_hz / 2})).bands.rms_m_s2
+    np.testing.assert_allclose(b, a, rtol=0.01)
+
+
+def test_band_summary_closed_forms():
+    f = np.arange(1.0, 200.0001, 0.25)
+    c = 0.3
+    A = c * np.sqrt(0.2308 * f)                # flat PSD c² (m²/s⁴/Hz)
+    t = band_summary(f, A, (1.0, 10.0, 60.0, 200.0))
+    np.testing.assert_allclose(t.rms_m_s2, c * np.sqrt([9.0, 50.0, 140.0]))
+    np.testing.assert_allclose(t.level_db, 20 * np.log10(c * np.sqrt([9.0, 50.0, 140.0]) / 1e-6))
+    np.testing.assert_allclose(t.peak_hz, [10.0, 60.0, 200.0])   # edges inclusive
+    np.testing.assert_allclose(t.peak_m_s2, A[[36, 236, 796]])
+    with pytest.raises(ValueError, match='holds 1 grid points'):
+        band_summary(f, A, (1.0, 1.1, 60.0, 200.0))
+    assert BANDS == ('low', 'medium', 'high')

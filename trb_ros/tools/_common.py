@@ -1,0 +1,65 @@
+"""Shared helpers of the command-line tools: clean one-line errors, --set parsing, atomic writes."""
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+
+from ..model import FileFormatError, ParameterError
+
+
+class UsageError(ValueError):
+    """A command-line mistake, reported in one line."""
+
+
+def parse_set(items) -> dict:
+    """``['fastener.slope=0.2', 'analysis.band_edges_hz=[1, 8, 60, 200]']`` -> dict."""
+    out = {}
+    for item in items or ():
+        if '=' not in item:
+            raise UsageError(f"--set {item!r}: expected name=value")
+        name, text = item.split('=', 1)
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            value = text
+        if isinstance(value, str):
+            try:
+                value = float(value)          # PyYAML reads 4e7 (no exponent sign) as a string
+            except ValueError:
+                pass
+        out[name.strip()] = value
+    return out
+
+
+def atomic_write(path, data: bytes | str):
+    """Write a file completely or not at all (no partial output on error)."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    mode = 'wb' if isinstance(data, bytes) else 'w'
+    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f'.{p.name}.', suffix='.tmp')
+    try:
+        with os.fdopen(fd, mode) as fh:
+            fh.write(data)
+        os.replace(tmp, p)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def run_cli(prog: str, body, argv=None) -> int:
+    """Run ``body(argv)``; user errors become one line on stderr and exit status 2."""
+    try:
+        return body(argv) or 0
+    except (ParameterError, FileFormatError, UsageError) as e:
+        print(f'{prog}: error: {e}', file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f'{prog}: error: {e.strerror or e}: {e.filename or ""}'.rstrip(': '),
+              file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130

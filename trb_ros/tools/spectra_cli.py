@@ -1,0 +1,91 @@
+"""``trb-spectra``: CS and FDS spectra and band summaries of one case, offline.
+
+    trb-spectra --params FILE.yaml [--node NAME] [--set name=value ...]
+                [--json OUT.json] [--plot DIR]
+
+FILE is a ROS 2 parameter file (``<node>: ros__parameters: {...}``), the same file the
+node uses; ``--set`` overrides single parameters by dotted name.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ..model import TRBModel, TRBParameters, load_parameter_file
+from ..model._bridge import yang_fundamental_hz
+from ._common import atomic_write, parse_set, run_cli
+
+#: Names a parameter file may hold for the ROS node only; the offline tools skip them.
+NODE_ONLY_PARAMETERS: frozenset = frozenset()
+
+
+def _parser():
+    ap = argparse.ArgumentParser(prog='trb-spectra', description=__doc__.split('\n\n')[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--params', metavar='FILE.yaml',
+                    help='ROS 2 parameter file (default: the built-in default case)')
+    ap.add_argument('--node', default=None, help='node name in FILE (default: its only node)')
+    ap.add_argument('--set', action='append', metavar='name=value', default=[],
+                    help='override one parameter, e.g. --set fastener.slope=0.2 (repeatable)')
+    ap.add_argument('--json', metavar='OUT.json', help="write spectra and bands as JSON ('-' "
+                    'for standard output)')
+    ap.add_argument('--plot', metavar='DIR', help='write one PNG per component and a band chart')
+    return ap
+
+
+def load_case(params_file, node, sets) -> TRBParameters:
+    """The case of a parameter file (or the defaults) with ``--set`` overrides applied."""
+    base = (load_parameter_file(params_file, node, ignore=NODE_ONLY_PARAMETERS)
+            if params_file else TRBParameters())
+    return base.replace(**parse_set(sets))
+
+
+def band_table(result) -> str:
+    """Readable band table of a SpectraResult."""
+    p = result.parameters
+    f1 = result.bridge_frequencies_hz[0] if result.bridge_frequencies_hz.size else float('nan')
+    lines = [f'TRB spectra: V = {p.speed_mps:.3f} m/s ({p.speed_mps * 3.6:.1f} km/h), '
+             f'K0 = {p.fastener.stiffness_n_per_m:.3e} N/m, k = {p.fastener.slope:g}, '
+             f'bridge f1 = {f1:.3f} Hz (Yang Eq. 26: {yang_fundamental_hz(p.bridge):.3f} Hz)',
+             f'bands (Hz): ' + ', '.join(
+                 f'{n} {lo:g}-{hi:g}' for n, lo, hi in zip(result.band_names,
+                                                           p.analysis.band_edges_hz[:-1],
+                                                           p.analysis.band_edges_hz[1:])),
+             f'{"model":<5} {"component":<9} {"band":<6} {"rms m/s2":>11} {"peak m/s2":>11} '
+             f'{"peak Hz":>8} {"level dB":>8}']
+    for m in result.models:
+        for c in result.components:
+            for b in result.band_names:
+                d = result.band(m, c, b)
+                lines.append(f'{m:<5} {c:<9} {b:<6} {d["rms_m_s2"]:11.4e} {d["peak_m_s2"]:11.4e} '
+                             f'{d["peak_hz"]:8.2f} {d["level_db"]:8.2f}')
+    return '\n'.join(lines)
+
+
+def _main(argv):
+    args = _parser().parse_args(argv)
+    params = load_case(args.params, args.node, args.set)
+    result = TRBModel().compute(params)
+    if args.json:
+        text = json.dumps(result.to_dict())
+        if args.json == '-':
+            sys.stdout.write(text + '\n')
+        else:
+            atomic_write(args.json, text)
+    if args.plot:
+        from .plots import plot_result
+        for path in plot_result(result, args.plot):
+            print(f'wrote {path}', file=sys.stderr)
+    if args.json != '-':
+        print(band_table(result))
+    return 0
+
+
+def main(argv=None) -> int:
+    """Console entry point."""
+    return run_cli('trb-spectra', _main, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
