@@ -261,29 +261,44 @@ def _penta_solve(bands, rhs):
     b2, b1, d0, c1, e2 = bands
     N = d0.shape[0]
     batch = d0.shape[1:]
+    # factorisation: row n becomes x_n + alpha_n x_{n+1} + beta_n x_{n+2} = z_n
     alpha = np.zeros((N,) + batch, complex)
     beta = np.zeros((N,) + batch, complex)
-    z = np.empty((N,) + batch + rhs.shape[-1:], complex)
+    inv = np.empty((N,) + batch, complex)
+    cc = np.zeros((N,) + batch, complex)      # the sub-diagonal after elimination
     for n in range(N):
-        r = np.broadcast_to(rhs[n], batch + rhs.shape[-1:]).copy()
         c = c1[n].copy()
         d = d0[n].copy()
         a = b1[n].copy()
         if n >= 2:
-            e = e2[n]
-            c -= e * alpha[n - 2]
-            d -= e * beta[n - 2]
-            r -= e[..., None] * z[n - 2]
+            c -= e2[n] * alpha[n - 2]
+            d -= e2[n] * beta[n - 2]
         if n >= 1:
             d -= c * alpha[n - 1]
             a -= c * beta[n - 1]
-            r -= c[..., None] * z[n - 1]
-        inv = 1.0 / d
-        alpha[n] = a * inv
-        beta[n] = b2[n] * inv
-        z[n] = r * inv[..., None]
+        inv[n] = 1.0 / d
+        alpha[n] = a * inv[n]
+        beta[n] = b2[n] * inv[n]
+        cc[n] = c
+    # forward substitution on all right-hand sides
+    z = np.empty((N,) + batch + rhs.shape[-1:], complex)
+    tmp = np.empty(batch + rhs.shape[-1:], complex)
+    e2x, ccx, invx = e2[..., None], cc[..., None], inv[..., None]
+    for n in range(N):
+        zn = z[n]
+        zn[...] = rhs[n]
+        if n >= 2:
+            np.multiply(e2x[n], z[n - 2], out=tmp)
+            zn -= tmp
+        if n >= 1:
+            np.multiply(ccx[n], z[n - 1], out=tmp)
+            zn -= tmp
+        zn *= invx[n]
+    alphax, betax = alpha[..., None], beta[..., None]
     for n in range(N - 2, -1, -1):
-        z[n] -= alpha[n][..., None] * z[n + 1]
+        np.multiply(alphax[n], z[n + 1], out=tmp)
+        z[n] -= tmp
         if n + 2 < N:
-            z[n] -= beta[n][..., None] * z[n + 2]
+            np.multiply(betax[n], z[n + 2], out=tmp)
+            z[n] -= tmp
     return z

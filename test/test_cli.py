@@ -1,0 +1,108 @@
+"""trb-spectra and trb-bench as a user runs them: output, JSON format, plots, clean errors."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trb_ros.model import TRBParameters, compute_spectra
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
+
+
+def run(*args, tool='trb_ros.tools.spectra_cli'):
+    return subprocess.run([sys.executable, '-m', tool, *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=300)
+
+
+def test_band_table(tmp_path):
+    r = run('--params', str(CONFIG))
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith('TRB spectra: V = 22.222 m/s (80.0 km/h)')
+    rows = [ln for ln in lines if ln.startswith(('CS ', 'FDS '))]
+    assert len(rows) == 2 * 5 * 3
+    assert rows[0].split()[:3] == ['CS', 'car_body', 'low']
+
+
+def test_json_format_and_values(tmp_path):
+    out = tmp_path / 'out.json'
+    r = run('--params', str(CONFIG), '--set', 'speed_mps=20.0', '--json', str(out))
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    assert set(d) == {'frequency_hz', 'spectra', 'bands', 'bridge_frequencies_hz', 'parameters'}
+    assert set(d['spectra']) == set(d['bands']) == {'CS', 'FDS'}
+    comps = {'car_body', 'bogie', 'wheelset', 'rail', 'bridge'}
+    assert set(d['spectra']['CS']) == comps
+    b = d['bands']['FDS']['wheelset']['medium']
+    assert set(b) == {'rms_m_s2', 'peak_m_s2', 'peak_hz', 'level_db'}
+    assert d['parameters']['speed_mps'] == 20.0
+    # the numbers are the model core's for the same inputs
+    ref = compute_spectra(TRBParameters().replace(speed_mps=20.0))
+    np.testing.assert_allclose(d['spectra']['FDS']['rail'], ref.spectrum('FDS', 'rail'))
+    assert b['rms_m_s2'] == pytest.approx(ref.band('FDS', 'wheelset', 'medium')['rms_m_s2'])
+    # band figures recomputed from the published spectra by the documented rule
+    f = np.array(d['frequency_hz'])
+    A = np.array(d['spectra']['FDS']['wheelset'])
+    sel = (f >= 10) & (f <= 60)
+    rms = np.sqrt(np.trapezoid(A[sel] ** 2 / (0.2308 * f[sel]), f[sel]))
+    assert b['rms_m_s2'] == pytest.approx(rms, rel=1e-12)
+    assert b['level_db'] == pytest.approx(20 * np.log10(rms / 1e-6))
+    assert b['peak_m_s2'] == pytest.approx(A[sel].max())
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--set', 'fastener.loss_factor=1.5'],
+     'trb-spectra: error: fastener.loss_factor = 1.5 is out of range; allowed: [0, 1)'),
+    (['--set', 'fastener.stifness_n_per_m=4e7'],
+     "trb-spectra: error: unknown parameter 'fastener.stifness_n_per_m'; did you mean "
+     "'fastener.stiffness_n_per_m'?"),
+    (['--set', 'speed_mps=nan'],
+     'trb-spectra: error: speed_mps = nan is not allowed; allowed: a finite number in '
+     '(0, 150] m/s'),
+    (['--params', '/no/such/file.yaml'],
+     'trb-spectra: error: /no/such/file.yaml: no such parameter file'),
+    (['--set', 'vehicle.tread=flat'],
+     "trb-spectra: error: vehicle.tread = 'flat' is unknown; allowed: one of 'tapered', 'worn'"),
+])
+def test_bad_input_one_line_no_traceback_no_json(tmp_path, args, message):
+    out = tmp_path / 'out.json'
+    r = run(*args, '--json', str(out))
+    assert r.returncode == 2
+    assert r.stderr.strip() == message
+    assert 'Traceback' not in r.stderr and r.stdout == ''
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_not_a_parameter_file(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('just: [a, list]\n')
+    r = run('--params', str(bad))
+    assert r.returncode == 2 and r.stderr.count('\n') == 1
+    assert 'expected "<node>: ros__parameters: {...}"' in r.stderr
+
+
+def test_plots(tmp_path):
+    r = run('--plot', str(tmp_path / 'plots'))
+    assert r.returncode == 0, r.stderr
+    from matplotlib.image import imread
+    files = sorted(p.name for p in (tmp_path / 'plots').iterdir())
+    assert files == ['band_levels.png', 'spectrum_bogie.png', 'spectrum_bridge.png',
+                     'spectrum_car_body.png', 'spectrum_rail.png', 'spectrum_wheelset.png']
+    img = imread(tmp_path / 'plots' / 'spectrum_wheelset.png')
+    assert img.shape[0] >= 400 and img.shape[1] >= 700
+    assert img[..., :3].std() > 0.05          # not a blank canvas
+
+
+def test_bench_json_last_line():
+    # the benchmark runs and reports its four medians (no timing is asserted: a script, not a
+    # timed test); a coarse grid keeps it short here
+    r = run('--df', '4.0', '--json', tool='trb_ros.tools.bench')
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout.strip().splitlines()[-1])
+    for k in ('fe_reference_s', 'cold_s', 'pad_update_s', 'speed_update_s'):
+        assert d[k] > 0
+    assert d['n_frequencies'] == 50

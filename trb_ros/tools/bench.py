@@ -1,0 +1,87 @@
+"""``trb-bench``: how fast the flexibility model answers, against the FE reference, same run.
+
+Default case, both models (CS and FDS) and the band summaries, 1-200 Hz at 0.25 Hz
+(``--df`` to change).  Medians of repeated runs, in seconds:
+
+- ``fe_reference_s``  the finite-element reference solving the case;
+- ``cold_s``          a new TRBModel computing the case (geometry change);
+- ``pad_update_s``    new pad parameters on a warm model;
+- ``speed_update_s``  a new speed on a warm model.
+
+``--json`` prints one JSON object on the last line.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+import time
+
+from ..model import TRBModel, TRBParameters
+from ..reference import fe_spectra
+from ._common import run_cli
+
+
+def _median_time(fn, repeats):
+    ts = []
+    for i in range(repeats):
+        t0 = time.perf_counter()
+        fn(i)
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def measure(df_hz=0.25, fe_repeats=3, cold_repeats=5, pad_repeats=15, speed_repeats=101):
+    """Medians (s) of the four timings on the default case."""
+    p = TRBParameters().replace(**{'analysis.df_hz': df_hz})
+    fe = _median_time(lambda i: fe_spectra(p), fe_repeats)
+    cold = _median_time(lambda i: TRBModel().compute(p), cold_repeats)
+    model = TRBModel()
+    model.compute(p)
+    pads = [p.replace(**{'fastener.stiffness_n_per_m': 3.0e7 + 1.0e6 * (i % 7),
+                         'fastener.slope': 0.10 + 0.01 * (i % 5)}) for i in range(pad_repeats)]
+    pad = _median_time(lambda i: model.compute(pads[i]), pad_repeats)
+    speeds = [p.replace(speed_mps=10.0 + 0.1 * i) for i in range(speed_repeats)]
+    model.compute(speeds[-1])
+    speed = _median_time(lambda i: model.compute(speeds[i]), speed_repeats)
+    return {'fe_reference_s': fe, 'cold_s': cold, 'pad_update_s': pad, 'speed_update_s': speed,
+            'n_frequencies': int(p.analysis.frequencies_hz().size), 'df_hz': df_hz}
+
+
+def _machine():
+    try:
+        from threadpoolctl import threadpool_info
+        blas = ', '.join(f"{i['internal_api']} {i.get('version')} x{i['num_threads']}"
+                         for i in threadpool_info() if i['user_api'] == 'blas')
+    except ImportError:                    # pragma: no cover
+        blas = '?'
+    return f'{platform.processor() or platform.machine()}, python {platform.python_version()}, ' \
+           f'BLAS {blas}'
+
+
+def _main(argv):
+    ap = argparse.ArgumentParser(prog='trb-bench', description=__doc__.split('\n\n')[0])
+    ap.add_argument('--df', type=float, default=0.25, help='frequency step (Hz), default 0.25')
+    ap.add_argument('--json', action='store_true', help='print a JSON object on the last line')
+    args = ap.parse_args(argv)
+    r = measure(args.df)
+    fe = r['fe_reference_s']
+    print(f'trb-bench: default case, CS+FDS and bands, {r["n_frequencies"]} frequencies '
+          f'(df = {args.df:g} Hz); {_machine()}')
+    for key, label in (('fe_reference_s', 'FE reference'), ('cold_s', 'cold start'),
+                       ('pad_update_s', 'new pad parameters'), ('speed_update_s', 'new speed')):
+        print(f'  {label:<20} {r[key] * 1e3:10.2f} ms   FE/this = {fe / r[key]:8.1f}x')
+    if args.json:
+        print(json.dumps(r))
+    return 0
+
+
+def main(argv=None) -> int:
+    """Console entry point."""
+    return run_cli('trb-bench', _main, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
