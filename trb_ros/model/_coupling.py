@@ -129,9 +129,11 @@ class RailBridge:
         c1u2 = waves.u2 * (1 - q2 ** 2)
         c2u1 = waves.u1 * (1 - q1 ** 2)
         # P = c2u1 T̃₂ + c1u2 T̃₁ + s T̃₁T̃₂ ; store the s-independent bands (5, nf, N)
-        self._p0 = np.zeros((5, nf, N), complex)
-        self._p0[1:4] = c2u1[None, :, None] * self._t2 + c1u2[None, :, None] * self._t1
-        self._p1 = self._tridiag_product_bands(self._t1, self._t2)
+        p0 = np.zeros((5, nf, N), complex)
+        p0[1:4] = c2u1[None, :, None] * self._t2 + c1u2[None, :, None] * self._t1
+        self._p0t = np.ascontiguousarray(p0.transpose(0, 2, 1))       # (5, N, nf)
+        self._p1t = np.ascontiguousarray(
+            self._tridiag_product_bands(self._t1, self._t2).transpose(0, 2, 1))
         # right-hand sides premultiplied by T̃₁: W̃ = T̃₁[G_pw | Φ_d]; output vectors
         # premultiplied by T̃₂ᵀ: Ũ = T̃₂ᵀ[G_pw | G_op | Φ_d], so that Uᵀ(B_r+sI)⁻¹W = ŨᵀP⁻¹W̃
         phi = np.broadcast_to(self.Phi_d, (nf,) + self.Phi_d.shape)
@@ -180,19 +182,22 @@ class RailBridge:
         p[4][:, 2:] = al[:, 2:] * bl[:, 1:-1]
         return p
 
-    def _sandwich(self, s):
-        """S = Uᵀ (B_r + sI)⁻¹ W for every frequency and every column of s (n_freq, n_s).
-
-        U = [G_pw | G_op | Φ_d], W = [G_pw | Φ_d]; returns (n_s, n_freq, 5 + nm, 4 + nm).
-        """
-        nf, N = self.omega.size, self.n_pads
-        ns = s.shape[1]
-        # P = P0 + s P1 (pentadiagonal, Eq. 16 transformed), for each s: bands (5, N, ns, nf)
-        bands = (self._p0[:, None] + s.T[None, :, :, None] * self._p1[:, None]).transpose(0, 3, 1, 2)
-        y = _penta_solve(bands, self._w_t)                  # (N, ns, nf, r)
-        y = y.transpose(2, 0, 1, 3).reshape(nf, N, -1)      # (nf, N, ns*r)
-        S = self._uT @ y                                    # (nf, 5+nm, ns*r)
-        return S.reshape(nf, S.shape[1], ns, -1).transpose(2, 0, 1, 3)
+    def _solve_one(self, s) -> RailBridgeResponse:
+        """Rail-bridge transfer for one pad flexibility s = 1/K_f(ω), shape (n_freq,)."""
+        # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal): bands (5, N, nf)
+        bands = self._p0t + s[None, None, :] * self._p1t
+        y = _penta_solve(bands, self._w_t)                  # P⁻¹ W̃, (N, nf, 4 + nm)
+        # S = Uᵀ (B_r + sI)⁻¹ W = Ũᵀ P⁻¹ W̃: rows [wheels(4) | rail output(1) | modes],
+        # columns [wheels(4) | modes]
+        S = self._uT @ y.transpose(1, 0, 2)
+        Sgg, Sgm = S[:, :5, :4], S[:, :5, 4:]
+        Smg, Smm = S[:, 5:, :4], S[:, 5:, 4:]
+        q = np.linalg.solve(self.Dq + Smm, Smg)   # deck modal amplitudes (Woodbury identity)
+        CF = Sgg - Sgm @ q                        # [G_wp; G_op] F with F of Eq. (16)
+        beta_tb = self.G_ww - CF[:, :4]                                    # Eq. (17)
+        rail_out = self.G_ow - CF[:, 4]                                    # Eq. (8)
+        deck_out = np.einsum('m,fmj->fj', self.Phi_o, q)                   # Eq. (12)
+        return RailBridgeResponse(beta_tb=beta_tb, rail_out=rail_out, deck_out=deck_out)
 
     # -- public ---------------------------------------------------------------------------
     def solve_many(self, s, *, keep_pad_forces: bool = False):
@@ -208,22 +213,10 @@ class RailBridge:
         list of RailBridgeResponse, one per column.
         """
         s = np.asarray(s, complex)
+        cols = [s[:, j] for j in range(s.shape[1])]
         if keep_pad_forces:
-            return [self.solve_dense(s[:, j], keep_pad_forces=True) for j in range(s.shape[1])]
-        S = self._sandwich(s)
-        out = []
-        for Sj in S:
-            # blocks of S: rows [wheels(4) | rail output(1) | modes], columns [wheels | modes]
-            Sgg, Sgm = Sj[:, :5, :4], Sj[:, :5, 4:]
-            Smg, Smm = Sj[:, 5:, :4], Sj[:, 5:, 4:]
-            q = np.linalg.solve(self.Dq + Smm, Smg)   # deck modal amplitudes (Woodbury)
-            CF = Sgg - Sgm @ q                        # [G_wp; G_op] F, F of Eq. (16)
-            beta_tb = self.G_ww - CF[:, :4]                                    # Eq. (17)
-            rail_out = self.G_ow - CF[:, 4]                                    # Eq. (8)
-            deck_out = np.einsum('m,fmj->fj', self.Phi_o, q)                   # Eq. (12)
-            out.append(RailBridgeResponse(beta_tb=beta_tb, rail_out=rail_out,
-                                          deck_out=deck_out))
-        return out
+            return [self.solve_dense(c, keep_pad_forces=True) for c in cols]
+        return [self._solve_one(c) for c in cols]
 
     def solve(self, s, *, keep_pad_forces: bool = False) -> RailBridgeResponse:
         """Rail-bridge transfer for pad flexibility s = 1/K_f(ω) (m/N), shape (n_freq,)."""
