@@ -25,6 +25,7 @@ setup(
         'console_scripts': [
             'trb-spectra = trb_ros.tools.spectra_cli:main',
             'trb-bench = trb_ros.tools.bench:main',
+            'trb_spectra_node = trb_ros.node:main',
         ],
     },
 )

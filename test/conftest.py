@@ -1,6 +1,22 @@
 """Test session set-up: ROS isolation variables before anything imports rclpy."""
+import sys
+from pathlib import Path
 import os
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
 os.environ.setdefault('MPLBACKEND', 'Agg')
+sys.path.insert(0, str(Path(__file__).parent))
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture
+def ros():
+    """A fresh rclpy Context with an executor, torn down after the test."""
+    from ros_harness import RosHarness
+    h = RosHarness()
+    try:
+        yield h
+    finally:
+        h.close()

@@ -14,10 +14,11 @@ import sys
 
 from ..model import TRBModel, TRBParameters, load_parameter_file
 from ..model._bridge import yang_fundamental_hz
+from ..node_params import NODE_PARAMETER_SPECS
 from ._common import atomic_write, parse_set, run_cli
 
 #: Names a parameter file may hold for the ROS node only; the offline tools skip them.
-NODE_ONLY_PARAMETERS: frozenset = frozenset()
+NODE_ONLY_PARAMETERS: frozenset = frozenset(NODE_PARAMETER_SPECS)
 
 
 def _parser():

@@ -1,0 +1,147 @@
+"""Message <-> model conversions, without a ROS graph (no rclpy Context)."""
+import math
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
+
+from trb_ros import conversions as conv
+from trb_ros.model import TRBParameters, compute_spectra
+from trb_ros.node_params import NODE_PARAMETER_SPECS, thresholds, validate_node_values
+
+
+@pytest.fixture(scope='module')
+def result():
+    return compute_spectra(TRBParameters())
+
+
+def _diag(**kv):
+    st = DiagnosticStatus(name='fastener', values=[KeyValue(key=k, value=str(v))
+                                                   for k, v in kv.items()])
+    return DiagnosticArray(status=[st])
+
+
+def test_speed_magnitude_and_nan():
+    m = TwistStamped()
+    m.twist.linear.x = -12.5
+    assert conv.speed_from_twist(m) == 12.5
+    m.twist.linear.x = math.nan
+    with pytest.raises(conv.InputError, match='not a finite speed'):
+        conv.speed_from_twist(m)
+
+
+def test_fit_recovers_eq28_exactly():
+    # synthetic curve from Eq. (28): K = K0 (f/f0)^k with K0 = 5e7 N/m, k = 0.15, f0 = 4 Hz
+    f = np.array([2.0, 5.0, 10.0, 40.0, 100.0])
+    K = 5e7 * (f / 4.0) ** 0.15
+    fit = conv.fit_fds_law(f, K, 4.0)
+    assert fit.stiffness_n_per_m == pytest.approx(5e7, rel=1e-10)
+    assert fit.slope == pytest.approx(0.15, rel=1e-10)
+    assert fit.r_squared == pytest.approx(1.0) and fit.rms_log10_residual < 1e-12
+
+
+def test_fit_quality_reported_for_noisy_data():
+    rng = np.random.default_rng(1)
+    f = np.geomspace(2, 200, 30)
+    K = 4e7 * (f / 4) ** 0.13 * 10 ** rng.normal(0, 0.02, f.size)
+    fit = conv.fit_fds_law(f, K, 4.0)
+    assert 0.1 < fit.slope < 0.16 and 0.8 < fit.r_squared < 1.0
+    assert fit.rms_log10_residual == pytest.approx(0.02, rel=0.4)
+
+
+@pytest.mark.parametrize('f, K, message', [
+    ([4.0], [4e7], 'a fit needs at least 2'),
+    ([4.0, 8.0], [4e7, -1.0], 'must be > 0'),
+    ([4.0, 4.0], [4e7, 5e7], 'all points at one frequency'),
+    ([4.0, math.nan], [4e7, 5e7], 'finite'),
+    ([4.0, 8.0, 16.0], [4e7, 5e7], '3 frequencies but 2 stiffness'),
+])
+def test_fit_rejects_bad_curves(f, K, message):
+    with pytest.raises(conv.InputError, match=message):
+        conv.fit_fds_law(f, K, 4.0)
+
+
+def test_fastener_message_to_changes():
+    upd = conv.fastener_update_from_diagnostics(
+        _diag(stiffness_n_per_m='3.5e7', slope='0.2', loss_factor='0.3'), 4.0)
+    assert upd.changes == {'fastener.stiffness_n_per_m': 3.5e7, 'fastener.slope': 0.2,
+                           'fastener.loss_factor': 0.3}
+    f = [2.0, 8.0, 32.0]
+    curve = conv.fastener_update_from_diagnostics(
+        _diag(measured_frequency_hz=','.join(map(str, f)),
+              measured_stiffness_n_per_m=','.join(str(6e7 * (x / 5.0) ** 0.1) for x in f),
+              reference_frequency_hz='5.0'), 4.0)
+    assert curve.changes['fastener.reference_frequency_hz'] == 5.0
+    assert curve.changes['fastener.stiffness_n_per_m'] == pytest.approx(6e7)
+    assert curve.changes['fastener.slope'] == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize('kv, message', [
+    ({'stiffnes_n_per_m': '4e7'}, "unknown key 'stiffnes_n_per_m'"),
+    ({'stiffness_n_per_m': 'stiff'}, "stiffness_n_per_m = 'stiff' is not a number"),
+    ({'slope': 'nan'}, 'not a finite number'),
+    ({'measured_frequency_hz': '4,8'}, 'measured_stiffness_n_per_m missing'),
+    ({}, 'no fastener values'),
+])
+def test_fastener_message_rejections(kv, message):
+    with pytest.raises(conv.InputError, match=message):
+        conv.fastener_update_from_diagnostics(_diag(**kv), 4.0)
+
+
+def test_bands_message(result):
+    nv = validate_node_values({n: s.default for n, s in NODE_PARAMETER_SPECS.items()})
+    warn, err = thresholds(nv)
+    warn[2] = [0.1, 1.0, 0.0]        # wheelset: low band never reached, medium band passed
+    err[2] = [0.0, 5.0, 0.0]
+    msg = conv.bands_message(result, stamp=TwistStamped().header.stamp, section_id='span-7',
+                             warn=warn, error=err)
+    names = [s.name for s in msg.status]
+    assert names == [f'trb_spectra/{m}/{c}' for m in ('CS', 'FDS')
+                     for c in ('car_body', 'bogie', 'wheelset', 'rail', 'bridge')]
+    assert all(s.hardware_id == 'span-7' for s in msg.status)
+    ws = msg.status[2]
+    vals = {kv.key: kv.value for kv in ws.values}
+    assert float(vals['medium_rms_m_s2']) == result.band('CS', 'wheelset', 'medium')['rms_m_s2']
+    assert float(vals['speed_mps']) == pytest.approx(80 / 3.6)
+    assert float(vals['pad_stiffness_n_per_m']) == 4.0e7
+    assert set(vals) >= {f'{b}_{q}' for b in ('low', 'medium', 'high')
+                         for q in ('rms_m_s2', 'peak_m_s2', 'peak_hz', 'level_db')}
+    # CS wheelset medium RMS 5.17 m/s² >= error 5.0 -> ERROR, message names the band
+    assert ws.level == DiagnosticStatus.ERROR
+    assert ws.message.startswith('medium band RMS 5.17 m/s2 >= error 5')
+    assert msg.status[0].level == DiagnosticStatus.OK and msg.status[0].message == 'OK'
+
+
+def test_band_levels_layout(result):
+    msg = conv.band_levels_message(result)
+    dims = msg.layout.dim
+    assert [d.label for d in dims] == ['model:CS,FDS',
+                                       'component:car_body,bogie,wheelset,rail,bridge',
+                                       'band:low,medium,high']
+    assert [d.size for d in dims] == [2, 5, 3] and [d.stride for d in dims] == [30, 15, 3]
+    i, j, k = 1, 2, 1                                     # FDS, wheelset, medium
+    assert msg.data[i * dims[1].stride + j * dims[2].stride + k] == \
+        result.band('FDS', 'wheelset', 'medium')['rms_m_s2']
+
+
+def test_spectra_layout(result):
+    msg = conv.spectra_message(result)
+    rows, cols = msg.layout.dim
+    n = result.frequency_hz.size
+    assert rows.size == 11 and cols.size == n and rows.stride == 11 * n and cols.stride == n
+    labels = rows.label.split(':', 1)[1].split(',')
+    assert labels[0] == 'frequency_hz' and labels[7] == 'FDS/bogie_m_s2'
+    data = np.array(msg.data).reshape(11, n)
+    np.testing.assert_array_equal(data[0], result.frequency_hz)
+    np.testing.assert_array_equal(data[7], result.spectrum('FDS', 'bogie'))
+
+
+def test_node_values_validation():
+    base = {n: s.default for n, s in NODE_PARAMETER_SPECS.items()}
+    bad = dict(base, **{'alarm.rail.warn_rms_m_s2': [1.0, 1.0, 1.0],
+                        'alarm.rail.error_rms_m_s2': [0.5, 0.0, 0.0]})
+    with pytest.raises(ValueError, match='below the warning threshold'):
+        validate_node_values(bad)
+    with pytest.raises(ValueError, match='input.min_speed_mps = -1 is out of range'):
+        validate_node_values(dict(base, **{'input.min_speed_mps': -1.0}))

@@ -1,0 +1,263 @@
+"""Messages to model inputs and model results to messages: every conversion of the node.
+
+Imports message classes only (no rclpy), so it is tested without a ROS graph.
+
+Inputs
+    ``geometry_msgs/TwistStamped`` -> speed (m/s);
+    ``diagnostic_msgs/DiagnosticArray`` -> fastener parameter changes (with a log-log fit
+    of Eq. (28) to a measured dynamic-stiffness curve).
+Outputs
+    ``~/bands`` (DiagnosticArray), ``~/band_levels`` and ``~/spectra`` (Float64MultiArray).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
+
+
+__all__ = ['InputError', 'speed_from_twist', 'FastenerUpdate', 'FitResult', 'fit_fds_law',
+           'fastener_update_from_diagnostics', 'bands_message', 'band_levels_message',
+           'spectra_message', 'health_status', 'BAND_STATUS_PREFIX']
+
+BAND_STATUS_PREFIX = 'trb_spectra'
+_FASTENER_KEYS = ('stiffness_n_per_m', 'loss_factor', 'reference_frequency_hz', 'slope',
+                  'spacing_m')
+_CURVE_KEYS = ('measured_frequency_hz', 'measured_stiffness_n_per_m')
+
+
+class InputError(ValueError):
+    """An input message the node rejects; the message says why in one line."""
+
+
+# -- inputs --------------------------------------------------------------------------------
+def speed_from_twist(msg) -> float:
+    """Train speed (m/s) = |twist.linear.x| of a TwistStamped; InputError if not finite."""
+    v = msg.twist.linear.x
+    if not math.isfinite(v):
+        raise InputError(f'speed: twist.linear.x = {v} is not a finite speed in m/s')
+    return abs(v)
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Least-squares fit of log K = k (log f - log f₀) + log K₀ (Eq. 28) to measured points.
+
+    Attributes: stiffness_n_per_m (K₀ at f₀), slope (k), reference_frequency_hz (f₀),
+    r_squared (of the log-log fit), rms_log10_residual, n_points.
+    """
+
+    stiffness_n_per_m: float
+    slope: float
+    reference_frequency_hz: float
+    r_squared: float
+    rms_log10_residual: float
+    n_points: int
+
+
+def fit_fds_law(frequency_hz, stiffness_n_per_m, reference_frequency_hz) -> FitResult:
+    """Fit Eq. (28) in log-log by least squares; InputError for unusable data."""
+    f = np.asarray(frequency_hz, float)
+    k = np.asarray(stiffness_n_per_m, float)
+    if f.shape != k.shape:
+        raise InputError(f'fastener curve: {f.size} frequencies but {k.size} stiffness values')
+    if f.size < 2:
+        raise InputError(f'fastener curve: {f.size} point(s); a fit needs at least 2')
+    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(k))):
+        raise InputError('fastener curve: values must be finite numbers')
+    if np.any(f <= 0) or np.any(k <= 0):
+        raise InputError('fastener curve: frequencies and stiffnesses must be > 0 '
+                         f'(min f = {f.min():g} Hz, min K = {k.min():g} N/m)')
+    x = np.log10(f) - math.log10(reference_frequency_hz)
+    y = np.log10(k)
+    if np.ptp(x) == 0:
+        raise InputError('fastener curve: all points at one frequency; a slope needs two')
+    A = np.stack([x, np.ones_like(x)], axis=1)
+    (slope, intercept), *_ = np.linalg.lstsq(A, y, rcond=None)   # Eq. (28) in log-log
+    res = y - A @ np.array([slope, intercept])
+    ss_tot = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(np.sum(res ** 2)) / ss_tot if ss_tot > 0 else 1.0
+    return FitResult(stiffness_n_per_m=float(10 ** intercept), slope=float(slope),
+                     reference_frequency_hz=float(reference_frequency_hz), r_squared=r2,
+                     rms_log10_residual=float(np.sqrt(np.mean(res ** 2))), n_points=int(f.size))
+
+
+@dataclass(frozen=True)
+class FastenerUpdate:
+    """Parameter changes (``{'fastener.x': value}``) asked for by one DiagnosticArray."""
+
+    changes: dict = field(default_factory=dict)
+    fit: FitResult | None = None
+
+
+def _number(key, text):
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f'fastener_params: {key} = {text!r} is not a number') from None
+    if not math.isfinite(v):
+        raise InputError(f'fastener_params: {key} = {text!r} is not a finite number')
+    return v
+
+
+def _numbers(key, text):
+    parts = [p for p in str(text).replace(';', ',').split(',') if p.strip()]
+    return [_number(key, p) for p in parts]
+
+
+def fastener_update_from_diagnostics(msg, current_reference_frequency_hz: float
+                                     ) -> FastenerUpdate:
+    """Fastener parameter changes from a DiagnosticArray (all statuses, in order).
+
+    Keys are the ``fastener.*`` parameter names without the prefix, or a measured curve as
+    ``measured_frequency_hz`` and ``measured_stiffness_n_per_m`` (comma-separated lists),
+    fitted by :func:`fit_fds_law` at the message's or the current reference frequency.
+    Unknown or non-numeric keys raise InputError (nothing is applied).
+    """
+    changes: dict = {}
+    curve: dict = {}
+    for st in msg.status:
+        for kv in st.values:
+            key = kv.key.strip()
+            if key in _FASTENER_KEYS:
+                changes[f'fastener.{key}'] = _number(key, kv.value)
+            elif key in _CURVE_KEYS:
+                curve[key] = _numbers(key, kv.value)
+            else:
+                raise InputError(f"fastener_params: unknown key '{key}'; allowed: "
+                                 + ', '.join(_FASTENER_KEYS + _CURVE_KEYS))
+    fit = None
+    if curve:
+        missing = [k for k in _CURVE_KEYS if k not in curve]
+        if missing:
+            raise InputError(f'fastener_params: {missing[0]} missing; a measured curve needs '
+                             'both ' + ' and '.join(_CURVE_KEYS))
+        if 'fastener.stiffness_n_per_m' in changes or 'fastener.slope' in changes:
+            raise InputError('fastener_params: give either stiffness_n_per_m/slope or a '
+                             'measured curve, not both')
+        f0 = changes.get('fastener.reference_frequency_hz', current_reference_frequency_hz)
+        if f0 <= 0:
+            raise InputError(f'fastener_params: reference_frequency_hz = {f0:g} must be > 0')
+        fit = fit_fds_law(curve['measured_frequency_hz'], curve['measured_stiffness_n_per_m'],
+                          f0)
+        changes['fastener.stiffness_n_per_m'] = fit.stiffness_n_per_m
+        changes['fastener.slope'] = fit.slope
+    if not changes:
+        raise InputError('fastener_params: no fastener values in the message')
+    return FastenerUpdate(changes=changes, fit=fit)
+
+
+# -- outputs -------------------------------------------------------------------------------
+def _kv(key, value):
+    if isinstance(value, float):
+        return KeyValue(key=key, value=repr(value))
+    return KeyValue(key=key, value=str(value))
+
+
+def band_levels(result, warn, error):
+    """Levels (model, component) as DiagnosticStatus bytes and one-line messages."""
+    rms = result.bands.rms_m_s2
+    levels = np.zeros(rms.shape[:2], int)
+    msgs = [['OK'] * rms.shape[1] for _ in range(rms.shape[0])]
+    for i, m in enumerate(result.models):
+        for j, c in enumerate(result.components):
+            worst = []
+            for k, b in enumerate(result.band_names):
+                r = rms[i, j, k]
+                if error[j, k] > 0 and r >= error[j, k]:
+                    worst.append((2, f'{b} band RMS {r:.3g} m/s2 >= error {error[j, k]:.3g}'))
+                elif warn[j, k] > 0 and r >= warn[j, k]:
+                    worst.append((1, f'{b} band RMS {r:.3g} m/s2 >= warn {warn[j, k]:.3g}'))
+            if worst:
+                lvl = max(w[0] for w in worst)
+                levels[i, j] = lvl
+                msgs[i][j] = '; '.join(t for l_, t in worst if l_ == lvl)
+    return levels, msgs
+
+
+def bands_message(result, *, stamp, section_id: str, warn, error) -> DiagnosticArray:
+    """``~/bands``: one status per model × component, named ``trb_spectra/<model>/<comp>``."""
+    p = result.parameters
+    levels, msgs = band_levels(result, warn, error)
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    for i, m in enumerate(result.models):
+        for j, c in enumerate(result.components):
+            st = DiagnosticStatus()
+            st.level = bytes([int(levels[i, j])])
+            st.name = f'{BAND_STATUS_PREFIX}/{m}/{c}'
+            st.hardware_id = section_id
+            st.message = msgs[i][j]
+            vals = []
+            for k, b in enumerate(result.band_names):
+                vals += [_kv(f'{b}_rms_m_s2', float(result.bands.rms_m_s2[i, j, k])),
+                         _kv(f'{b}_peak_m_s2', float(result.bands.peak_m_s2[i, j, k])),
+                         _kv(f'{b}_peak_hz', float(result.bands.peak_hz[i, j, k])),
+                         _kv(f'{b}_level_db', float(result.bands.level_db[i, j, k]))]
+            vals += [_kv('speed_mps', float(p.speed_mps)),
+                     _kv('pad_stiffness_n_per_m', float(p.fastener.stiffness_n_per_m)),
+                     _kv('pad_slope', float(p.fastener.slope)),
+                     _kv('pad_loss_factor', float(p.fastener.loss_factor)),
+                     _kv('pad_reference_frequency_hz', float(p.fastener.reference_frequency_hz)),
+                     _kv('pad_model', m)]
+            st.values = vals
+            arr.status.append(st)
+    return arr
+
+
+def _layout(dims):
+    """MultiArrayLayout for C-order dims [(label, size)], strides per std_msgs convention."""
+    layout = MultiArrayLayout()
+    sizes = [s for _, s in dims]
+    for k, (label, size) in enumerate(dims):
+        layout.dim.append(MultiArrayDimension(label=label, size=size,
+                                              stride=int(np.prod(sizes[k:]))))
+    layout.data_offset = 0
+    return layout
+
+
+def band_levels_message(result) -> Float64MultiArray:
+    """``~/band_levels``: band RMS (m/s²), 3-D model × component × band, labelled dims.
+
+    Dimension labels: ``model:CS,FDS``, ``component:car_body,...``, ``band:low,medium,high``;
+    element [i, j, k] is at ``i*15 + j*3 + k``.
+    """
+    msg = Float64MultiArray()
+    msg.layout = _layout([('model:' + ','.join(result.models), len(result.models)),
+                          ('component:' + ','.join(result.components), len(result.components)),
+                          ('band:' + ','.join(result.band_names), len(result.band_names))])
+    msg.data = result.bands.rms_m_s2.astype(float).ravel().tolist()
+    return msg
+
+
+def spectra_message(result) -> Float64MultiArray:
+    """``~/spectra``: 2-D, row 0 the frequency axis (Hz), then one row per model × component
+    (A(f) in m/s²), rows ordered CS/car_body, CS/bogie, ..., FDS/bridge.
+
+    Dimension labels: ``row:frequency_hz,CS/car_body_m_s2,...`` and ``frequency``.
+    """
+    rows = ['frequency_hz'] + [f'{m}/{c}_m_s2' for m in result.models
+                               for c in result.components]
+    data = np.concatenate([result.frequency_hz[None, :],
+                           result.acceleration_m_s2.reshape(-1, result.frequency_hz.size)])
+    msg = Float64MultiArray()
+    msg.layout = _layout([('row:' + ','.join(rows), data.shape[0]),
+                          ('frequency', data.shape[1])])
+    msg.data = data.ravel().tolist()
+    return msg
+
+
+def health_status(*, name: str, section_id: str, level: int, message: str,
+                  values: dict) -> DiagnosticStatus:
+    """The node's own health, for ``/diagnostics``."""
+    st = DiagnosticStatus()
+    st.level = bytes([level])
+    st.name = name
+    st.hardware_id = section_id
+    st.message = message
+    st.values = [_kv(k, v) for k, v in values.items()]
+    return st
+

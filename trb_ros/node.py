@@ -1,0 +1,372 @@
+"""``trb_spectra`` node: live CS/FDS spectra and band summaries from speed and fastener inputs.
+
+A thin rclpy layer over :mod:`trb_ros.model`: it converts messages to model inputs and
+results to messages (:mod:`trb_ros.conversions`), validates every parameter change, and
+runs the model in one worker thread that always computes on the latest inputs (inputs
+that arrive while it computes are coalesced, never queued).
+"""
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+import sys
+import threading
+import time
+
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped
+from std_msgs.msg import Float64MultiArray
+
+from . import conversions as conv
+from .model import PARAMETER_SPECS, ParameterError, TRBModel, TRBParameters
+from .node_params import NODE_PARAMETER_SPECS, thresholds, validate_node_values
+
+__all__ = ['TRBSpectraNode', 'StartupError', 'LATCHED_QOS', 'main']
+
+NODE_NAME = 'trb_spectra'
+#: Reliable, transient-local, depth 1: late joiners get the last results at once.
+LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+ALL_SPECS = {**PARAMETER_SPECS, **NODE_PARAMETER_SPECS}
+_BIG = sys.float_info.max
+
+
+class StartupError(ValueError):
+    """The node cannot start with its parameters (one line says which and why)."""
+
+
+def _descriptor(spec) -> ParameterDescriptor:
+    unit = f' [{spec.unit}]' if spec.unit else ''
+    d = ParameterDescriptor(name=spec.name, description=f'{spec.description}{unit}',
+                            additional_constraints=f'allowed: {spec.allowed()}')
+    if spec.kind == 'float':
+        d.type = ParameterType.PARAMETER_DOUBLE
+        d.dynamic_typing = True          # integer overrides (6e7 written as 60000000) load
+        d.floating_point_range = [FloatingPointRange(
+            from_value=-_BIG if spec.low is None else float(spec.low),
+            to_value=_BIG if spec.high is None else float(spec.high), step=0.0)]
+    elif spec.kind == 'int':
+        d.type = ParameterType.PARAMETER_INTEGER
+        d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                        step=1)]
+    elif spec.kind == 'float_list':
+        d.type = ParameterType.PARAMETER_DOUBLE_ARRAY
+        d.dynamic_typing = True
+    elif spec.kind == 'bool':
+        d.type = ParameterType.PARAMETER_BOOL
+    else:
+        d.type = ParameterType.PARAMETER_STRING
+    return d
+
+
+def _py(value):
+    """Parameter value as plain Python (arrays -> list)."""
+    if isinstance(value, (str, bytes, bool, int, float)) or value is None:
+        return value
+    return list(value)
+
+
+class _Rate:
+    """Messages per second over the last few seconds (bounded memory)."""
+
+    def __init__(self, window_s=5.0):
+        self.window = window_s
+        self.times = collections.deque(maxlen=10000)
+        self.count = 0
+
+    def tick(self, t):
+        self.times.append(t)
+        self.count += 1
+
+    def hz(self, now):
+        while self.times and self.times[0] < now - self.window:
+            self.times.popleft()
+        return len(self.times) / self.window
+
+
+@dataclasses.dataclass(frozen=True)
+class _Job:
+    params: TRBParameters
+    node_values: dict
+    stamp: object
+    received: float
+    cause: str
+
+
+class TRBSpectraNode(Node):
+    """Publishes ``~/bands``, ``~/band_levels``, ``~/spectra`` and ``/diagnostics``.
+
+    Subscribes to ``speed`` (geometry_msgs/TwistStamped, |twist.linear.x| in m/s,
+    sensor-data QoS) and ``fastener_params`` (diagnostic_msgs/DiagnosticArray).
+    Every parameter of ``config/nanchang_metro.yaml`` and of
+    :data:`trb_ros.node_params.NODE_PARAMETER_SPECS` is declared with a descriptor.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        for name, spec in ALL_SPECS.items():
+            default = list(spec.default) if spec.kind == 'float_list' else spec.default
+            try:
+                self.declare_parameter(name, default, _descriptor(spec))
+            except Exception as e:      # rclpy raises for a bad override in the params file
+                raise StartupError(f'parameter {name}: {e}'.splitlines()[0]) from None
+        values = {n: _py(self.get_parameter(n).value) for n in ALL_SPECS}
+        try:
+            self._core = TRBParameters.from_flat(
+                {n: v for n, v in values.items() if n in PARAMETER_SPECS})
+            self._node_values = validate_node_values(
+                {n: v for n, v in values.items() if n in NODE_PARAMETER_SPECS})
+        except ParameterError as e:
+            raise StartupError(str(e)) from None
+        self._speed = self._core.speed_mps
+        self._last_submitted_speed = None
+        self._holding = None
+        self._pending_stamp = None
+        self._lock = threading.Lock()
+        self._rates = {'speed': _Rate(), 'fastener': _Rate()}
+        self._rejected = 0
+        self._last_rejection = ''
+        self._last_rejection_time = -math.inf
+        self._last_fit = None
+        self._stats = {'recomputes': 0, 'last_compute_s': math.nan, 'last_latency_s': math.nan,
+                       'last_recompute_stamp': '', 'error': ''}
+        self._last_result = None
+
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self._pub_bands = self.create_publisher(DiagnosticArray, '~/bands', LATCHED_QOS)
+        self._pub_levels = self.create_publisher(Float64MultiArray, '~/band_levels', LATCHED_QOS)
+        self._pub_spectra = self.create_publisher(Float64MultiArray, '~/spectra', LATCHED_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(TwistStamped, 'speed', self._on_speed, qos_profile_sensor_data)
+        self.create_subscription(DiagnosticArray, 'fastener_params', self._on_fastener, 10)
+
+        self._model = TRBModel()
+        self._job = None
+        self._cond = threading.Condition()
+        self._stop = False
+        self._worker = threading.Thread(target=self._work, name='trb-spectra-worker', daemon=True)
+        self._worker.start()
+        self._diag_timer = self.create_timer(self._node_values['diagnostics.period_s'],
+                                             self._publish_health)
+        self._submit(self.get_clock().now().to_msg(), 'start-up')
+
+    # -- parameters ------------------------------------------------------------------------
+    def _candidate(self, params):
+        core, node = {}, {}
+        for p in params:
+            (core if p.name in PARAMETER_SPECS else node)[p.name] = _py(p.value)
+        new_core = TRBParameters.from_flat(core, base=self._core) if core else self._core
+        merged = dict(self._node_values)
+        merged.update(node)
+        return new_core, validate_node_values(merged), core
+
+    def _validate_parameters(self, params) -> SetParametersResult:
+        try:
+            self._candidate(params)
+        except ParameterError as e:
+            self._reject(f'parameter rejected: {e}')
+            return SetParametersResult(successful=False, reason=str(e))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params):
+        new_core, new_node, core = self._candidate(params)
+        with self._lock:
+            self._core = new_core
+            self._node_values = new_node
+            if 'speed_mps' in core:
+                self._speed = new_core.speed_mps
+        if 'diagnostics.period_s' in {p.name for p in params}:
+            self._diag_timer.cancel()
+            self.destroy_timer(self._diag_timer)
+            self._diag_timer = self.create_timer(new_node['diagnostics.period_s'],
+                                                 self._publish_health)
+        stamp = self._pending_stamp or self.get_clock().now().to_msg()
+        self._submit(stamp, 'parameters')
+
+    def _reject(self, reason: str):
+        self._rejected += 1
+        self._last_rejection = reason
+        self._last_rejection_time = time.monotonic()
+        self.get_logger().warning(reason)
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _on_speed(self, msg):
+        self._rates['speed'].tick(time.monotonic())
+        try:
+            v = conv.speed_from_twist(msg)
+            if v > 0:
+                PARAMETER_SPECS['speed_mps'].check(v)
+        except (conv.InputError, ParameterError) as e:
+            self._reject(f'speed rejected: {e}')
+            return
+        nv = self._node_values
+        if v < nv['input.min_speed_mps']:
+            self._holding = (f'speed {v:.3g} m/s below input.min_speed_mps = '
+                             f'{nv["input.min_speed_mps"]:g} m/s: keeping the last results')
+            return
+        self._holding = None
+        last = self._last_submitted_speed
+        if last is not None and abs(v - last) < nv['input.speed_tolerance_mps']:
+            return
+        with self._lock:
+            self._speed = v
+        self._submit(msg.header.stamp, 'speed')
+
+    def _on_fastener(self, msg):
+        self._rates['fastener'].tick(time.monotonic())
+        try:
+            upd = conv.fastener_update_from_diagnostics(
+                msg, self._core.fastener.reference_frequency_hz)
+        except conv.InputError as e:
+            self._reject(f'fastener_params rejected: {e}')
+            return
+        if upd.fit is not None:
+            min_r2 = self._node_values['fastener_fit.min_r_squared']
+            if upd.fit.r_squared < min_r2:
+                self._reject(f'fastener_params rejected: fit R^2 = {upd.fit.r_squared:.3f} '
+                             f'below fastener_fit.min_r_squared = {min_r2:g}')
+                return
+        params = [Parameter(n, Parameter.Type.DOUBLE, float(v)) for n, v in upd.changes.items()]
+        self._pending_stamp = msg.header.stamp
+        try:
+            result = self.set_parameters_atomically(params)
+        finally:
+            self._pending_stamp = None
+        if not result.successful:
+            self._reject(f'fastener_params rejected: {result.reason}')
+            return
+        if upd.fit is not None:
+            self._last_fit = upd.fit
+            self.get_logger().info(
+                f'fastener curve fit: K0 = {upd.fit.stiffness_n_per_m:.4g} N/m, slope = '
+                f'{upd.fit.slope:.4f}, R^2 = {upd.fit.r_squared:.4f} ({upd.fit.n_points} points)')
+
+    # -- compute ---------------------------------------------------------------------------
+    def _submit(self, stamp, cause):
+        with self._lock:
+            params = dataclasses.replace(self._core, speed_mps=self._speed)
+            job = _Job(params=params, node_values=dict(self._node_values), stamp=stamp,
+                       received=time.monotonic(), cause=cause)
+            self._last_submitted_speed = self._speed
+        with self._cond:
+            self._job = job                   # coalesce: only the latest job is kept
+            self._cond.notify()
+
+    def _work(self):
+        while True:
+            with self._cond:
+                while self._job is None and not self._stop:
+                    self._cond.wait()
+                if self._stop:
+                    return
+                job, self._job = self._job, None
+            t0 = time.monotonic()
+            try:
+                result = self._model.compute(job.params)
+                warn, err = thresholds(job.node_values)
+                bands = conv.bands_message(result, stamp=job.stamp,
+                                           section_id=job.node_values['section_id'],
+                                           warn=warn, error=err)
+                levels = conv.band_levels_message(result)
+                spectra = conv.spectra_message(result)
+                if self._stop:
+                    return
+                self._pub_bands.publish(bands)
+                self._pub_levels.publish(levels)
+                self._pub_spectra.publish(spectra)
+            except Exception as e:          # keep the last good results published
+                self._stats['error'] = f'recompute failed: {e}'
+                self.get_logger().error(self._stats['error'])
+                continue
+            t1 = time.monotonic()
+            self._last_result = result
+            self._stats.update(recomputes=self._stats['recomputes'] + 1,
+                               last_compute_s=t1 - t0, last_latency_s=t1 - job.received,
+                               last_recompute_stamp=f'{job.stamp.sec}.{job.stamp.nanosec:09d}',
+                               error='', last_cause=job.cause)
+
+    @property
+    def last_result(self):
+        """The SpectraResult last published (None before the first)."""
+        return self._last_result
+
+    # -- health ----------------------------------------------------------------------------
+    def _publish_health(self):
+        now = time.monotonic()
+        st = self._stats
+        level, msg = 0, 'ok'
+        if st['error']:
+            level, msg = 2, st['error']
+        elif self._holding:
+            level, msg = 1, self._holding
+        elif now - self._last_rejection_time < 10.0:
+            level, msg = 1, self._last_rejection
+        values = {
+            'recomputes': st['recomputes'],
+            'last_recompute_stamp': st['last_recompute_stamp'],
+            'last_recompute_latency_s': st['last_latency_s'],
+            'last_compute_s': st['last_compute_s'],
+            'speed_mps': self._speed,
+            'speed_input_rate_hz': self._rates['speed'].hz(now),
+            'speed_messages': self._rates['speed'].count,
+            'fastener_input_rate_hz': self._rates['fastener'].hz(now),
+            'fastener_messages': self._rates['fastener'].count,
+            'rejected': self._rejected,
+            'last_rejection': self._last_rejection,
+            'holding': self._holding or '',
+        }
+        if self._last_fit is not None:
+            f = self._last_fit
+            values.update(fit_stiffness_n_per_m=f.stiffness_n_per_m, fit_slope=f.slope,
+                          fit_r_squared=f.r_squared, fit_rms_log10_residual=f.rms_log10_residual,
+                          fit_points=f.n_points)
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [conv.health_status(name=f'{self.get_name()}: health',
+                                         section_id=self._node_values['section_id'],
+                                         level=level, message=msg, values=values)]
+        self._pub_diag.publish(arr)
+
+    def destroy_node(self):
+        with self._cond:
+            self._stop = True
+            self._cond.notify()
+        if self._worker.is_alive():
+            self._worker.join(timeout=10.0)
+        return super().destroy_node()
+
+
+def main(args=None) -> int:
+    """Console entry point ``trb_spectra_node`` (``ros2 run trb_ros trb_spectra_node``)."""
+    rclpy.init(args=args)
+    try:
+        node = TRBSpectraNode()
+    except StartupError as e:
+        print(f'trb_spectra_node: error: {e}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
