@@ -15,8 +15,7 @@ import threading
 import time
 
 import rclpy
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType, SetParametersResult)
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -39,7 +38,6 @@ LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 ALL_SPECS = {**PARAMETER_SPECS, **NODE_PARAMETER_SPECS}
-_BIG = sys.float_info.max
 
 
 class StartupError(ValueError):
@@ -47,26 +45,22 @@ class StartupError(ValueError):
 
 
 def _descriptor(spec) -> ParameterDescriptor:
+    """Descriptor with type, description (with unit) and the allowed range.
+
+    The range goes into ``additional_constraints`` as text ("allowed: (0, inf) N/m"):
+    FloatingPointRange cannot express open bounds, and rclpy would reject out-of-range
+    values before our callback, so the rejection would miss the log and /diagnostics.
+    Doubles are dynamically typed so that integer overrides (60000000) load; the
+    on-set callback checks every type and range.
+    """
     unit = f' [{spec.unit}]' if spec.unit else ''
     d = ParameterDescriptor(name=spec.name, description=f'{spec.description}{unit}',
                             additional_constraints=f'allowed: {spec.allowed()}')
-    if spec.kind == 'float':
-        d.type = ParameterType.PARAMETER_DOUBLE
-        d.dynamic_typing = True          # integer overrides (6e7 written as 60000000) load
-        d.floating_point_range = [FloatingPointRange(
-            from_value=-_BIG if spec.low is None else float(spec.low),
-            to_value=_BIG if spec.high is None else float(spec.high), step=0.0)]
-    elif spec.kind == 'int':
-        d.type = ParameterType.PARAMETER_INTEGER
-        d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
-                                        step=1)]
-    elif spec.kind == 'float_list':
-        d.type = ParameterType.PARAMETER_DOUBLE_ARRAY
-        d.dynamic_typing = True
-    elif spec.kind == 'bool':
-        d.type = ParameterType.PARAMETER_BOOL
-    else:
-        d.type = ParameterType.PARAMETER_STRING
+    d.type = {'float': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
+              'float_list': ParameterType.PARAMETER_DOUBLE_ARRAY,
+              'bool': ParameterType.PARAMETER_BOOL,
+              'str': ParameterType.PARAMETER_STRING}[spec.kind]
+    d.dynamic_typing = spec.kind in ('float', 'float_list')
     return d
 
 

@@ -1,0 +1,252 @@
+"""The trb_spectra node in-process: its own Context, a test node publishing and listening."""
+import math
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from std_msgs.msg import Float64MultiArray
+
+from trb_ros.model import TRBParameters, compute_spectra
+from trb_ros.node import LATCHED_QOS, TRBSpectraNode
+
+
+class Probe:
+    """A test node: publishes inputs, records every output of the node under test."""
+
+    def __init__(self, ros, node_ns='/trb_spectra'):
+        self.ros = ros
+        self.n = ros.node('probe')
+        self.bands, self.levels, self.spectra, self.diag, self.events = [], [], [], [], []
+        self.n.create_subscription(DiagnosticArray, f'{node_ns}/bands', self.bands.append,
+                                   LATCHED_QOS)
+        self.n.create_subscription(Float64MultiArray, f'{node_ns}/band_levels',
+                                   self.levels.append, LATCHED_QOS)
+        self.n.create_subscription(Float64MultiArray, f'{node_ns}/spectra', self.spectra.append,
+                                   LATCHED_QOS)
+        self.n.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, 10)
+        self.n.create_subscription(ParameterEvent, '/parameter_events', self.events.append, 10)
+        self.speed_pub = self.n.create_publisher(TwistStamped, 'speed', 10)
+        self.fast_pub = self.n.create_publisher(DiagnosticArray, 'fastener_params', 10)
+        self.params = AsyncParameterClient(self.n, 'trb_spectra')
+
+    def wait_connected(self):
+        assert self.ros.spin_until(lambda: self.speed_pub.get_subscription_count() > 0
+                                   and self.fast_pub.get_subscription_count() > 0
+                                   and self.params.wait_for_services(timeout_sec=0.0))
+
+    def send_speed(self, v, sec=0, nanosec=0):
+        m = TwistStamped()
+        m.header.stamp = Time(sec=sec, nanosec=nanosec)
+        m.twist.linear.x = v
+        self.speed_pub.publish(m)
+
+    def send_fastener(self, sec=0, **kv):
+        m = DiagnosticArray()
+        m.header.stamp = Time(sec=sec)
+        m.status = [DiagnosticStatus(name='fastener monitor',
+                                     values=[KeyValue(key=k, value=str(v))
+                                             for k, v in kv.items()])]
+        self.fast_pub.publish(m)
+
+    def bands_with_stamp(self, sec, nanosec=0):
+        for b in reversed(self.bands):
+            if b.header.stamp.sec == sec and b.header.stamp.nanosec == nanosec:
+                return b
+        return None
+
+    def health(self):
+        for d in reversed(self.diag):
+            for s in d.status:
+                if s.name == 'trb_spectra: health':
+                    return s, {kv.key: kv.value for kv in s.values}
+        return None
+
+    def set(self, **values):
+        fut = self.params.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        return self.ros.call(fut).results[0]
+
+    def get(self, *names):
+        return [p for p in self.ros.call(self.params.get_parameters(list(names))).values]
+
+
+def _vals(status):
+    return {kv.key: kv.value for kv in status.values}
+
+
+def _check_bands_equal_core(msg, params):
+    ref = compute_spectra(params)
+    for st in msg.status:
+        _, model, comp = st.name.split('/')
+        v = _vals(st)
+        for band in ('low', 'medium', 'high'):
+            r = ref.band(model, comp, band)
+            assert float(v[f'{band}_rms_m_s2']) == pytest.approx(r['rms_m_s2'], rel=1e-9)
+            assert float(v[f'{band}_peak_hz']) == r['peak_hz']
+            assert float(v[f'{band}_level_db']) == pytest.approx(r['level_db'], rel=1e-9)
+    return ref
+
+
+@pytest.fixture
+def node(ros):
+    return ros.add(TRBSpectraNode(context=ros.context))
+
+
+def test_startup_results_for_a_late_joiner(ros, node):
+    # the node computes the default case at once; a subscriber that joins later gets it
+    ros.spin_until(lambda: node.last_result is not None, 30)
+    probe = Probe(ros)
+    assert ros.spin_until(lambda: probe.bands and probe.levels and probe.spectra, 10)
+    b = probe.bands[-1]
+    assert len(b.status) == 10
+    assert b.status[0].name == 'trb_spectra/CS/car_body'
+    assert b.status[0].hardware_id == 'nanchang_channel_bridge'
+    _check_bands_equal_core(b, TRBParameters())
+    assert probe.levels[-1].layout.dim[0].label == 'model:CS,FDS'
+    assert len(probe.spectra[-1].data) == 11 * TRBParameters().analysis.frequencies_hz().size
+
+
+def test_speed_message_recomputes_with_its_stamp(ros, node):
+    probe = Probe(ros)
+    probe.wait_connected()
+    probe.send_speed(-15.0, sec=1234, nanosec=5678)        # magnitude used
+    assert ros.spin_until(lambda: probe.bands_with_stamp(1234, 5678), 15)
+    ref = _check_bands_equal_core(probe.bands_with_stamp(1234, 5678),
+                                  TRBParameters().replace(speed_mps=15.0))
+    v = _vals(probe.bands_with_stamp(1234, 5678).status[0])
+    assert float(v['speed_mps']) == 15.0
+    assert ros.spin_until(lambda: any(np.isclose(m.data[0], ref.bands.rms_m_s2[0, 0, 0])
+                                      for m in probe.levels), 5)
+    n = ref.frequency_hz.size
+    target = ref.spectrum('CS', 'wheelset')
+    assert ros.spin_until(lambda: any(np.allclose(np.array(m.data).reshape(11, n)[3], target,
+                                                  rtol=1e-9, atol=0) for m in probe.spectra), 5)
+
+
+def test_speed_tolerance_and_minimum_speed(ros):
+    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter('input.speed_tolerance_mps', value=0.5),
+        Parameter('input.min_speed_mps', value=3.0),
+        Parameter('diagnostics.period_s', value=0.2)]))
+    probe = Probe(ros)
+    probe.wait_connected()
+    probe.send_speed(20.0, sec=10)
+    assert ros.spin_until(lambda: probe.bands_with_stamp(10), 15)
+    probe.send_speed(20.3, sec=11)                         # within tolerance: no recompute
+    probe.send_speed(1.0, sec=12)                          # below minimum: keep last results
+    ros.spin_for(1.5)
+    assert probe.bands_with_stamp(11) is None and probe.bands_with_stamp(12) is None
+    assert node.last_result.parameters.speed_mps == 20.0
+    status, values = probe.health()
+    assert status.level == DiagnosticStatus.WARN
+    assert 'below input.min_speed_mps = 3 m/s: keeping the last results' in status.message
+    probe.send_speed(21.0, sec=13)                         # beyond tolerance: recompute
+    assert ros.spin_until(lambda: probe.bands_with_stamp(13), 15)
+
+
+def test_parameter_set_and_rejection_with_reason(ros, node):
+    probe = Probe(ros)
+    probe.wait_connected()
+    r = probe.set(**{'fastener.loss_factor': 1.5})
+    assert not r.successful
+    assert 'fastener.loss_factor = 1.5' in r.reason and '[0, 1)' in r.reason
+    r = probe.set(**{'vehicle.tread': 'square'})
+    assert not r.successful and "allowed: one of 'tapered', 'worn'" in r.reason
+    r = probe.set(**{'analysis.band_edges_hz': [1.0, 60.0, 10.0, 200.0]})
+    assert not r.successful and 'not increasing' in r.reason
+    assert probe.get('fastener.loss_factor')[0].double_value == 0.25      # nothing changed
+    r = probe.set(**{'fastener.stiffness_n_per_m': 3.0e7})
+    assert r.successful
+    assert ros.spin_until(lambda: node.last_result is not None and
+                          node.last_result.parameters.fastener.stiffness_n_per_m == 3.0e7, 20)
+    assert ros.spin_until(lambda: probe.bands and float(_vals(probe.bands[-1].status[0])[
+        'pad_stiffness_n_per_m']) == 3.0e7, 10)
+    _check_bands_equal_core(probe.bands[-1], TRBParameters().replace(
+        **{'fastener.stiffness_n_per_m': 3.0e7}))
+
+
+def test_atomic_fastener_update(ros, node):
+    probe = Probe(ros)
+    probe.wait_connected()
+    probe.send_fastener(sec=77, stiffness_n_per_m='5.0e7', slope='0.2')
+    assert ros.spin_until(lambda: probe.bands_with_stamp(77), 20)
+    k, s = probe.get('fastener.stiffness_n_per_m', 'fastener.slope')
+    assert (k.double_value, s.double_value) == (5.0e7, 0.2)
+    # one parameter event carries both changes
+    ev = [e for e in probe.events if e.node == '/trb_spectra' and e.changed_parameters]
+    assert any({p.name for p in e.changed_parameters} == {'fastener.stiffness_n_per_m',
+                                                           'fastener.slope'} for e in ev)
+    _check_bands_equal_core(probe.bands_with_stamp(77), TRBParameters().replace(
+        **{'fastener.stiffness_n_per_m': 5.0e7, 'fastener.slope': 0.2}))
+    # one bad value rejects the whole message: nothing is applied
+    probe.send_fastener(sec=78, stiffness_n_per_m='6.0e7', loss_factor='2.0')
+    assert ros.spin_until(lambda: node._rejected >= 1, 10)
+    ros.spin_for(0.5)
+    k, lf = probe.get('fastener.stiffness_n_per_m', 'fastener.loss_factor')
+    assert (k.double_value, lf.double_value) == (5.0e7, 0.25)
+    assert probe.bands_with_stamp(78) is None
+    assert 'fastener.loss_factor = 2' in node._last_rejection
+
+
+def test_measured_curve_fit(ros):
+    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter('diagnostics.period_s', value=0.2)]))
+    probe = Probe(ros)
+    probe.wait_connected()
+    f = [2.0, 4.0, 10.0, 25.0, 60.0, 150.0]
+    K = [4.5e7 * (x / 4.0) ** 0.18 for x in f]            # Eq. (28), K0 = 45 kN/mm, k = 0.18
+    probe.send_fastener(sec=90, measured_frequency_hz=','.join(map(repr, f)),
+                        measured_stiffness_n_per_m=','.join(map(repr, K)))
+    assert ros.spin_until(lambda: probe.bands_with_stamp(90), 20)
+    k, s = probe.get('fastener.stiffness_n_per_m', 'fastener.slope')
+    assert k.double_value == pytest.approx(4.5e7, rel=1e-9)
+    assert s.double_value == pytest.approx(0.18, rel=1e-9)
+    assert ros.spin_until(lambda: probe.health() and 'fit_r_squared' in probe.health()[1], 5)
+    assert float(probe.health()[1]['fit_r_squared']) == pytest.approx(1.0)
+    assert probe.health()[1]['fit_points'] == '6'
+    assert node.last_result.parameters.fastener.slope == pytest.approx(0.18)
+
+
+@pytest.mark.parametrize('send, reason', [
+    (lambda p: p.send_speed(math.nan, sec=5), 'speed rejected: speed: twist.linear.x = nan'),
+    (lambda p: p.send_speed(math.inf, sec=5), 'speed rejected: speed: twist.linear.x = inf'),
+    (lambda p: p.send_speed(400.0, sec=5), 'speed_mps = 400 is out of range'),
+    (lambda p: p.send_fastener(sec=5, stiffnes_n_per_m='4e7'), "unknown key 'stiffnes_n_per_m'"),
+    (lambda p: p.send_fastener(sec=5, slope='steep'), "slope = 'steep' is not a number"),
+    (lambda p: p.send_fastener(sec=5, measured_frequency_hz='4',
+                               measured_stiffness_n_per_m='4e7'), 'a fit needs at least 2'),
+    (lambda p: p.send_fastener(sec=5, measured_frequency_hz='4,8',
+                               measured_stiffness_n_per_m='4e7,-1'), 'must be > 0'),
+    (lambda p: p.send_fastener(sec=5, stiffness_n_per_m='-4e7'),
+     'fastener.stiffness_n_per_m = -4e+07 is out of range'),
+])
+def test_bad_inputs_rejected_and_nothing_lost(ros, send, reason):
+    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter('diagnostics.period_s', value=0.2)]))
+    probe = Probe(ros)
+    probe.wait_connected()
+    assert ros.spin_until(lambda: probe.bands, 20)
+    before = node.last_result
+    send(probe)
+    assert ros.spin_until(lambda: node._rejected >= 1, 10), 'not rejected'
+    assert reason in node._last_rejection
+    ros.spin_for(0.5)
+    assert probe.bands_with_stamp(5) is None
+    assert node.last_result is before                      # last good results kept
+    assert ros.spin_until(lambda: probe.health() and probe.health()[0].level ==
+                          DiagnosticStatus.WARN and reason in probe.health()[0].message, 5)
+    # and the node still works
+    probe.send_speed(18.0, sec=6)
+    assert ros.spin_until(lambda: probe.bands_with_stamp(6), 15)
+
+
+def test_integer_override_for_a_double_parameter(ros):
+    # a params file with 60000000 (no decimal point) must not stop the node
+    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter('fastener.stiffness_n_per_m', value=60000000)]))
+    assert ros.spin_until(lambda: node.last_result is not None, 30)
+    assert node.last_result.parameters.fastener.stiffness_n_per_m == 6.0e7
