@@ -1,0 +1,207 @@
+"""The node as users run it: a separate process, inspected the way ``ros2 topic`` would."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+from trb_ros.model import TRBParameters, compute_spectra
+from trb_ros.node import LATCHED_QOS
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
+NODE_EXE = Path(sys.executable).with_name('trb_spectra_node')
+
+
+def start_node(*extra, exe=NODE_EXE, env=None):
+    return subprocess.Popen([str(exe), '--ros-args', '--params-file', str(CONFIG), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env or os.environ.copy())
+
+
+def stop(proc, sig=signal.SIGTERM, timeout=20):
+    proc.send_signal(sig)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+        pytest.fail(f'node did not stop on {sig!r}: {err[-2000:]}')
+    return proc.returncode, out, err
+
+
+def rss_kib(pid):
+    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+        if line.startswith('VmRSS:'):
+            return int(line.split()[1])
+    raise AssertionError('no VmRSS')
+
+
+def _vals(status):
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_cross_process_graph_latched_and_sigterm(ros):
+    proc = start_node('-p', 'section_id:=span-42')
+    try:
+        probe = ros.node('inspector')
+        want = {'/trb_spectra/bands': 'diagnostic_msgs/msg/DiagnosticArray',
+                '/trb_spectra/band_levels': 'std_msgs/msg/Float64MultiArray',
+                '/trb_spectra/spectra': 'std_msgs/msg/Float64MultiArray',
+                '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+                '/speed': 'geometry_msgs/msg/TwistStamped',
+                '/fastener_params': 'diagnostic_msgs/msg/DiagnosticArray'}
+
+        def topics():   # what `ros2 topic list -t` shows
+            return dict((n, t[0]) for n, t in probe.get_topic_names_and_types())
+        assert ros.spin_until(lambda: all(topics().get(k) == v for k, v in want.items()), 30), \
+            topics()
+        # `ros2 topic info -v`: the outputs are reliable and transient-local (latched)
+        # (node names reach the graph later than their topics)
+        for name in ('/trb_spectra/bands', '/trb_spectra/band_levels', '/trb_spectra/spectra'):
+            assert ros.spin_until(lambda: [p.node_name for p in probe.get_publishers_info_by_topic(
+                name)] == ['trb_spectra'], 20)
+            pubs = probe.get_publishers_info_by_topic(name)
+            assert pubs[0].qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+            assert pubs[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE
+            # (history depth is not exchanged in discovery: the graph reports 0 remotely)
+        subs = probe.get_subscriptions_info_by_topic('/speed')
+        assert subs and subs[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        # `ros2 topic echo` started late gets the start-up results at once
+        time.sleep(1.0)
+        got = []
+        probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', got.append,
+                                  LATCHED_QOS)
+        assert ros.spin_until(lambda: got, 20)
+        assert len(got[0].status) == 10 and got[0].status[0].hardware_id == 'span-42'
+        ref = compute_spectra(TRBParameters())
+        v = _vals(got[0].status[2])
+        assert float(v['medium_rms_m_s2']) == pytest.approx(
+            ref.band('CS', 'wheelset', 'medium')['rms_m_s2'], rel=1e-9)
+    finally:
+        code, out, err = stop(proc)
+    assert code == 0, err[-2000:]
+    assert 'Traceback' not in err
+
+
+def test_bad_parameter_file_fails_cleanly(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(CONFIG.read_text().replace('loss_factor: 0.25  # Pad', 'loss_factor: 1.5  # Pad'))
+    proc = subprocess.run([str(NODE_EXE), '--ros-args', '--params-file', str(bad)],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1] == \
+        'trb_spectra_node: error: fastener.loss_factor = 1.5 is out of range; allowed: [0, 1)'
+    assert 'Traceback' not in proc.stderr
+
+
+def test_sigint_stops_cleanly(ros):
+    proc = start_node()
+    probe = ros.node('waiter')
+    got = []
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', got.append, LATCHED_QOS)
+    try:
+        assert ros.spin_until(lambda: got, 30)
+    finally:
+        code, _, err = stop(proc, signal.SIGINT)
+    assert code == 0 and 'Traceback' not in err
+
+
+def test_flood_200_hz_for_10_s(ros):
+    proc = start_node('-p', 'diagnostics.period_s:=0.5')
+    try:
+        probe = ros.node('flooder')
+        pub = probe.create_publisher(TwistStamped, 'speed', 10)
+        bands = []
+        probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
+                                  LATCHED_QOS)
+        client = AsyncParameterClient(probe, 'trb_spectra')
+        assert ros.spin_until(lambda: pub.get_subscription_count() > 0 and bands
+                              and client.wait_for_services(timeout_sec=0.0), 30)
+        ros.spin_for(1.0)
+        rss0 = rss_kib(proc.pid)
+        rng = np.random.default_rng(7)
+        t0 = time.monotonic()
+        next_pub, next_get, pending, sent, worst = t0, t0, None, 0, 0.0
+        rss = [rss0]
+        while sent < 2000 or time.monotonic() - t0 < 10.0:
+            now = time.monotonic()
+            while next_pub <= now:
+                m = TwistStamped()
+                m.header.stamp.sec = 1000 + sent
+                m.twist.linear.x = float(rng.uniform(8.0, 30.0))
+                pub.publish(m)
+                sent += 1
+                next_pub += 1 / 200.0
+            if pending is None and now >= next_get:
+                pending = (client.get_parameters(['fastener.stiffness_n_per_m']), now)
+            if pending is not None:
+                if pending[0].done():
+                    worst = max(worst, now - pending[1])
+                    pending, next_get = None, now + 0.2
+                    rss.append(rss_kib(proc.pid))
+                else:
+                    assert now - pending[1] < 1.0, 'parameter get not answered within 1 s'
+            ros.executor.spin_once(timeout_sec=0.001)
+        assert sent >= 2000
+        assert worst < 1.0
+        # memory bounded: no growth with the number of messages
+        assert max(rss) - rss0 < 40 * 1024, f'RSS grew from {rss0} to {max(rss)} KiB'
+        # a final, distinct speed: its bands arrive and match the model core
+        m = TwistStamped()
+        m.header.stamp.sec = 99999
+        m.twist.linear.x = 24.5
+        pub.publish(m)
+        assert ros.spin_until(lambda: bands and bands[-1].header.stamp.sec == 99999, 20)
+        ref = compute_spectra(TRBParameters().replace(speed_mps=24.5))
+        for st in bands[-1].status:
+            _, model, comp = st.name.split('/')
+            assert float(_vals(st)['high_rms_m_s2']) == pytest.approx(
+                ref.band(model, comp, 'high')['rms_m_s2'], rel=1e-9)
+            assert float(_vals(st)['speed_mps']) == 24.5
+    finally:
+        code, _, err = stop(proc)
+    assert code == 0, err[-2000:]
+
+
+def test_colcon_build_symlink_install(tmp_path):
+    colcon = Path(sys.executable).with_name('colcon')
+    assert colcon.exists(), 'colcon is in requirements.txt'
+    src = tmp_path / 'ws' / 'src' / 'trb_ros'
+    src.mkdir(parents=True)
+    for name in ('package.xml', 'setup.py', 'setup.cfg', 'README.md'):
+        shutil.copy(ROOT / name, src / name)
+    for name in ('resource', 'trb_ros', 'config'):
+        shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns('__pycache__'))
+    env = os.environ.copy()
+    env['PATH'] = f'{Path(sys.executable).parent}{os.pathsep}{env["PATH"]}'
+    r = subprocess.run([str(colcon), 'build', '--symlink-install', '--base-paths', 'src'],
+                       cwd=tmp_path / 'ws', env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    prefix = tmp_path / 'ws' / 'install' / 'trb_ros'
+    exe = prefix / 'lib' / 'trb_ros' / 'trb_spectra_node'          # what `ros2 run` finds
+    assert exe.exists()
+    assert (prefix / 'share' / 'trb_ros' / 'config' / 'nanchang_metro.yaml').exists()
+    assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'trb_ros').exists()
+    site = next(prefix.glob('lib/python3*/site-packages'))
+    env['PYTHONPATH'] = f'{site}{os.pathsep}{env.get("PYTHONPATH", "")}'
+    env['AMENT_PREFIX_PATH'] = f'{prefix}{os.pathsep}{Path(sys.executable).parents[1]}'
+    share = subprocess.run(
+        [sys.executable, '-c', 'from ament_index_python.packages import '
+         'get_package_share_directory as g; print(g("trb_ros"))'],
+        env=env, capture_output=True, text=True, timeout=60)
+    assert share.stdout.strip() == str(prefix / 'share' / 'trb_ros'), share.stderr
+    proc = start_node(exe=exe, env=env)
+    time.sleep(4.0)
+    assert proc.poll() is None, proc.stderr.read()[-2000:]
+    code, _, err = stop(proc)
+    assert code == 0 and 'Traceback' not in err
