@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.trb_ros-installed
 
-.PHONY: demo test bench venv clean
+.PHONY: demo test bench latency spectra venv clean
 
 venv: $(STAMP)
 
@@ -18,13 +18,19 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/trb-spectra --params config/nanchang_metro.yaml
+	$(VENV)/bin/trb-demo
 
 test: $(STAMP)
 	$(PY) -m pytest
 
 bench: $(STAMP)
 	$(VENV)/bin/trb-bench
+
+latency: $(STAMP)
+	$(VENV)/bin/trb-latency
+
+spectra: $(STAMP)
+	$(VENV)/bin/trb-spectra --params config/nanchang_metro.yaml
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

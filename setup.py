@@ -26,6 +26,8 @@ setup(
             'trb-spectra = trb_ros.tools.spectra_cli:main',
             'trb-bench = trb_ros.tools.bench:main',
             'trb_spectra_node = trb_ros.node:main',
+            'trb-demo = trb_ros.tools.demo:main',
+            'trb-latency = trb_ros.tools.latency:main',
         ],
     },
 )

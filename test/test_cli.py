@@ -106,3 +106,22 @@ def test_bench_json_last_line():
     for k in ('fe_reference_s', 'cold_s', 'pad_update_s', 'speed_update_s'):
         assert d[k] > 0
     assert d['n_frequencies'] == 50
+
+
+def test_demo_runs_and_exits_by_itself():
+    r = subprocess.run([sys.executable, '-m', 'trb_ros.tools.demo', '--duration', '11'],
+                       capture_output=True, text=True, cwd=ROOT, timeout=180)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = r.stdout
+    assert 'V = 22.22 m/s  K0 = 4e+07 N/m' in out                # start-up: the default case
+    assert 'V = 24.00 m/s' in out and 'K0 = 3e+07 N/m' in out     # ramp and softer pads
+    assert 'k = 0.149' in out                                      # the fitted curve
+    assert out.rstrip().endswith('stopping the node.')
+
+
+def test_latency_benchmark_runs():
+    r = run('-n', '20', '--json', tool='trb_ros.tools.latency')
+    assert r.returncode == 0, r.stderr[-2000:]
+    d = json.loads(r.stdout.strip().splitlines()[-1])
+    assert d['n'] == 20 and d['lost'] == 0
+    assert 0 < d['end_to_end_p50_s'] <= d['end_to_end_p99_s']

@@ -1,0 +1,40 @@
+"""Start the trb_spectra node as a separate process (for the demo and the latency benchmark)."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'nanchang_metro.yaml'
+
+
+def node_command(params_file=None, extra=()):
+    exe = Path(sys.executable).with_name('trb_spectra_node')
+    cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'trb_ros.node']
+    cmd += ['--ros-args']
+    if params_file or CONFIG.exists():
+        cmd += ['--params-file', str(params_file or CONFIG)]
+    return cmd + list(extra)
+
+
+def start_node(params_file=None, extra=(), **popen):
+    """Start the node; this process and the node keep discovery on this machine.
+
+    Call before ``rclpy.init`` so that both use the same discovery range.
+    """
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    return subprocess.Popen(node_command(params_file, extra), env=os.environ.copy(), text=True,
+                            **popen)
+
+
+def stop_node(proc, timeout=20.0) -> int:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode

@@ -1,0 +1,115 @@
+"""``trb-demo``: the node on the default case with a scripted monitoring feed.
+
+Starts ``trb_spectra_node`` (default case), then plays what track-monitoring software
+would send: a speed ramp from 8 to 25 m/s, a softer-pad update (30 kN/mm) and a measured
+dynamic-stiffness curve, printing the band summaries as the node publishes them.  Exits by
+itself after about 15 s.
+"""
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
+from rclpy.executors import SingleThreadedExecutor
+
+from ..node import LATCHED_QOS
+from ._node_proc import start_node, stop_node
+
+SHOW = (('CS', 'wheelset'), ('FDS', 'wheelset'), ('CS', 'rail'), ('FDS', 'rail'),
+        ('FDS', 'car_body'))
+
+
+def _summary(msg, t):
+    st = {s.name: {kv.key: kv.value for kv in s.values} for s in msg.status}
+    any_ = next(iter(st.values()))
+    head = (f'{t:5.1f} s  V = {float(any_["speed_mps"]):5.2f} m/s  K0 = '
+            f'{float(any_["pad_stiffness_n_per_m"]):.3g} N/m  k = {float(any_["pad_slope"]):.3f}')
+    cols = []
+    for m, c in SHOW:
+        v = st[f'trb_spectra/{m}/{c}']
+        cols.append(f'{m} {c}: ' + '/'.join(f'{float(v[f"{b}_rms_m_s2"]):.3g}'
+                                           for b in ('low', 'medium', 'high')))
+    levels = [s for s in msg.status if s.level != DiagnosticStatus.OK]
+    alarm = f'  ALARM {levels[0].name}: {levels[0].message}' if levels else ''
+    return head + '\n        band RMS low/medium/high m/s2: ' + '; '.join(cols) + alarm
+
+
+def _main(argv):
+    ap = argparse.ArgumentParser(prog='trb-demo', description=__doc__.split('\n\n')[0])
+    ap.add_argument('--duration', type=float, default=15.0, help='seconds (default 15)')
+    args = ap.parse_args(argv)
+    proc = start_node(extra=['-p', 'alarm.wheelset.warn_rms_m_s2:=[0.0, 5.3, 3.5]'],
+                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    rclpy.init()
+    node = rclpy.create_node('trb_demo_feed')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    t0 = time.monotonic()
+    seen = []
+    node.create_subscription(DiagnosticArray, '/trb_spectra/bands',
+                             lambda m: (seen.append(m), print(_summary(m, time.monotonic() - t0),
+                                                              flush=True)), LATCHED_QOS)
+    speed = node.create_publisher(TwistStamped, 'speed', 10)
+    fast = node.create_publisher(DiagnosticArray, 'fastener_params', 10)
+    print('trb-demo: starting trb_spectra_node on the default case (80 km/h, 40 kN/mm)...',
+          flush=True)
+    try:
+        while not seen and time.monotonic() - t0 < 60 and proc.poll() is None:
+            ex.spin_once(timeout_sec=0.05)
+        if proc.poll() is not None:
+            print('trb-demo: error: the node stopped: ' + proc.stderr.read().strip()[-500:],
+                  file=sys.stderr)
+            return 1
+        while speed.get_subscription_count() == 0 or fast.get_subscription_count() == 0:
+            ex.spin_once(timeout_sec=0.05)
+        start = time.monotonic()
+        plan = [(1.0 + 0.5 * i, 'speed', 8.0 + 2.0 * i) for i in range(9)]        # 8 -> 24 m/s
+        plan += [(6.0, 'pads', {'stiffness_n_per_m': '3.0e7'}),
+                 (8.0, 'pads', {'measured_frequency_hz': '4,10,25,63,160',
+                                'measured_stiffness_n_per_m': '4.0e7,4.6e7,5.3e7,6.1e7,6.9e7'}),
+                 (9.5, 'speed', 25.0)]
+        while time.monotonic() - start < args.duration:
+            now = time.monotonic() - start
+            while plan and plan[0][0] <= now:
+                _, kind, value = plan.pop(0)
+                stamp = node.get_clock().now().to_msg()
+                if kind == 'speed':
+                    m = TwistStamped()
+                    m.header.stamp = stamp
+                    m.twist.linear.x = value
+                    print(f'        feed: speed {value:.1f} m/s', flush=True)
+                    speed.publish(m)
+                else:
+                    m = DiagnosticArray()
+                    m.header.stamp = stamp
+                    m.status = [DiagnosticStatus(name='fastener monitor', values=[
+                        KeyValue(key=k, value=v) for k, v in value.items()])]
+                    print(f'        feed: fastener {value}', flush=True)
+                    fast.publish(m)
+            ex.spin_once(timeout_sec=0.05)
+        print(f'trb-demo: {len(seen)} band updates received; stopping the node.', flush=True)
+        return 0
+    finally:
+        code = stop_node(proc)
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        if code not in (0, None):
+            print(f'trb-demo: the node exited with {code}', file=sys.stderr)
+
+
+def main(argv=None) -> int:
+    """Console entry point."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,106 @@
+"""``trb-latency``: end-to-end latency of the node, measured from another process.
+
+Starts ``trb_spectra_node`` on the default case, publishes speed messages with distinct
+speeds (one at a time, each waits for its answer), and measures the time from publishing
+a message to receiving the ``~/bands`` message that carries its stamp.  Also reports the
+node's own recompute time (``last_compute_s`` of ``/diagnostics``).  ``--json`` prints one
+JSON object on the last line.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped
+from rclpy.executors import SingleThreadedExecutor
+
+from ..node import LATCHED_QOS
+from ._node_proc import start_node, stop_node
+
+
+def measure(n=200, extra=()):
+    proc = start_node(extra=['-p', 'diagnostics.period_s:=0.1', *extra],
+                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    rclpy.init()
+    node = rclpy.create_node('trb_latency_probe')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    arrivals, compute = {}, []
+    node.create_subscription(
+        DiagnosticArray, '/trb_spectra/bands',
+        lambda m: arrivals.setdefault(m.header.stamp.sec, time.perf_counter()), LATCHED_QOS)
+
+    def on_diag(m):
+        for s in m.status:
+            for kv in s.values:
+                if kv.key == 'last_compute_s' and kv.value != 'nan':
+                    compute.append(float(kv.value))
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    pub = node.create_publisher(TwistStamped, 'speed', 10)
+    try:
+        t_end = time.monotonic() + 60
+        while (not arrivals or pub.get_subscription_count() == 0) and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        if proc.poll() is not None or not arrivals:
+            raise RuntimeError('the node did not start: ' + proc.stderr.read()[-500:])
+        lat = []
+        for i in range(n):
+            sec = 10_000 + i
+            m = TwistStamped()
+            m.header.stamp.sec = sec
+            m.twist.linear.x = 10.0 + 15.0 * ((i * 0.618) % 1.0)
+            t0 = time.perf_counter()
+            pub.publish(m)
+            end = time.monotonic() + 10
+            while sec not in arrivals and time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.001)
+            if sec in arrivals:
+                lat.append(arrivals[sec] - t0)
+            ex.spin_once(timeout_sec=0.01)
+        return {'n': len(lat), 'lost': n - len(lat),
+                'end_to_end_p50_s': float(np.percentile(lat, 50)),
+                'end_to_end_p99_s': float(np.percentile(lat, 99)),
+                'recompute_p50_s': float(np.median(compute)) if compute else float('nan'),
+                'recompute_p99_s': float(np.percentile(compute, 99)) if compute else float('nan')}
+    finally:
+        stop_node(proc)
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _main(argv):
+    ap = argparse.ArgumentParser(prog='trb-latency', description=__doc__.split('\n\n')[0])
+    ap.add_argument('-n', type=int, default=200, help='speed messages (default 200)')
+    ap.add_argument('--json', action='store_true')
+    args = ap.parse_args(argv)
+    r = measure(args.n)
+    print(f'trb-latency: {r["n"]} speed messages ({r["lost"]} unanswered), default case')
+    print(f'  speed published -> bands received: p50 {r["end_to_end_p50_s"] * 1e3:.2f} ms, '
+          f'p99 {r["end_to_end_p99_s"] * 1e3:.2f} ms')
+    print(f'  recompute in the node (speed update, both models, bands, messages): '
+          f'p50 {r["recompute_p50_s"] * 1e3:.2f} ms, p99 {r["recompute_p99_s"] * 1e3:.2f} ms')
+    if args.json:
+        print(json.dumps(r))
+    return 0
+
+
+def main(argv=None) -> int:
+    """Console entry point."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        return 130
+    except RuntimeError as e:
+        print(f'trb-latency: error: {e}', file=sys.stderr)
+        return 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
