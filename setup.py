@@ -28,6 +28,8 @@ setup(
             'trb_spectra_node = trb_ros.node:main',
             'trb-demo = trb_ros.tools.demo:main',
             'trb-latency = trb_ros.tools.latency:main',
+            'trb-review = trb_ros.tools.review:main',
+            'trb-replay = trb_ros.tools.replay:main',
         ],
     },
 )

@@ -108,15 +108,17 @@ def test_bench_json_last_line():
     assert d['n_frequencies'] == 50
 
 
-def test_demo_runs_and_exits_by_itself():
-    r = subprocess.run([sys.executable, '-m', 'trb_ros.tools.demo', '--duration', '11'],
+def test_demo_runs_and_exits_by_itself(tmp_path):
+    r = subprocess.run([sys.executable, '-m', 'trb_ros.tools.demo', '--duration', '11',
+                        '--record-dir', str(tmp_path)],
                        capture_output=True, text=True, cwd=ROOT, timeout=180)
     assert r.returncode == 0, r.stderr[-2000:]
     out = r.stdout
     assert 'V = 22.22 m/s  K0 = 4e+07 N/m' in out                # start-up: the default case
     assert 'V = 24.00 m/s' in out and 'K0 = 3e+07 N/m' in out     # ramp and softer pads
     assert 'k = 0.149' in out                                      # the fitted curve
-    assert out.rstrip().endswith('stopping the node.')
+    assert 'stopping the node.' in out
+    assert f'recorded to {tmp_path}' in out
 
 
 def test_latency_benchmark_runs():

@@ -91,9 +91,16 @@ def _check_bands_equal_core(msg, params):
     return ref
 
 
+def make_node(ros, tmp_path, **overrides):
+    """The node under test, recording into the test's own directory."""
+    overrides.setdefault('record.directory', str(tmp_path / 'rec'))
+    return ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in overrides.items()]))
+
+
 @pytest.fixture
-def node(ros):
-    return ros.add(TRBSpectraNode(context=ros.context))
+def node(ros, tmp_path):
+    return make_node(ros, tmp_path)
 
 
 def test_startup_results_for_a_late_joiner(ros, node):
@@ -127,11 +134,10 @@ def test_speed_message_recomputes_with_its_stamp(ros, node):
                                                   rtol=1e-9, atol=0) for m in probe.spectra), 5)
 
 
-def test_speed_tolerance_and_minimum_speed(ros):
-    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter('input.speed_tolerance_mps', value=0.5),
-        Parameter('input.min_speed_mps', value=3.0),
-        Parameter('diagnostics.period_s', value=0.2)]))
+def test_speed_tolerance_and_minimum_speed(ros, tmp_path):
+    node = make_node(ros, tmp_path, **{'input.speed_tolerance_mps': 0.5,
+                                       'input.min_speed_mps': 3.0,
+                                       'diagnostics.period_s': 0.2})
     probe = Probe(ros)
     probe.wait_connected()
     probe.send_speed(20.0, sec=10)
@@ -192,9 +198,8 @@ def test_atomic_fastener_update(ros, node):
     assert 'fastener.loss_factor = 2' in node._last_rejection
 
 
-def test_measured_curve_fit(ros):
-    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter('diagnostics.period_s', value=0.2)]))
+def test_measured_curve_fit(ros, tmp_path):
+    node = make_node(ros, tmp_path, **{'diagnostics.period_s': 0.2})
     probe = Probe(ros)
     probe.wait_connected()
     f = [2.0, 4.0, 10.0, 25.0, 60.0, 150.0]
@@ -224,9 +229,8 @@ def test_measured_curve_fit(ros):
     (lambda p: p.send_fastener(sec=5, stiffness_n_per_m='-4e7'),
      'fastener.stiffness_n_per_m = -4e+07 is out of range'),
 ])
-def test_bad_inputs_rejected_and_nothing_lost(ros, send, reason):
-    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter('diagnostics.period_s', value=0.2)]))
+def test_bad_inputs_rejected_and_nothing_lost(ros, tmp_path, send, reason):
+    node = make_node(ros, tmp_path, **{'diagnostics.period_s': 0.2})
     probe = Probe(ros)
     probe.wait_connected()
     assert ros.spin_until(lambda: probe.bands, 20)
@@ -244,9 +248,8 @@ def test_bad_inputs_rejected_and_nothing_lost(ros, send, reason):
     assert ros.spin_until(lambda: probe.bands_with_stamp(6), 15)
 
 
-def test_integer_override_for_a_double_parameter(ros):
+def test_integer_override_for_a_double_parameter(ros, tmp_path):
     # a params file with 60000000 (no decimal point) must not stop the node
-    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter('fastener.stiffness_n_per_m', value=60000000)]))
+    node = make_node(ros, tmp_path, **{'fastener.stiffness_n_per_m': 60000000})
     assert ros.spin_until(lambda: node.last_result is not None, 30)
     assert node.last_result.parameters.fastener.stiffness_n_per_m == 6.0e7

@@ -22,8 +22,11 @@ CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
 NODE_EXE = Path(sys.executable).with_name('trb_spectra_node')
 
 
-def start_node(*extra, exe=NODE_EXE, env=None):
-    return subprocess.Popen([str(exe), '--ros-args', '--params-file', str(CONFIG), *extra],
+def start_node(*extra, exe=NODE_EXE, env=None, record_dir=None):
+    import tempfile
+    record_dir = record_dir or tempfile.mkdtemp(prefix='trb_rec_')
+    return subprocess.Popen([str(exe), '--ros-args', '--params-file', str(CONFIG),
+                             '-p', f'record.directory:={record_dir}', *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=env or os.environ.copy())
 
@@ -96,7 +99,8 @@ def test_cross_process_graph_latched_and_sigterm(ros):
 def test_bad_parameter_file_fails_cleanly(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(CONFIG.read_text().replace('loss_factor: 0.25  # Pad', 'loss_factor: 1.5  # Pad'))
-    proc = subprocess.run([str(NODE_EXE), '--ros-args', '--params-file', str(bad)],
+    proc = subprocess.run([str(NODE_EXE), '--ros-args', '--params-file', str(bad),
+                           '-p', f'record.directory:={tmp_path}'],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1] == \

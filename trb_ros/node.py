@@ -24,9 +24,12 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray
 
 from . import conversions as conv
+from .mcap_io import McapRecorder, qos_metadata
 from .model import PARAMETER_SPECS, ParameterError, TRBModel, TRBParameters
 from .node_params import NODE_PARAMETER_SPECS, thresholds, validate_node_values
 
@@ -59,7 +62,8 @@ def _descriptor(spec) -> ParameterDescriptor:
     d.type = {'float': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
               'float_list': ParameterType.PARAMETER_DOUBLE_ARRAY,
               'bool': ParameterType.PARAMETER_BOOL,
-              'str': ParameterType.PARAMETER_STRING}[spec.kind]
+              'str': ParameterType.PARAMETER_STRING,
+              'str_list': ParameterType.PARAMETER_STRING_ARRAY}[spec.kind]
     d.dynamic_typing = spec.kind in ('float', 'float_list')
     return d
 
@@ -110,7 +114,7 @@ class TRBSpectraNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         for name, spec in ALL_SPECS.items():
-            default = list(spec.default) if spec.kind == 'float_list' else spec.default
+            default = list(spec.default) if spec.kind.endswith('_list') else spec.default
             try:
                 self.declare_parameter(name, default, _descriptor(spec))
             except Exception as e:      # rclpy raises for a bad override in the params file
@@ -144,8 +148,34 @@ class TRBSpectraNode(Node):
         self._pub_levels = self.create_publisher(Float64MultiArray, '~/band_levels', LATCHED_QOS)
         self._pub_spectra = self.create_publisher(Float64MultiArray, '~/spectra', LATCHED_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(TwistStamped, 'speed', self._on_speed, qos_profile_sensor_data)
-        self.create_subscription(DiagnosticArray, 'fastener_params', self._on_fastener, 10)
+        # inputs arrive raw (CDR) so that they are recorded exactly as received
+        sub_speed = self.create_subscription(TwistStamped, 'speed', self._on_speed_raw,
+                                             qos_profile_sensor_data, raw=True)
+        sub_fast = self.create_subscription(DiagnosticArray, 'fastener_params',
+                                            self._on_fastener_raw, 10, raw=True)
+        sub_events = self.create_subscription(ParameterEvent, '/parameter_events',
+                                              self._on_parameter_event_raw, 1000, raw=True)
+        latched = qos_metadata(durability='transient_local', depth=1)
+        #: topic as named in record.topics -> (full name, type, offered QoS YAML)
+        self._topics = {
+            'speed': (sub_speed.topic_name, 'geometry_msgs/msg/TwistStamped',
+                      qos_metadata(reliability='best_effort', depth=5)),
+            'fastener_params': (sub_fast.topic_name, 'diagnostic_msgs/msg/DiagnosticArray',
+                                qos_metadata(depth=10)),
+            '~/bands': (self._pub_bands.topic_name, 'diagnostic_msgs/msg/DiagnosticArray',
+                        latched),
+            '~/band_levels': (self._pub_levels.topic_name, 'std_msgs/msg/Float64MultiArray',
+                              latched),
+            '~/spectra': (self._pub_spectra.topic_name, 'std_msgs/msg/Float64MultiArray',
+                          latched),
+            '/diagnostics': (self._pub_diag.topic_name, 'diagnostic_msgs/msg/DiagnosticArray',
+                             qos_metadata(depth=10)),
+            '/parameter_events': (sub_events.topic_name, 'rcl_interfaces/msg/ParameterEvent',
+                                  qos_metadata(depth=1000)),
+        }
+        self._recorder = None
+        self._recorded = set()
+        self._configure_recorder()
 
         self._model = TRBModel()
         self._job = None
@@ -187,6 +217,8 @@ class TRBSpectraNode(Node):
             self.destroy_timer(self._diag_timer)
             self._diag_timer = self.create_timer(new_node['diagnostics.period_s'],
                                                  self._publish_health)
+        if any(p.name.startswith('record.') for p in params):
+            self._configure_recorder()
         stamp = self._pending_stamp or self.get_clock().now().to_msg()
         self._submit(stamp, 'parameters')
 
@@ -197,7 +229,19 @@ class TRBSpectraNode(Node):
         self.get_logger().warning(reason)
 
     # -- inputs ----------------------------------------------------------------------------
+    def _on_speed_raw(self, data, info):
+        self._record('speed', data, info)
+        self._on_speed(deserialize_message(data, TwistStamped))
+
+    def _on_fastener_raw(self, data, info):
+        self._record('fastener_params', data, info)
+        self._on_fastener(deserialize_message(data, DiagnosticArray))
+
+    def _on_parameter_event_raw(self, data, info):
+        self._record('/parameter_events', data, info)
+
     def _on_speed(self, msg):
+
         self._rates['speed'].tick(time.monotonic())
         try:
             v = conv.speed_from_twist(msg)
@@ -281,6 +325,9 @@ class TRBSpectraNode(Node):
                 self._pub_bands.publish(bands)
                 self._pub_levels.publish(levels)
                 self._pub_spectra.publish(spectra)
+                self._record('~/bands', bands)
+                self._record('~/band_levels', levels)
+                self._record('~/spectra', spectra)
             except Exception as e:          # keep the last good results published
                 self._stats['error'] = f'recompute failed: {e}'
                 self.get_logger().error(self._stats['error'])
@@ -331,8 +378,76 @@ class TRBSpectraNode(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [conv.health_status(name=f'{self.get_name()}: health',
                                          section_id=self._node_values['section_id'],
-                                         level=level, message=msg, values=values)]
+                                         level=level, message=msg, values=values),
+                      self._recorder_status()]
         self._pub_diag.publish(arr)
+        self._record('/diagnostics', arr)
+
+    # -- recording -------------------------------------------------------------------------
+    def _parameter_snapshot(self):
+        with self._lock:
+            flat = self._core.to_flat()
+            flat.update({k: list(v) if isinstance(v, tuple) else v
+                         for k, v in self._node_values.items()})
+        flat['speed_mps'] = self._speed
+        return flat
+
+    def _configure_recorder(self):
+        nv = self._node_values
+        old, self._recorder = self._recorder, None
+        if old is not None:
+            old.close()
+        if not nv['record.enabled']:
+            self._recorded = set()
+            return
+        rec = McapRecorder(nv['record.directory'], prefix=f'trb_{nv["section_id"]}',
+                           max_file_bytes=nv['record.max_file_bytes'],
+                           max_file_duration_s=nv['record.max_file_duration_s'],
+                           flush_period_s=nv['record.flush_period_s'],
+                           parameters=self._parameter_snapshot)
+        for key in nv['record.topics']:
+            name, type_name, qos = self._topics[key]
+            rec.add_channel(name, type_name, qos)
+        self._recorded = set(nv['record.topics'])
+        self._recorder = rec
+
+    def _record(self, key, data, info=None):
+        rec = self._recorder
+        if rec is None or key not in self._recorded:
+            return
+        if info is not None:
+            log_ns = info.get('received_timestamp') or time.time_ns()
+            pub_ns = info.get('source_timestamp') or log_ns
+        else:
+            log_ns = pub_ns = time.time_ns()
+        rec.write(self._topics[key][0], data, log_ns, pub_ns)
+
+    def _recorder_status(self):
+        nv = self._node_values
+        rec = self._recorder
+        st = None
+        if rec is None:
+            level, msg = 0, 'recording disabled (record.enabled = false)'
+        else:
+            st = rec.status()
+            if st.state == 'error':
+                level, msg = 2, f'recorder error: {st.reason}; retrying'
+            elif st.file:
+                level, msg = 0, f'recording to {st.file}'
+            else:
+                level, msg = 0, f'recording to {nv["record.directory"]} (no file open yet)'
+        values = {'directory': str(nv['record.directory'])}
+        if st is not None:
+            values.update(file=st.file, files=len(st.files), messages=st.messages,
+                          dropped=st.dropped, state=st.state)
+        return conv.health_status(name=f'{self.get_name()}: recorder',
+                                  section_id=nv['section_id'], level=level, message=msg,
+                                  values=values)
+
+    @property
+    def recorder(self):
+        """The McapRecorder in use (None when recording is disabled)."""
+        return self._recorder
 
     def destroy_node(self):
         with self._cond:
@@ -340,6 +455,8 @@ class TRBSpectraNode(Node):
             self._cond.notify()
         if self._worker.is_alive():
             self._worker.join(timeout=10.0)
+        if self._recorder is not None:
+            self._recorder.close()          # finish the current file (summary, index)
         return super().destroy_node()
 
 

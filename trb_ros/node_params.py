@@ -13,6 +13,11 @@ from .model._response import COMPONENTS
 __all__ = ['NODE_PARAMETER_SPECS', 'validate_node_values', 'thresholds']
 
 
+#: The node's topics that it can record (relative names resolve in the node's namespace).
+RECORDABLE_TOPICS = ('speed', 'fastener_params', '~/bands', '~/band_levels', '~/spectra',
+                     '/diagnostics', '/parameter_events')
+
+
 def _s(name, kind, default, unit, description, **kw):
     return ParamSpec(name=name, kind=kind, default=default, unit=unit, description=description,
                      stage='node', **kw)
@@ -31,6 +36,18 @@ _specs = [
        low=0.0, high=1.0),
     _s('diagnostics.period_s', 'float', 1.0, 's', 'Period of the /diagnostics health report',
        low=0.05, high=3600.0),
+    _s('record.enabled', 'bool', True, '', 'Record inputs, outputs and parameter changes to MCAP'),
+    _s('record.directory', 'str', 'trb_recordings', '',
+       'Directory of the .mcap files (created if missing)'),
+    _s('record.max_file_bytes', 'int', 100 * 1024 * 1024, 'B',
+       'Start a new file when one reaches this size; 0 = no limit', low=0, high=2 ** 62),
+    _s('record.max_file_duration_s', 'float', 3600.0, 's',
+       'Start a new file when one spans this long; 0 = no limit', low=0.0, high=1.0e+7),
+    _s('record.flush_period_s', 'float', 1.0, 's',
+       'Close the open chunk and fsync this often: the most a crash loses', low=0.05,
+       high=60.0),
+    _s('record.topics', 'str_list', RECORDABLE_TOPICS, '',
+       'Topics to record (the node\'s own, names as given here)', choices=RECORDABLE_TOPICS),
 ]
 for _c in COMPONENTS:
     for _lvl in ('warn', 'error'):
@@ -48,7 +65,7 @@ def validate_node_values(values: dict) -> dict:
     for name, value in values.items():
         spec = NODE_PARAMETER_SPECS[name]
         v = spec.check(value)
-        if spec.kind == 'float_list' and len(v) != len(BANDS):
+        if spec.kind == 'float_list' and name.startswith('alarm.') and len(v) != len(BANDS):
             raise ParameterError(name, list(v), f'{len(BANDS)} values (low, medium, high)')
         out[name] = v
     for c in COMPONENTS:

@@ -53,7 +53,7 @@ class ParamSpec:
     ----------
     name : str
         Dotted name, e.g. ``'fastener.stiffness_n_per_m'``.
-    kind : {'float', 'int', 'str', 'bool', 'float_list'}
+    kind : {'float', 'int', 'str', 'bool', 'float_list', 'str_list'}
         Value type.
     default : Any
         Default value (the paper's case, see ``shared/reference/parameters.md``).
@@ -84,7 +84,8 @@ class ParamSpec:
     def allowed(self) -> str:
         """Human-readable allowed range."""
         if self.choices is not None:
-            return 'one of ' + ', '.join(repr(c) for c in self.choices)
+            return ('any of ' if self.kind == 'str_list' else 'one of ') + ', '.join(
+                repr(c) for c in self.choices)
         if self.kind == 'bool':
             return 'true or false'
         if self.low is None and self.high is None:
@@ -123,6 +124,16 @@ class ParamSpec:
             if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__'):
                 raise ParameterError(self.name, value, 'a list of numbers')
             return tuple(self._check_number(_as_float(self, v), whole=value) for v in value)
+        if self.kind == 'str_list':
+            if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__') or not all(
+                    isinstance(v, str) for v in value):
+                raise ParameterError(self.name, value, 'a list of strings')
+            bad = [v for v in value if self.choices is not None and v not in self.choices]
+            if bad:
+                raise ParameterError(self.name, list(value), self.allowed(),
+                                     f'{self.name}: {bad[0]!r} is unknown; allowed: '
+                                     f'{self.allowed()}')
+            return tuple(value)
         raise AssertionError(self.kind)
 
     def _check_number(self, x, whole=None):

@@ -50,11 +50,11 @@ def atomic_write(path, data: bytes | str):
         raise
 
 
-def run_cli(prog: str, body, argv=None) -> int:
+def run_cli(prog: str, body, argv=None, extra_errors=()) -> int:
     """Run ``body(argv)``; user errors become one line on stderr and exit status 2."""
     try:
         return body(argv) or 0
-    except (ParameterError, FileFormatError, UsageError) as e:
+    except (ParameterError, FileFormatError, UsageError, *extra_errors) as e:
         print(f'{prog}: error: {e}', file=sys.stderr)
         return 2
     except OSError as e:

@@ -42,8 +42,11 @@ def _summary(msg, t):
 def _main(argv):
     ap = argparse.ArgumentParser(prog='trb-demo', description=__doc__.split('\n\n')[0])
     ap.add_argument('--duration', type=float, default=15.0, help='seconds (default 15)')
+    ap.add_argument('--record-dir', default='trb_recordings',
+                    help='where the node records (default ./trb_recordings)')
     args = ap.parse_args(argv)
-    proc = start_node(extra=['-p', 'alarm.wheelset.warn_rms_m_s2:=[0.0, 5.3, 3.5]'],
+    proc = start_node(extra=['-p', 'alarm.wheelset.warn_rms_m_s2:=[0.0, 5.3, 3.5]',
+                             '-p', f'record.directory:={args.record_dir}'],
                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     rclpy.init()
     node = rclpy.create_node('trb_demo_feed')
@@ -96,6 +99,11 @@ def _main(argv):
         return 0
     finally:
         code = stop_node(proc)
+        import glob
+        files = sorted(glob.glob(f'{args.record_dir}/*.mcap'))
+        if files:
+            print(f'trb-demo: recorded to {files[-1]} (review: trb-review {files[-1]})',
+                  flush=True)
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()

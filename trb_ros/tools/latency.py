@@ -24,8 +24,11 @@ from ..node import LATCHED_QOS
 from ._node_proc import start_node, stop_node
 
 
-def measure(n=200, extra=()):
-    proc = start_node(extra=['-p', 'diagnostics.period_s:=0.1', *extra],
+def measure(n=200, extra=(), record=True):
+    import tempfile
+    rec_dir = tempfile.mkdtemp(prefix='trb_latency_')
+    proc = start_node(extra=['-p', 'diagnostics.period_s:=0.1', '-p', f'record.directory:={rec_dir}',
+                             '-p', f'record.enabled:={"true" if record else "false"}', *extra],
                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     rclpy.init()
     node = rclpy.create_node('trb_latency_probe')
@@ -70,6 +73,8 @@ def measure(n=200, extra=()):
                 'recompute_p99_s': float(np.percentile(compute, 99)) if compute else float('nan')}
     finally:
         stop_node(proc)
+        import shutil
+        shutil.rmtree(rec_dir, ignore_errors=True)
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
@@ -79,9 +84,11 @@ def _main(argv):
     ap = argparse.ArgumentParser(prog='trb-latency', description=__doc__.split('\n\n')[0])
     ap.add_argument('-n', type=int, default=200, help='speed messages (default 200)')
     ap.add_argument('--json', action='store_true')
+    ap.add_argument('--no-record', action='store_true', help='run the node with recording off')
     args = ap.parse_args(argv)
-    r = measure(args.n)
-    print(f'trb-latency: {r["n"]} speed messages ({r["lost"]} unanswered), default case')
+    r = measure(args.n, record=not args.no_record)
+    print(f'trb-latency: {r["n"]} speed messages ({r["lost"]} unanswered), default case, '
+          f'recording {"off" if args.no_record else "on"}')
     print(f'  speed published -> bands received: p50 {r["end_to_end_p50_s"] * 1e3:.2f} ms, '
           f'p99 {r["end_to_end_p99_s"] * 1e3:.2f} ms')
     print(f'  recompute in the node (speed update, both models, bands, messages): '

@@ -1,0 +1,484 @@
+"""MCAP files the way rosbag2 (Jazzy) writes them, and reading them back (no rclpy Node here).
+
+:class:`McapRecorder` is the one class that writes: a background thread takes serialized
+(CDR) messages from a bounded queue and writes single, self-contained ``.mcap`` files:
+profile ``ros2``; ``ros2msg`` schemas with their dependencies; ``cdr`` messages; channel
+metadata ``offered_qos_profiles`` and ``topic_type_hash``; a ``rosbag2`` metadata record
+(``serialized_metadata``, with ``ros_distro: jazzy``) and a ``trb_parameters`` metadata
+record holding every parameter at the start of the file.  Files rotate by size and by
+duration; every ``flush_period_s`` the open chunk is closed and the file fsync'ed, so a
+killed process loses at most that much.  Errors (disk full, unwritable or removed
+directory) never reach the caller: the recorder reports them in :meth:`status`, drops what
+it cannot write (counted) and retries.
+
+:func:`read_messages` reads a file back, finished or cut (the complete chunks of a cut
+file are recovered).
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import importlib
+import json
+import os
+import queue
+import re
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ['message_definition', 'type_hash', 'qos_metadata', 'McapRecorder', 'RecorderStatus',
+           'RecordingError', 'read_messages', 'message_class', 'ROS_DISTRO']
+
+ROS_DISTRO = 'jazzy'
+_PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
+               'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
+_INF_SEC, _INF_NSEC = 9223372036, 854775807
+
+
+class RecordingError(ValueError):
+    """A file that cannot be read as a recording (one line says why)."""
+
+
+# -- message definitions -------------------------------------------------------------------
+def _share_dirs():
+    dirs = []
+    for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        if p:
+            dirs.append(Path(p) / 'share')
+    dirs.append(Path(sys.prefix) / 'share')
+    return dirs
+
+
+def _msg_file(pkg, name, ext):
+    for d in _share_dirs():
+        f = d / pkg / 'msg' / f'{name}.{ext}'
+        if f.exists():
+            return f
+    raise FileNotFoundError(f'no {pkg}/msg/{name}.{ext} under ' +
+                            ', '.join(str(d) for d in _share_dirs()))
+
+
+def _split(type_name):
+    parts = type_name.split('/')
+    if len(parts) == 3:
+        return parts[0], parts[2]
+    if len(parts) == 2:
+        return parts[0], parts[1]
+    raise ValueError(f'type name {type_name!r}: expected pkg/msg/Type')
+
+
+def _dependencies(pkg, text):
+    deps = set()
+    for line in text.splitlines():
+        line = line.split('#', 1)[0].strip()
+        if not line:
+            continue
+        t = line.split()[0]               # field or constant type (constants are primitive)
+        t = re.sub(r'\[.*\]$', '', t)
+        t = re.sub(r'<=\d+$', '', t)
+        if t in _PRIMITIVES:
+            continue
+        if t == 'Header':
+            t = 'std_msgs/Header'
+        deps.add(t if '/' in t else f'{pkg}/{t}')
+    return sorted(deps)
+
+
+def message_definition(type_name: str) -> str:
+    """Complete ``ros2msg`` definition: the .msg text, then each dependency once (depth first,
+    sorted) after a line of 80 ``=`` and ``MSG: pkg/Type``, as rosbag2 writes it."""
+    seen = set()
+
+    def text_of(t):
+        pkg, name = _split(t)
+        return pkg, _msg_file(pkg, name, 'msg').read_text()
+
+    def rec(t):
+        pkg, txt = text_of(t)
+        out = txt
+        for dep in _dependencies(pkg, txt):
+            if dep not in seen:
+                seen.add(dep)
+                out += '\n' + '=' * 80 + '\nMSG: ' + dep + '\n' + rec(dep)
+        return out
+    return rec(type_name)
+
+
+def type_hash(type_name: str) -> str:
+    """``RIHS01_...`` type description hash from ``share/<pkg>/msg/<Type>.json``."""
+    pkg, name = _split(type_name)
+    data = json.loads(_msg_file(pkg, name, 'json').read_text())
+    full = f'{pkg}/msg/{name}'
+    for h in data.get('type_hashes', []):
+        if h.get('type_name') == full:
+            return h['hash_string']
+    raise KeyError(f'no type hash for {full}')
+
+
+def message_class(type_name: str):
+    """The Python message class of ``pkg/msg/Type``."""
+    pkg, name = _split(type_name)
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def qos_metadata(*, reliability='reliable', durability='volatile', history='keep_last',
+                 depth=10) -> str:
+    """``offered_qos_profiles`` YAML of one publisher (rosbag2 Jazzy format, nine keys)."""
+    inf = f'    sec: {_INF_SEC}\n    nsec: {_INF_NSEC}\n'
+    return (f'- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n'
+            f'  durability: {durability}\n  deadline:\n{inf}  lifespan:\n{inf}'
+            f'  liveliness: automatic\n  liveliness_lease_duration:\n{inf}'
+            f'  avoid_ros_namespace_conventions: false')
+
+
+# -- writing -------------------------------------------------------------------------------
+@dataclass
+class RecorderStatus:
+    """What the recorder is doing: ``state`` is 'recording', 'idle' (no file yet), 'error'
+    (with ``reason``) or 'closed'."""
+
+    state: str = 'idle'
+    reason: str = ''
+    file: str = ''
+    files: list = field(default_factory=list)
+    messages: int = 0
+    dropped: int = 0
+
+
+@dataclass
+class _Channel:
+    topic: str
+    type_name: str
+    qos: str
+
+
+class McapRecorder:
+    """Background writer of rosbag2-compatible MCAP files.
+
+    Parameters
+    ----------
+    directory : path
+        Where files go (created if missing; recreated if removed while recording).
+    prefix : str
+        File names are ``<prefix>_<UTC yyyymmddTHHMMSS>_<n>.mcap``.
+    max_file_bytes : int
+        Rotate when a file reaches this size (bytes); 0 = no limit.
+    max_file_duration_s : float
+        Rotate when a file spans this long (s); 0 = no limit.
+    flush_period_s : float
+        Close the open chunk and fsync at least this often (s): the most a kill loses.
+    parameters : callable returning dict, optional
+        Snapshot written into each new file as the ``trb_parameters`` metadata record.
+    queue_size : int
+        Messages waiting for the writer; beyond that they are dropped (counted), so a
+        caller never blocks.
+    opener : callable(path) -> binary file, optional
+        How files are opened (tests inject faults here).
+    """
+
+    def __init__(self, directory, *, prefix='trb', max_file_bytes=0, max_file_duration_s=0.0,
+                 flush_period_s=1.0, chunk_size=256 * 1024, parameters=None, queue_size=4000,
+                 opener=None):
+        self.directory = Path(directory)
+        self.prefix = prefix
+        self.max_file_bytes = int(max_file_bytes)
+        self.max_file_duration_s = float(max_file_duration_s)
+        self.flush_period_s = float(flush_period_s)
+        self.chunk_size = int(chunk_size)
+        self._parameters = parameters or (lambda: {})
+        self._opener = opener or (lambda p: open(p, 'xb'))
+        self._q: queue.Queue = queue.Queue(maxsize=queue_size)
+        self._channels: dict[str, _Channel] = {}
+        self._lock = threading.Lock()
+        self._status = RecorderStatus()
+        self._file = None
+        self._thread = threading.Thread(target=self._run, name='trb-mcap-writer', daemon=True)
+        self._thread.start()
+
+    # -- caller side (never blocks) --------------------------------------------------------
+    def add_channel(self, topic: str, type_name: str, qos: str):
+        """Declare a topic (full name), its type (pkg/msg/Type) and offered QoS YAML."""
+        with self._lock:
+            self._channels[topic] = _Channel(topic, type_name, qos)
+
+    def write(self, topic: str, data, log_time_ns: int, publish_time_ns: int | None = None):
+        """Queue one message: CDR ``bytes`` (as received) or a message object (serialized in
+        the writer thread).  Returns False when it had to be dropped."""
+        try:
+            self._q.put_nowait((topic, data, int(log_time_ns),
+                                int(publish_time_ns if publish_time_ns is not None
+                                    else log_time_ns)))
+            return True
+        except queue.Full:
+            with self._lock:
+                self._status.dropped += 1
+            return False
+
+    def status(self) -> RecorderStatus:
+        with self._lock:
+            s = self._status
+            return RecorderStatus(state=s.state, reason=s.reason, file=s.file,
+                                  files=list(s.files), messages=s.messages, dropped=s.dropped)
+
+    def close(self, timeout=10.0):
+        """Write what is queued, finish the current file (summary and index) and stop."""
+        if self._thread.is_alive():
+            self._q.put(None)
+            self._thread.join(timeout)
+
+    # -- writer thread ---------------------------------------------------------------------
+    def _set(self, **kw):
+        with self._lock:
+            for k, v in kw.items():
+                setattr(self._status, k, v)
+
+    def _run(self):
+        retry_at = 0.0
+        last_flush = time.monotonic()
+        while True:
+            try:
+                item = self._q.get(timeout=min(self.flush_period_s, 0.5))
+            except queue.Empty:
+                item = ()
+            if item is None:
+                break
+            now = time.monotonic()
+            if item:
+                if self._file is None and now >= retry_at:
+                    try:
+                        self._open(item[2])
+                    except Exception as e:    # noqa: BLE001 - any failure is reported
+                        self._fail(e)
+                        retry_at = now + 1.0
+                if self._file is None:
+                    self._set(dropped=self._status.dropped + 1)
+                    continue
+                try:
+                    self._write(*item)
+                except Exception as e:        # noqa: BLE001
+                    self._fail(e)
+                    retry_at = now + 1.0
+                    continue
+            if self._file is not None and now - last_flush >= self.flush_period_s:
+                last_flush = now
+                try:
+                    if not self._file.path.exists():
+                        raise FileNotFoundError(
+                            f'{self._file.path} was removed while recording')
+                    self._file.writer.flush()
+                    os.fsync(self._file.stream.fileno())
+                except Exception as e:        # noqa: BLE001
+                    self._fail(e)
+                    retry_at = now + 1.0
+        try:
+            self._finish()
+        except Exception as e:                # noqa: BLE001
+            self._fail(e)
+        self._set(state='closed' if self._status.state != 'error' else 'error')
+
+    def _fail(self, e):
+        reason = f'{type(e).__name__}: {e}' if not isinstance(e, OSError) else (
+            f'{e.strerror or e}: {e.filename}' if e.filename else f'{e.strerror or e}')
+        f = self._file
+        self._file = None
+        if f is not None:
+            try:
+                f.stream.close()
+            except Exception:                 # noqa: BLE001
+                pass
+        self._set(state='error', reason=reason, file='')
+
+    def _open(self, first_log_time_ns):
+        from mcap.writer import CompressionType, Writer
+        self.directory.mkdir(parents=True, exist_ok=True)
+        stamp = _dt.datetime.now(_dt.timezone.utc).strftime('%Y%m%dT%H%M%S')
+        n = len(self._status.files)
+        path = self.directory / f'{self.prefix}_{stamp}_{n}.mcap'
+        while path.exists():
+            n += 1
+            path = self.directory / f'{self.prefix}_{stamp}_{n}.mcap'
+        stream = self._opener(path)
+        writer = Writer(stream, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
+        writer.start(profile='ros2', library='trb_ros mcap_io')
+        params = self._parameters()
+        writer.add_metadata('trb_parameters', {'json': json.dumps(params, sort_keys=True)})
+        self._file = _OpenFile(path=path, stream=stream, writer=writer,
+                               start_ns=first_log_time_ns, opened=time.monotonic())
+        self._set(state='recording', reason='', file=str(path),
+                  files=self._status.files + [str(path)])
+
+    def _write(self, topic, data, log_ns, pub_ns):
+        f = self._file
+        with self._lock:
+            ch = self._channels.get(topic)
+        if ch is None:
+            return
+        if topic not in f.channel_ids:
+            if ch.type_name not in f.schema_ids:
+                f.schema_ids[ch.type_name] = f.writer.register_schema(
+                    name=ch.type_name, encoding='ros2msg',
+                    data=message_definition(ch.type_name).encode())
+            f.channel_ids[topic] = f.writer.register_channel(
+                topic=topic, message_encoding='cdr', schema_id=f.schema_ids[ch.type_name],
+                metadata={'offered_qos_profiles': ch.qos,
+                          'topic_type_hash': type_hash(ch.type_name)})
+        if not isinstance(data, (bytes, bytearray, memoryview)):
+            from rclpy.serialization import serialize_message
+            data = serialize_message(data)
+        f.writer.add_message(channel_id=f.channel_ids[topic], log_time=log_ns, data=bytes(data),
+                             publish_time=pub_ns, sequence=f.count)
+        f.count += 1
+        f.counts[topic] = f.counts.get(topic, 0) + 1
+        f.first_ns = min(f.first_ns, log_ns)
+        f.last_ns = max(f.last_ns, log_ns)
+        self._set(messages=self._status.messages + 1)
+        if self._rotate_due(f):
+            self._finish()
+
+    def _rotate_due(self, f):
+        if self.max_file_bytes > 0 and f.stream.tell() >= self.max_file_bytes:
+            return True
+        if self.max_file_duration_s > 0 and (f.last_ns - f.first_ns) / 1e9 >= \
+                self.max_file_duration_s:
+            return True
+        return False
+
+    def _finish(self):
+        f = self._file
+        if f is None:
+            return
+        self._file = None
+        f.writer.add_metadata('rosbag2', {'serialized_metadata': self._bag_metadata(f)})
+        f.writer.finish()
+        f.stream.flush()
+        os.fsync(f.stream.fileno())
+        f.stream.close()
+        self._set(state='idle', file='')
+
+    def _bag_metadata(self, f) -> str:
+        first = f.first_ns if f.count else f.start_ns
+        dur = max(0, f.last_ns - first) if f.count else 0
+        topics = []
+        with self._lock:
+            chans = {t: self._channels[t] for t in f.channel_ids}
+        for t, ch in chans.items():
+            qos = ch.qos.replace('\n', '\n          ')
+            topics.append(
+                f'    - topic_metadata:\n        name: {t}\n        type: {ch.type_name}\n'
+                f'        serialization_format: cdr\n        offered_qos_profiles:\n'
+                f'          {qos}\n        type_description_hash: {type_hash(ch.type_name)}\n'
+                f'      message_count: {f.counts.get(t, 0)}')
+        return (
+            'rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n'
+            f'  duration:\n    nanoseconds: {dur}\n  starting_time:\n'
+            f'    nanoseconds_since_epoch: {first}\n  message_count: {f.count}\n'
+            '  topics_with_message_count:\n' + ('\n'.join(topics) if topics else '    []') +
+            '\n  compression_format: ""\n  compression_mode: ""\n'
+            f'  relative_file_paths:\n    - {f.path.name}\n  files:\n    - path: {f.path.name}\n'
+            f'      starting_time:\n        nanoseconds_since_epoch: {first}\n'
+            f'      duration:\n        nanoseconds: {dur}\n      message_count: {f.count}\n'
+            f'  custom_data: ~\n  ros_distro: {ROS_DISTRO}\n')
+
+
+@dataclass
+class _OpenFile:
+    path: Path
+    stream: object
+    writer: object
+    start_ns: int
+    opened: float
+    count: int = 0
+    first_ns: int = 2 ** 63 - 1
+    last_ns: int = 0
+    counts: dict = field(default_factory=dict)
+    schema_ids: dict = field(default_factory=dict)
+    channel_ids: dict = field(default_factory=dict)
+
+
+# -- reading -------------------------------------------------------------------------------
+@dataclass
+class RecordedMessage:
+    topic: str
+    type_name: str
+    data: bytes
+    log_time_ns: int
+    publish_time_ns: int
+    qos: str
+
+
+@dataclass
+class Recording:
+    """Every message of a file (log-time order), its metadata records and whether it was cut."""
+
+    path: Path
+    messages: list
+    metadata: dict
+    truncated: bool
+    problem: str = ''
+
+    def topics(self):
+        out = {}
+        for m in self.messages:
+            out.setdefault(m.topic, (m.type_name, m.qos))
+        return out
+
+
+def read_messages(path) -> Recording:
+    """Read a recording; a cut file yields its complete chunks (``truncated`` is True).
+
+    Raises RecordingError for a missing file or one that is not MCAP.
+    """
+    from mcap.exceptions import McapError
+    from mcap.reader import SeekingReader
+    from mcap.records import Channel, Message, Metadata, Schema
+    from mcap.stream_reader import StreamReader
+    p = Path(path)
+    if not p.exists():
+        raise RecordingError(f'{p}: no such file')
+    if p.is_dir():
+        raise RecordingError(f'{p}: is a directory, not an .mcap file')
+    with open(p, 'rb') as fh:
+        magic = fh.read(8)
+    if magic != b'\x89MCAP0\r\n':
+        raise RecordingError(f'{p}: not an MCAP file')
+    msgs, meta = [], {}
+    try:
+        with open(p, 'rb') as fh:
+            reader = SeekingReader(fh)
+            reader.get_summary()
+            for schema, channel, message in reader.iter_messages(log_time_order=True):
+                msgs.append(RecordedMessage(channel.topic, schema.name if schema else '',
+                                            message.data, message.log_time,
+                                            message.publish_time,
+                                            channel.metadata.get('offered_qos_profiles', '')))
+            for m in reader.iter_metadata():
+                meta[m.name] = dict(m.metadata)
+        if reader.get_summary() is None:
+            raise McapError('no summary')
+        return Recording(p, msgs, meta, truncated=False)
+    except Exception:                     # noqa: BLE001 - fall back to a streaming read
+        pass
+    schemas, channels, msgs, meta, problem = {}, {}, [], {}, ''
+    try:
+        with open(p, 'rb') as fh:
+            for rec in StreamReader(fh, validate_crcs=True).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec
+                elif isinstance(rec, Message):
+                    ch = channels.get(rec.channel_id)
+                    if ch is None:
+                        continue
+                    sc = schemas.get(ch.schema_id)
+                    msgs.append(RecordedMessage(ch.topic, sc.name if sc else '', rec.data,
+                                                rec.log_time, rec.publish_time,
+                                                ch.metadata.get('offered_qos_profiles', '')))
+                elif isinstance(rec, Metadata):
+                    meta[rec.name] = dict(rec.metadata)
+    except Exception as e:                # noqa: BLE001 - a cut file ends in a broken record
+        problem = f'{type(e).__name__}: {e}'.splitlines()[0]
+    msgs.sort(key=lambda m: m.log_time_ns)
+    return Recording(p, msgs, meta, truncated=True, problem=problem)

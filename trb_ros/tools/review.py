@@ -1,0 +1,319 @@
+"""``trb-review``: what a recording saw and computed, offline (no ROS graph needed).
+
+    trb-review FILE.mcap [FILE.mcap ...] [--csv OUT.csv] [--plot OUT.png] [--at SECONDS]
+               [--recompute]
+
+Prints a summary (time span, message counts, speeds and pad parameters seen) and the band
+levels over time.  ``--csv`` exports the band table (one row per bands message, model and
+component); ``--plot`` draws band RMS against time for every component and model, and the
+spectra at one instant (``--at`` seconds from the start, default the last); ``--recompute``
+recomputes every recorded result from the recorded inputs and parameters with the model
+core and reports the largest difference.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..mcap_io import RecordingError, message_class, read_messages
+from ..model import BANDS, COMPONENTS, MODELS, TRBModel, TRBParameters
+from ._common import atomic_write, run_cli
+
+QUANTITIES = ('rms_m_s2', 'peak_m_s2', 'peak_hz', 'level_db')
+CSV_COLUMNS = (['time_s', 'stamp', 'model', 'component', 'level', 'speed_mps',
+                'pad_stiffness_n_per_m', 'pad_slope', 'pad_loss_factor',
+                'pad_reference_frequency_hz'] +
+               [f'{b}_{q}' for b in BANDS for q in QUANTITIES])
+
+
+@dataclass
+class BandsRecord:
+    """One recorded ``~/bands`` message, decoded."""
+
+    log_time_ns: int
+    stamp: str
+    values: dict        # (model, component) -> {key: float}
+    levels: dict        # (model, component) -> int
+
+
+@dataclass
+class Session:
+    files: list
+    t0_ns: int
+    t1_ns: int
+    counts: dict
+    bands: list
+    spectra: list               # (log_time_ns, ndarray rows x n)
+    speeds: list                # speeds seen on the input topic (m/s)
+    fastener_inputs: int
+    parameter_snapshot: dict
+    parameter_changes: list     # (log_time_ns, {name: value})
+    truncated: list = field(default_factory=list)
+
+
+def _param_value(v):
+    t = v.type
+    return {1: lambda: v.bool_value, 2: lambda: v.integer_value, 3: lambda: v.double_value,
+            4: lambda: v.string_value, 6: lambda: list(v.bool_array_value),
+            7: lambda: list(v.integer_array_value), 8: lambda: list(v.double_array_value),
+            9: lambda: list(v.string_array_value)}.get(t, lambda: None)()
+
+
+def load_session(paths) -> Session:
+    """Decode the recordings (in time order) into one Session; RecordingError if unusable."""
+    from rclpy.serialization import deserialize_message
+    recs = [read_messages(p) for p in paths]
+    msgs = sorted((m for r in recs for m in r.messages), key=lambda m: m.log_time_ns)
+    bands_topics = [t for r in recs for t, (ty, _) in r.topics().items()
+                    if t.endswith('/bands') and ty == 'diagnostic_msgs/msg/DiagnosticArray']
+    if not bands_topics:
+        names = sorted({t for r in recs for t in r.topics()})
+        raise RecordingError(f'{paths[0]}: no trb_spectra bands topic in the recording '
+                             f'(topics: {", ".join(names) or "none"})')
+    bands_topic = bands_topics[0]
+    node_ns = bands_topic[:-len('/bands')]
+    snapshot = {}
+    for r in recs:
+        if 'trb_parameters' in r.metadata:
+            snapshot = json.loads(r.metadata['trb_parameters']['json'])
+            break
+    counts, bands, spectra, speeds, changes, fast = {}, [], [], [], [], 0
+    cls_cache = {}
+    for m in msgs:
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+        cls = cls_cache.get(m.type_name) or cls_cache.setdefault(m.type_name,
+                                                                  message_class(m.type_name))
+        if m.topic == bands_topic:
+            msg = deserialize_message(m.data, cls)
+            vals, lv = {}, {}
+            for st in msg.status:
+                parts = st.name.split('/')
+                if len(parts) != 3:
+                    continue
+                key = (parts[1], parts[2])
+                vals[key] = {kv.key: (float(kv.value) if kv.key != 'pad_model' else kv.value)
+                             for kv in st.values}
+                lv[key] = st.level[0] if isinstance(st.level, bytes) else int(st.level)
+            bands.append(BandsRecord(m.log_time_ns, f'{msg.header.stamp.sec}.'
+                                     f'{msg.header.stamp.nanosec:09d}', vals, lv))
+        elif m.topic == f'{node_ns}/spectra':
+            msg = deserialize_message(m.data, cls)
+            rows, cols = msg.layout.dim[0].size, msg.layout.dim[1].size
+            spectra.append((m.log_time_ns, np.array(msg.data).reshape(rows, cols)))
+        elif m.type_name == 'geometry_msgs/msg/TwistStamped':
+            speeds.append(abs(deserialize_message(m.data, cls).twist.linear.x))
+        elif m.topic.endswith('fastener_params'):
+            fast += 1
+        elif m.type_name == 'rcl_interfaces/msg/ParameterEvent':
+            ev = deserialize_message(m.data, cls)
+            if ev.node == node_ns:
+                ch = {p.name: _param_value(p.value) for p in
+                      list(ev.new_parameters) + list(ev.changed_parameters)}
+                if ch:
+                    changes.append((m.log_time_ns, ch))
+    if not msgs:
+        raise RecordingError(f'{paths[0]}: the recording holds no messages')
+    return Session(files=[str(p) for p in paths], t0_ns=msgs[0].log_time_ns,
+                   t1_ns=msgs[-1].log_time_ns, counts=counts, bands=bands, spectra=spectra,
+                   speeds=speeds, fastener_inputs=fast, parameter_snapshot=snapshot,
+                   parameter_changes=changes,
+                   truncated=[(str(r.path), r.problem) for r in recs if r.truncated])
+
+
+def summary_text(s: Session) -> str:
+    out = io.StringIO()
+    span = (s.t1_ns - s.t0_ns) / 1e9
+    print(f'recording: {", ".join(s.files)}', file=out)
+    for path, problem in s.truncated:
+        print(f'  warning: {path} was not finished (cut); read its complete chunks'
+              + (f' ({problem})' if problem else ''), file=out)
+    print(f'time span: {span:.3f} s, {sum(s.counts.values())} messages', file=out)
+    for t, n in sorted(s.counts.items()):
+        print(f'  {t:<32} {n:8d}', file=out)
+    if s.speeds:
+        print(f'speeds seen on the input: {len(s.speeds)} messages, {min(s.speeds):.3f} - '
+              f'{max(s.speeds):.3f} m/s', file=out)
+    used = sorted({round(b.values[('CS', 'car_body')]['speed_mps'], 6) for b in s.bands})
+    if used:
+        print(f'speeds computed: {len(used)} values, {used[0]:.3f} - {used[-1]:.3f} m/s',
+              file=out)
+    pads = []
+    for b in s.bands:
+        v = b.values[('CS', 'car_body')]
+        p = (v['pad_stiffness_n_per_m'], v['pad_slope'], v['pad_loss_factor'],
+             v['pad_reference_frequency_hz'])
+        if not pads or pads[-1] != p:
+            pads.append(p)
+    print(f'pad parameters seen ({s.fastener_inputs} fastener messages, '
+          f'{len(s.parameter_changes)} parameter changes):', file=out)
+    for k0, k, eta, f0 in pads:
+        print(f'  K0 = {k0:.4g} N/m, slope k = {k:.4g}, loss factor = {eta:.3g}, '
+              f'f0 = {f0:g} Hz', file=out)
+    print('band RMS over time (m/s2, low/medium/high):', file=out)
+    comps = ('wheelset', 'rail', 'bridge')
+    head = f'{"t (s)":>8} {"V m/s":>7} {"K0 N/m":>9} ' + ' '.join(
+        f'{m + " " + c:>26}' for m in MODELS for c in comps)
+    print(head, file=out)
+    for b in s.bands:
+        v0 = b.values[('CS', 'car_body')]
+        cells = []
+        for m in MODELS:
+            for c in comps:
+                v = b.values[(m, c)]
+                cell = '/'.join(format(v[x + '_rms_m_s2'], '.3g') for x in BANDS)
+                cells.append(f'{cell:>26}')
+        print(f'{(b.log_time_ns - s.t0_ns) / 1e9:8.2f} {v0["speed_mps"]:7.3f} '
+              f'{v0["pad_stiffness_n_per_m"]:9.3g} ' + ' '.join(cells), file=out)
+    return out.getvalue().rstrip('\n')
+
+
+def band_rows(s: Session):
+    for b in s.bands:
+        for m in MODELS:
+            for c in COMPONENTS:
+                v = b.values[(m, c)]
+                row = {'time_s': (b.log_time_ns - s.t0_ns) / 1e9, 'stamp': b.stamp, 'model': m,
+                       'component': c, 'level': b.levels[(m, c)]}
+                for k in CSV_COLUMNS[5:]:
+                    row[k] = v[k]
+                yield row
+
+
+def write_csv(s: Session, path):
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator='\n')
+    w.writeheader()
+    for row in band_rows(s):
+        w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+    atomic_write(path, buf.getvalue())
+
+
+def recompute(s: Session) -> dict:
+    """Recompute every recorded bands (and spectra) message; largest relative differences."""
+    core_names = set(TRBParameters().to_flat())
+    state = {k: v for k, v in s.parameter_snapshot.items() if k in core_names}
+    if not state:
+        raise RecordingError('the recording has no trb_parameters record; cannot recompute')
+    changes = list(s.parameter_changes)
+    model = TRBModel()
+    worst_b, worst_s, n_s = 0.0, 0.0, 0
+    spectra = list(s.spectra)
+    for b in s.bands:
+        while changes and changes[0][0] <= b.log_time_ns:
+            state.update({k: v for k, v in changes.pop(0)[1].items() if k in core_names})
+        v0 = b.values[('CS', 'car_body')]
+        state.update({'speed_mps': v0['speed_mps'],
+                      'fastener.stiffness_n_per_m': v0['pad_stiffness_n_per_m'],
+                      'fastener.slope': v0['pad_slope'],
+                      'fastener.loss_factor': v0['pad_loss_factor'],
+                      'fastener.reference_frequency_hz': v0['pad_reference_frequency_hz']})
+        res = model.compute(TRBParameters.from_flat(state))
+        for i, m in enumerate(MODELS):
+            for j, c in enumerate(COMPONENTS):
+                rec = np.array([b.values[(m, c)][f'{x}_rms_m_s2'] for x in BANDS])
+                new = res.bands.rms_m_s2[i, j]
+                worst_b = max(worst_b, float(np.max(np.abs(rec - new) / np.abs(new))))
+        # the spectra message published right after this bands message
+        while spectra and spectra[0][0] < b.log_time_ns:
+            spectra.pop(0)
+        if spectra:
+            data = spectra.pop(0)[1]
+            ref = np.concatenate([res.frequency_hz[None], res.acceleration_m_s2.reshape(
+                -1, res.frequency_hz.size)])
+            if data.shape == ref.shape:
+                worst_s = max(worst_s, float(np.max(np.abs(data - ref)) / np.max(np.abs(ref))))
+                n_s += 1
+    return {'bands_messages': len(s.bands), 'spectra_messages': n_s,
+            'max_rel_diff_band_rms': worst_b, 'max_rel_diff_spectra': worst_s}
+
+
+def plot_session(s: Session, path, at_s=None):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    t = np.array([(b.log_time_ns - s.t0_ns) / 1e9 for b in s.bands])
+    fig, axes = plt.subplots(len(COMPONENTS) + 1, 1, figsize=(10, 16), dpi=90)
+    for ax, c in zip(axes, COMPONENTS):
+        for m, style in zip(MODELS, ('-', '--')):
+            for band, col in zip(BANDS, ('C0', 'C1', 'C2')):
+                y = [b.values[(m, c)][f'{band}_rms_m_s2'] for b in s.bands]
+                ax.step(t, y, style, where='post', color=col, label=f'{m} {band}')
+        ax.set_yscale('log')
+        ax.set_ylabel(f'{c.replace("_", " ")}\nRMS (m/s²)')
+        ax.grid(True, which='both', alpha=0.3)
+    axes[0].legend(ncol=6, fontsize=7, loc='upper center', bbox_to_anchor=(0.5, 1.35))
+    axes[len(COMPONENTS) - 1].set_xlabel('time since the start of the recording (s)')
+    ax = axes[-1]
+    if s.spectra:
+        times = np.array([(ts - s.t0_ns) / 1e9 for ts, _ in s.spectra])
+        k = len(times) - 1 if at_s is None else int(np.argmin(np.abs(times - at_s)))
+        data = s.spectra[k][1]
+        for r, label in enumerate([f'{m}/{c}' for m in MODELS for c in COMPONENTS], start=1):
+            ax.plot(data[0], data[r], '-' if label.startswith('CS') else '--', lw=1,
+                    label=label)
+        ax.set_xscale('log')
+        ax.set_yscale('log')
+        ax.set_xlabel('frequency (Hz)')
+        ax.set_ylabel('A(f) (m/s²)')
+        ax.set_title(f'spectra at t = {times[k]:.2f} s', fontsize=10)
+        ax.legend(ncol=5, fontsize=7)
+        ax.grid(True, which='both', alpha=0.3)
+    else:
+        ax.text(0.5, 0.5, 'no spectra recorded', ha='center', transform=ax.transAxes)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format='png')
+    plt.close(fig)
+    atomic_write(path, buf.getvalue())
+
+
+def _main(argv):
+    ap = argparse.ArgumentParser(prog='trb-review', description=__doc__.split('\n\n')[0])
+    ap.add_argument('files', nargs='+', metavar='FILE.mcap')
+    ap.add_argument('--csv', metavar='OUT.csv', help='export the band table')
+    ap.add_argument('--plot', metavar='OUT.png', help='band RMS over time and spectra')
+    ap.add_argument('--at', type=float, default=None, metavar='SECONDS',
+                    help='instant of the spectra plot (s from the start; default the last)')
+    ap.add_argument('--recompute', action='store_true',
+                    help='recompute the recorded results with the model core')
+    args = ap.parse_args(argv)
+    try:
+        s = load_session(args.files)
+    except RecordingError:
+        raise
+    except Exception as e:                    # noqa: BLE001 - a file we cannot decode
+        raise RecordingError(f'{args.files[0]}: cannot decode: {e}'.splitlines()[0]) from None
+    if not s.bands:
+        raise RecordingError(f'{args.files[0]}: no bands messages recorded')
+    print(summary_text(s))
+    if args.csv:
+        write_csv(s, args.csv)
+        print(f'wrote {args.csv}')
+    if args.plot:
+        plot_session(s, args.plot, args.at)
+        print(f'wrote {args.plot}')
+    if args.recompute:
+        r = recompute(s)
+        ok = r['max_rel_diff_band_rms'] < 1e-9 and r['max_rel_diff_spectra'] < 1e-9
+        print(f'recompute: {r["bands_messages"]} bands and {r["spectra_messages"]} spectra '
+              f'messages; largest relative difference: band RMS '
+              f'{r["max_rel_diff_band_rms"]:.3g}, spectra {r["max_rel_diff_spectra"]:.3g} -> '
+              + ('agreement' if ok else 'DISAGREEMENT'))
+        return 0 if ok else 1
+    return 0
+
+
+def main(argv=None) -> int:
+    """Console entry point."""
+    return run_cli('trb-review', _main, argv, extra_errors=(RecordingError,))
+
+
+if __name__ == '__main__':
+    sys.exit(main())
+
