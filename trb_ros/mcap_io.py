@@ -17,6 +17,7 @@ file are recovered).
 from __future__ import annotations
 
 import datetime as _dt
+import errno
 import importlib
 import json
 import os
@@ -256,6 +257,9 @@ class McapRecorder:
                     self._set(dropped=self._status.dropped + 1)
                     continue
                 try:
+                    if self._starts_new_file(item[2]):
+                        self._finish()
+                        self._open(item[2])
                     self._write(*item)
                 except Exception as e:        # noqa: BLE001
                     self._fail(e)
@@ -269,6 +273,7 @@ class McapRecorder:
                             f'{self._file.path} was removed while recording')
                     self._file.writer.flush()
                     os.fsync(self._file.stream.fileno())
+                    self._file.flushed = self._file.count
                 except Exception as e:        # noqa: BLE001
                     self._fail(e)
                     retry_at = now + 1.0
@@ -283,15 +288,20 @@ class McapRecorder:
             f'{e.strerror or e}: {e.filename}' if e.filename else f'{e.strerror or e}')
         f = self._file
         self._file = None
+        lost = 0
         if f is not None:
+            lost = f.count - f.flushed          # written since the last good flush
             try:
                 f.stream.close()
             except Exception:                 # noqa: BLE001
                 pass
-        self._set(state='error', reason=reason, file='')
+        self._set(state='error', reason=reason, file='', dropped=self._status.dropped + lost)
 
     def _open(self, first_log_time_ns):
         from mcap.writer import CompressionType, Writer
+        if self.directory.exists() and not self.directory.is_dir():
+            raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR),
+                                     str(self.directory))
         self.directory.mkdir(parents=True, exist_ok=True)
         stamp = _dt.datetime.now(_dt.timezone.utc).strftime('%Y%m%dT%H%M%S')
         n = len(self._status.files)
@@ -338,12 +348,14 @@ class McapRecorder:
             self._finish()
 
     def _rotate_due(self, f):
-        if self.max_file_bytes > 0 and f.stream.tell() >= self.max_file_bytes:
-            return True
-        if self.max_file_duration_s > 0 and (f.last_ns - f.first_ns) / 1e9 >= \
-                self.max_file_duration_s:
-            return True
-        return False
+        """After a write: the file reached its size limit."""
+        return self.max_file_bytes > 0 and f.stream.tell() >= self.max_file_bytes
+
+    def _starts_new_file(self, log_ns):
+        """Before a write: this message would make the file span max_file_duration_s."""
+        f = self._file
+        return (self.max_file_duration_s > 0 and f.count > 0
+                and (log_ns - f.first_ns) / 1e9 >= self.max_file_duration_s)
 
     def _finish(self):
         f = self._file
@@ -390,6 +402,7 @@ class _OpenFile:
     start_ns: int
     opened: float
     count: int = 0
+    flushed: int = 0
     first_ns: int = 2 ** 63 - 1
     last_ns: int = 0
     counts: dict = field(default_factory=dict)

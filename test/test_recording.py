@@ -1,0 +1,589 @@
+"""MCAP recording: the writer class, files made by the running node, review, replay, faults."""
+import csv
+import errno
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
+from rosbags.highlevel import AnyReader
+from std_msgs.msg import Float64MultiArray
+
+from trb_ros.mcap_io import McapRecorder, qos_metadata, read_messages
+from trb_ros.node import LATCHED_QOS, TRBSpectraNode
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
+NODE_EXE = Path(sys.executable).with_name('trb_spectra_node')
+
+
+def _twist(v, sec):
+    m = TwistStamped()
+    m.header.stamp.sec = sec
+    m.twist.linear.x = v
+    return m
+
+
+def _diag(i):
+    return DiagnosticArray(status=[DiagnosticStatus(name=f's{i}', values=[
+        KeyValue(key='k', value=str(i))])])
+
+
+def _finished(path):
+    """A finished file: the summary (statistics, chunk index) is there."""
+    try:
+        with open(path, 'rb') as fh:
+            summary = make_reader(fh).get_summary()
+    except Exception:           # noqa: BLE001 - a cut file has no footer to seek to
+        return False
+    return summary is not None and summary.statistics is not None
+
+
+def _run(tool, *args, timeout=300):
+    return subprocess.run([sys.executable, '-m', f'trb_ros.tools.{tool}', *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+# -- the writer class ----------------------------------------------------------------------
+def test_recorder_round_trip_two_readers(tmp_path):
+    rec = McapRecorder(tmp_path, parameters=lambda: {'speed_mps': 12.5})
+    rec.add_channel('/speed', 'geometry_msgs/msg/TwistStamped',
+                    qos_metadata(reliability='best_effort', depth=5))
+    rec.add_channel('/x/bands', 'diagnostic_msgs/msg/DiagnosticArray',
+                    qos_metadata(durability='transient_local', depth=1))
+    rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray',
+                    qos_metadata(durability='transient_local', depth=1))
+    t = time.time_ns()
+    for i in range(25):
+        rec.write('/speed', serialize_message(_twist(float(i), i)), t + i * 1000, t + i * 1000 - 7)
+        rec.write('/x/bands', _diag(i), t + i * 1000 + 1)
+        rec.write('/x/levels', Float64MultiArray(data=[float(i), 2.0 * i]), t + i * 1000 + 2)
+    rec.close()
+    st = rec.status()
+    assert st.state == 'closed' and st.messages == 75 and st.dropped == 0
+    (path,) = st.files
+    assert _finished(path)
+    # reader 1: mcap with the mcap-ros2-support decoders
+    with open(path, 'rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+        chans = {c.topic: c for c in summary.channels.values()}
+        assert {s.name for s in summary.schemas.values()} == {
+            'geometry_msgs/msg/TwistStamped', 'diagnostic_msgs/msg/DiagnosticArray',
+            'std_msgs/msg/Float64MultiArray'}
+        assert all(s.encoding == 'ros2msg' for s in summary.schemas.values())
+        assert all(c.message_encoding == 'cdr' for c in chans.values())
+        q = yaml.safe_load(chans['/x/bands'].metadata['offered_qos_profiles'])
+        assert q[0]['durability'] == 'transient_local' and q[0]['depth'] == 1
+        assert len(q[0]) == 9 and q[0]['deadline'] == {'sec': 9223372036, 'nsec': 854775807}
+        assert chans['/speed'].metadata['topic_type_hash'].startswith('RIHS01_')
+        counts = summary.statistics.channel_message_counts
+        assert sorted(counts.values()) == [25, 25, 25]
+        speeds = [m.twist.linear.x for _, c, _, m in reader.iter_decoded_messages(
+            topics=['/speed'])]
+        assert speeds == [float(i) for i in range(25)]
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        assert json.loads(meta['trb_parameters']['json']) == {'speed_mps': 12.5}
+        bag = yaml.safe_load(meta['rosbag2']['serialized_metadata'])
+        info = bag['rosbag2_bagfile_information']
+        assert info['ros_distro'] == 'jazzy' and info['message_count'] == 75
+    # reader 2: rosbags' AnyReader (its own CDR and msg parsers)
+    with AnyReader([Path(path)]) as ar:
+        conns = {c.topic: c for c in ar.connections}
+        assert conns['/x/levels'].msgtype == 'std_msgs/msg/Float64MultiArray'
+        assert conns['/speed'].msgcount == 25
+        got = [ar.deserialize(raw, c.msgtype) for c, _, raw in ar.messages(
+            connections=[conns['/x/bands']])]
+        assert [g.status[0].values[0].value for g in got] == [str(i) for i in range(25)]
+        lv = [ar.deserialize(raw, c.msgtype).data.tolist() for c, _, raw in ar.messages(
+            connections=[conns['/x/levels']])]
+        assert lv[3] == [3.0, 6.0]
+
+
+def test_rotation_by_size_and_by_duration(tmp_path):
+    rec = McapRecorder(tmp_path / 'size', max_file_bytes=40_000, chunk_size=8_000)
+    rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', qos_metadata())
+    t = time.time_ns()
+    rng = np.random.default_rng(0)            # incompressible payloads, 3.2 kB each
+    for i in range(60):
+        rec.write('/x/levels', Float64MultiArray(data=list(rng.standard_normal(400))), t + i)
+    rec.close()
+    files = rec.status().files
+    assert len(files) >= 3
+    total = 0
+    for f in files:
+        assert _finished(f)
+        assert os.path.getsize(f) < 40_000 + 20_000
+        r = read_messages(f)
+        assert not r.truncated
+        total += len(r.messages)
+        with AnyReader([Path(f)]) as ar:
+            assert sum(c.msgcount for c in ar.connections) == len(r.messages)
+    assert total == 60
+    rec = McapRecorder(tmp_path / 'time', max_file_duration_s=1.0)
+    rec.add_channel('/speed', 'geometry_msgs/msg/TwistStamped', qos_metadata())
+    for i in range(50):                             # log times 0.1 s apart: 5 s in all
+        rec.write('/speed', serialize_message(_twist(1.0, i)), t + i * 100_000_000)
+    rec.close()
+    files = rec.status().files
+    assert len(files) == 5
+    for f in files:
+        r = read_messages(f)
+        assert _finished(f) and len(r.messages) == 10
+        span = (r.messages[-1].log_time_ns - r.messages[0].log_time_ns) / 1e9
+        assert span < 1.0
+
+
+class _FullDisk:
+    """An opener whose files fail with ENOSPC after ``limit`` bytes, until ``healed``."""
+
+    def __init__(self, limit):
+        self.limit, self.healed = limit, False
+
+    def __call__(self, path):
+        if self.healed:
+            return open(path, 'xb')
+        outer = self
+        f = open(path, 'xb')
+
+        class W:
+            def write(self, b):
+                if f.tell() + len(b) > outer.limit:
+                    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+                return f.write(b)
+
+            def __getattr__(self, name):
+                return getattr(f, name)
+        return W()
+
+
+def test_disk_full_reported_and_resumed(tmp_path):
+    opener = _FullDisk(limit=3000)
+    rec = McapRecorder(tmp_path, flush_period_s=0.1, opener=opener)
+    rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', qos_metadata())
+    t = time.time_ns()
+    rng = np.random.default_rng(1)
+    for i in range(20):
+        assert rec.write('/x/levels', Float64MultiArray(data=list(rng.standard_normal(300))),
+                         t + i)
+    deadline = time.monotonic() + 5
+    while rec.status().state != 'error' and time.monotonic() < deadline:
+        time.sleep(0.02)
+    st = rec.status()
+    assert st.state == 'error' and 'No space left on device' in st.reason
+    opener.healed = True
+    time.sleep(1.2)                                 # the recorder retries once a second
+    for i in range(5):
+        rec.write('/x/levels', Float64MultiArray(data=[1.0]), t + 100 + i)
+    deadline = time.monotonic() + 5
+    while rec.status().state != 'recording' and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert rec.status().state == 'recording'
+    rec.close()
+    st = rec.status()
+    assert st.dropped > 0 and _finished(st.files[-1])
+    assert len(read_messages(st.files[-1]).messages) >= 1
+
+
+def test_killed_writer_loses_at_most_the_flush_period(tmp_path):
+    script = textwrap.dedent(f'''
+        import sys, time
+        from trb_ros.mcap_io import McapRecorder, qos_metadata
+        from std_msgs.msg import Float64MultiArray
+        rec = McapRecorder({str(tmp_path)!r}, flush_period_s=0.2)
+        rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', qos_metadata())
+        i = 0
+        while True:
+            rec.write('/x/levels', Float64MultiArray(data=[float(i)]), time.time_ns())
+            i += 1
+            if i == 50:
+                print('ready', flush=True)
+            time.sleep(0.01)
+    ''')
+    p = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == 'ready'
+    time.sleep(1.5)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    t_kill = time.time_ns()
+    (f,) = list(tmp_path.glob('*.mcap'))
+    assert not _finished(f)
+    r = read_messages(f)
+    assert r.truncated and len(r.messages) > 50
+    values = [m for m in r.messages]
+    loss_s = (t_kill - values[-1].log_time_ns) / 1e9
+    assert loss_s < 0.2 + 0.5                       # flush period plus scheduling slack
+
+
+# -- files made by the running node ---------------------------------------------------------
+@pytest.fixture
+def recorded(ros, tmp_path):
+    """A node recording a short session in-process; returns (files, what the probe saw)."""
+    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter('record.directory', value=str(tmp_path / 'rec')),
+        Parameter('diagnostics.period_s', value=0.2)]))
+    probe = ros.node('probe')
+    bands = []
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append, LATCHED_QOS)
+    sp = probe.create_publisher(TwistStamped, 'speed', 10)
+    fp = probe.create_publisher(DiagnosticArray, 'fastener_params', 10)
+    assert ros.spin_until(lambda: bands and sp.get_subscription_count() and
+                          fp.get_subscription_count(), 30)
+    sent = []
+    for i, v in enumerate((12.0, 16.0, 20.0)):
+        m = _twist(v, 500 + i)
+        sp.publish(m)
+        sent.append(m)
+        assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 500 + i, 15)
+    f = DiagnosticArray(status=[DiagnosticStatus(name='pads', values=[
+        KeyValue(key='stiffness_n_per_m', value='3.3e7')])])
+    f.header.stamp.sec = 600
+    fp.publish(f)
+    assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 600, 15)
+    ros.spin_for(0.5)
+    ros.executor.remove_node(node)
+    ros.nodes.remove(node)
+    node.destroy_node()                                    # finishes the file
+    files = sorted((tmp_path / 'rec').glob('*.mcap'))
+    return files, bands, sent
+
+
+def test_node_recording_read_by_two_readers(recorded):
+    files, bands, sent = recorded
+    assert len(files) == 1 and _finished(files[0])
+    with open(files[0], 'rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        chans = {c.topic: c for c in summary.channels.values()}
+        types = {c.topic: summary.schemas[c.schema_id].name for c in chans.values()}
+        assert types == {'/speed': 'geometry_msgs/msg/TwistStamped',
+                         '/fastener_params': 'diagnostic_msgs/msg/DiagnosticArray',
+                         '/trb_spectra/bands': 'diagnostic_msgs/msg/DiagnosticArray',
+                         '/trb_spectra/band_levels': 'std_msgs/msg/Float64MultiArray',
+                         '/trb_spectra/spectra': 'std_msgs/msg/Float64MultiArray',
+                         '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+                         '/parameter_events': 'rcl_interfaces/msg/ParameterEvent'}
+        for t in ('/trb_spectra/bands', '/trb_spectra/spectra'):
+            q = yaml.safe_load(chans[t].metadata['offered_qos_profiles'])[0]
+            assert (q['reliability'], q['durability'], q['depth']) == (
+                'reliable', 'transient_local', 1)
+        q = yaml.safe_load(chans['/speed'].metadata['offered_qos_profiles'])[0]
+        assert q['reliability'] == 'best_effort'
+        counts = {chans_by_id.topic: n for chans_by_id, n in (
+            (summary.channels[i], n) for i, n in summary.statistics.channel_message_counts.items())}
+        assert counts['/speed'] == 3 and counts['/fastener_params'] == 1
+        assert counts['/trb_spectra/bands'] == len(bands) == counts['/trb_spectra/spectra']
+        dec = {}
+        for _, c, _, m in reader.iter_decoded_messages():
+            dec.setdefault(c.topic, []).append(m)
+    # decoded inputs equal what was sent, decoded outputs equal what was published
+    assert [(m.header.stamp.sec, m.twist.linear.x) for m in dec['/speed']] == \
+        [(m.header.stamp.sec, m.twist.linear.x) for m in sent]
+    rec_bands = [[(s.name, [(kv.key, kv.value) for kv in s.values]) for s in m.status]
+                 for m in dec['/trb_spectra/bands']]
+    pub_bands = [[(s.name, [(kv.key, kv.value) for kv in s.values]) for s in m.status]
+                 for m in bands]
+    assert rec_bands == pub_bands
+    changed = [p.name for e in dec['/parameter_events'] if e.node == '/trb_spectra'
+               for p in e.changed_parameters]
+    assert 'fastener.stiffness_n_per_m' in changed
+    with AnyReader([files[0]]) as ar:
+        conns = {c.topic: c for c in ar.connections}
+        assert conns['/trb_spectra/bands'].msgcount == len(bands)
+        got = [ar.deserialize(raw, c.msgtype) for c, _, raw in ar.messages(
+            connections=[conns['/trb_spectra/bands']])]
+        assert [[(s.name, [(kv.key, kv.value) for kv in s.values]) for s in g.status]
+                for g in got] == pub_bands
+
+
+def test_review_summary_recompute_csv_plot(recorded, tmp_path):
+    files, bands, _ = recorded
+    out_csv, out_png = tmp_path / 'bands.csv', tmp_path / 'bands.png'
+    r = _run('review', files[0], '--recompute', '--csv', out_csv, '--plot', out_png)
+    assert r.returncode == 0, r.stderr
+    assert 'speeds seen on the input: 3 messages, 12.000 - 20.000 m/s' in r.stdout
+    assert 'K0 = 3.3e+07 N/m' in r.stdout
+    assert '-> agreement' in r.stdout
+    # the CSV round-trips: same numbers as the published bands
+    rows = list(csv.DictReader(out_csv.open()))
+    assert len(rows) == 10 * len(bands)
+    last = bands[-1]
+    for st in last.status:
+        _, model, comp = st.name.split('/')
+        row = [x for x in rows if x['stamp'] == f'{last.header.stamp.sec}.'
+               f'{last.header.stamp.nanosec:09d}' and x['model'] == model
+               and x['component'] == comp][0]
+        vals = {kv.key: kv.value for kv in st.values}
+        for k in ('low_rms_m_s2', 'high_peak_hz', 'medium_level_db'):
+            assert float(row[k]) == float(vals[k])
+    from matplotlib.image import imread
+    img = imread(out_png)
+    assert img.shape[0] > 1000 and img.shape[1] > 800 and img[..., :3].std() > 0.05
+
+
+def test_review_detects_disagreement(recorded, tmp_path):
+    # a recording whose parameter record lies about the case: recompute must disagree
+    from mcap.writer import Writer
+    files, _, _ = recorded
+    src = read_messages(files[0])
+    meta = json.loads(src.metadata['trb_parameters']['json'])
+    meta['bridge.span_m'] = 25.0
+    meta['vehicle.position_m'] = 12.5
+    meta['analysis.output_position_m'] = 12.5
+    bad = tmp_path / 'lie.mcap'
+    with open(bad, 'wb') as fh:
+        w = Writer(fh)
+        w.start(profile='ros2')
+        w.add_metadata('trb_parameters', {'json': json.dumps(meta)})
+        ids = {}
+        for m in src.messages:
+            if m.topic not in ids:
+                sid = w.register_schema(m.type_name, 'ros2msg', b'')
+                ids[m.topic] = w.register_channel(m.topic, 'cdr', sid,
+                                                  {'offered_qos_profiles': m.qos})
+            w.add_message(ids[m.topic], m.log_time_ns, m.data, m.publish_time_ns)
+        w.finish()
+    r = _run('review', bad, '--recompute')
+    assert r.returncode == 1 and 'DISAGREEMENT' in r.stdout
+
+
+def test_replay_round_trip(tmp_path, ros):
+    # 1. record a session from a node in its own process
+    rec_a = tmp_path / 'a'
+    node_a = subprocess.Popen([str(NODE_EXE), '--ros-args', '--params-file', str(CONFIG),
+                               '-p', f'record.directory:={rec_a}'],
+                              stderr=subprocess.PIPE, text=True)
+    probe = ros.node('feeder')
+    seen = []
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', seen.append, LATCHED_QOS)
+    sp = probe.create_publisher(TwistStamped, 'speed', 10)
+    fp = probe.create_publisher(DiagnosticArray, 'fastener_params', 10)
+    try:
+        assert ros.spin_until(lambda: seen and sp.get_subscription_count() and
+                              fp.get_subscription_count(), 30)
+        for i, v in enumerate((11.0, 17.5, 23.0)):
+            sp.publish(_twist(v, 700 + i))
+            assert ros.spin_until(lambda: seen[-1].header.stamp.sec == 700 + i, 15)
+            ros.spin_for(0.3)
+        f = DiagnosticArray(status=[DiagnosticStatus(name='pads', values=[
+            KeyValue(key='stiffness_n_per_m', value='2.8e7'), KeyValue(key='slope',
+                                                                       value='0.17')])])
+        f.header.stamp.sec = 800
+        fp.publish(f)
+        assert ros.spin_until(lambda: seen[-1].header.stamp.sec == 800, 15)
+        ros.spin_for(0.3)
+        sp.publish(_twist(14.0, 801))
+        assert ros.spin_until(lambda: seen[-1].header.stamp.sec == 801, 15)
+    finally:
+        node_a.send_signal(signal.SIGTERM)
+        assert node_a.wait(20) == 0
+    (file_a,) = list(rec_a.glob('*.mcap'))
+    assert _finished(file_a)
+    recorded_bands = {}
+    from rclpy.serialization import deserialize_message
+    for m in read_messages(file_a).messages:
+        if m.topic == '/trb_spectra/bands':
+            b = deserialize_message(m.data, DiagnosticArray)
+            if 700 <= b.header.stamp.sec < 10_000:
+                recorded_bands[b.header.stamp.sec] = b
+    assert sorted(recorded_bands) == [700, 701, 702, 800, 801]
+    # 2. a fresh node fed from the recording reproduces the recorded outputs
+    seen.clear()
+    node_b = subprocess.Popen([str(NODE_EXE), '--ros-args', '--params-file', str(CONFIG),
+                               '-p', 'record.enabled:=false'], stderr=subprocess.PIPE, text=True)
+    try:
+        assert ros.spin_until(lambda: seen, 30)
+        replay = subprocess.Popen([sys.executable, '-m', 'trb_ros.tools.replay', str(file_a),
+                                   '--topics', '/speed', '/fastener_params', '--rate', '2'],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert ros.spin_until(lambda: replay.poll() is not None and any(
+            b.header.stamp.sec == 801 for b in seen), 60)
+        out, err = replay.communicate()
+        assert replay.returncode == 0, err
+        assert 'trb-replay: 5 messages on 2 topics' in out     # 4 speeds, 1 fastener
+    finally:
+        node_b.send_signal(signal.SIGTERM)
+        node_b.wait(20)
+    new = {b.header.stamp.sec: b for b in seen if 700 <= b.header.stamp.sec < 10_000}
+    assert sorted(new) == sorted(recorded_bands)
+    for sec, old in recorded_bands.items():
+        for s_old, s_new in zip(old.status, new[sec].status):
+            assert s_old.name == s_new.name
+            for a, b in zip(s_old.values, s_new.values):
+                assert a.key == b.key
+                if a.key != 'pad_model':
+                    assert float(b.value) == pytest.approx(float(a.value), rel=1e-12)
+
+
+def test_replay_keeps_latched_topics_latched(tmp_path, ros, recorded):
+    files, bands, _ = recorded
+    replay = subprocess.Popen([sys.executable, '-m', 'trb_ros.tools.replay', str(files[0]),
+                               '--topics', '/trb_spectra/bands', '--remap',
+                               '/trb_spectra/bands:=/replayed/bands', '--rate', '20',
+                               '--linger', '6'], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(3.0)                 # join late: the last message must still come
+        probe = ros.node('late')
+        got = []
+        probe.create_subscription(DiagnosticArray, '/replayed/bands', got.append, LATCHED_QOS)
+        assert ros.spin_until(lambda: got, 10)
+        assert got[-1].header.stamp == bands[-1].header.stamp
+    finally:
+        replay.wait(30)
+
+
+# -- SIGTERM, SIGKILL and faults of the node --------------------------------------------------
+def _node_proc(tmp_path, *extra):
+    return subprocess.Popen([str(NODE_EXE), '--ros-args', '--params-file', str(CONFIG),
+                             '-p', f'record.directory:={tmp_path}', *extra],
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_file(tmp_path, timeout=30):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        files = list(Path(tmp_path).glob('*.mcap'))
+        if files and files[0].stat().st_size > 2000:
+            return files
+        time.sleep(0.1)
+    raise AssertionError('no recording appeared')
+
+
+def test_sigterm_finishes_the_file(tmp_path):
+    p = _node_proc(tmp_path)
+    _wait_for_file(tmp_path)
+    time.sleep(1.5)
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(20) == 0
+    (f,) = list(tmp_path.glob('*.mcap'))
+    assert _finished(f) and not read_messages(f).truncated
+
+
+def test_sigkill_leaves_recoverable_chunks(tmp_path):
+    p = _node_proc(tmp_path, '-p', 'record.flush_period_s:=0.2',
+                   '-p', 'diagnostics.period_s:=0.1')
+    _wait_for_file(tmp_path)
+    time.sleep(2.0)
+    p.send_signal(signal.SIGKILL)
+    p.wait(20)
+    t_kill = time.time_ns()
+    (f,) = list(tmp_path.glob('*.mcap'))
+    assert not _finished(f)
+    r = read_messages(f)
+    assert r.truncated
+    topics = {m.topic for m in r.messages}
+    assert {'/trb_spectra/bands', '/diagnostics'} <= topics
+    assert (t_kill - r.messages[-1].log_time_ns) / 1e9 < 0.2 + 0.6
+    review = _run('review', f)
+    assert review.returncode == 0 and 'was not finished (cut)' in review.stdout
+
+
+def _recorder_health(probe_msgs):
+    for d in reversed(probe_msgs):
+        for s in d.status:
+            if s.name == 'trb_spectra: recorder':
+                return s
+    return None
+
+
+@pytest.mark.parametrize('fault', ['unwritable directory', 'directory removed', 'disk full'])
+def test_recorder_faults_keep_the_node_computing(ros, tmp_path, fault):
+    target = tmp_path / 'rec'
+    if fault == 'unwritable directory':
+        target = tmp_path / 'a_file'
+        target.write_text('not a directory')
+    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter('record.directory', value=str(target)),
+        Parameter('record.flush_period_s', value=0.1),
+        Parameter('diagnostics.period_s', value=0.1)]))
+    probe = ros.node('probe')
+    diag, bands = [], []
+    probe.create_subscription(DiagnosticArray, '/diagnostics', diag.append, 10)
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append, LATCHED_QOS)
+    sp = probe.create_publisher(TwistStamped, 'speed', 10)
+    assert ros.spin_until(lambda: bands and sp.get_subscription_count(), 30)
+    if fault == 'directory removed':
+        assert ros.spin_until(lambda: node.recorder.status().state == 'recording', 10)
+        import shutil
+        shutil.rmtree(target)
+    elif fault == 'disk full':
+        assert ros.spin_until(lambda: node.recorder.status().state == 'recording', 10)
+        full = _FullDisk(limit=0)
+        node.recorder._opener = full
+        os.remove(node.recorder.status().file)   # force a new file (on the full disk)
+    assert ros.spin_until(lambda: _recorder_health(diag) is not None and
+                          _recorder_health(diag).level == DiagnosticStatus.ERROR, 15)
+    msg = _recorder_health(diag).message
+    expect = {'unwritable directory': 'Not a directory', 'directory removed': 'removed',
+              'disk full': 'No space left on device'}[fault]
+    if fault == 'disk full':
+        # the file was removed first (like the directory case), then the new file fails
+        assert ros.spin_until(lambda: 'No space left' in _recorder_health(diag).message, 15)
+    else:
+        assert expect in msg, msg
+    # the node keeps computing and publishing
+    sp.publish(_twist(19.0, 900))
+    assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 900, 15)
+    # ... and resumes recording when it can
+    if fault == 'unwritable directory':
+        target.unlink()
+    elif fault == 'disk full':
+        full.healed = True
+    sp.publish(_twist(21.0, 901))
+    assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 901, 15)
+    assert ros.spin_until(lambda: _recorder_health(diag).level == DiagnosticStatus.OK and
+                          'recording to' in _recorder_health(diag).message, 15)
+
+
+# -- review / replay on bad files ------------------------------------------------------------
+@pytest.mark.parametrize('tool', ['review', 'replay'])
+def test_tools_on_bad_files(tool, tmp_path):
+    text = tmp_path / 'notes.mcap'
+    text.write_text('hello')
+    foreign = tmp_path / 'foreign.mcap'
+    rec = McapRecorder(tmp_path / 'f')
+    rec.add_channel('/chatter', 'std_msgs/msg/Float64MultiArray', qos_metadata())
+    rec.write('/chatter', Float64MultiArray(data=[1.0]), time.time_ns())
+    rec.close()
+    os.replace(rec.status().files[0], foreign)
+    cases = [(tmp_path / 'missing.mcap', 'no such file'), (text, 'not an MCAP file')]
+    if tool == 'review':
+        cases.append((foreign, 'no trb_spectra bands topic in the recording'))
+    else:
+        cases.append((foreign, None))
+    for path, message in cases:
+        args = [path] if tool == 'review' else [path, '--topics', '/speed']
+        r = _run(tool, *args)
+        assert r.returncode == 2, (path, r.stdout, r.stderr)
+        line = r.stderr.strip()
+        assert '\n' not in line and 'Traceback' not in line
+        assert line.startswith(f'trb-{tool}: error: ')
+        if message:
+            assert message in line
+        else:
+            assert 'topic /speed is not in the recording' in line
+
+
+def test_truncated_file_reviewed(tmp_path, recorded):
+    files, bands, _ = recorded
+    data = files[0].read_bytes()
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    r = _run('review', cut)
+    assert r.returncode == 0, r.stderr
+    assert 'was not finished (cut)' in r.stdout
