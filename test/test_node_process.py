@@ -25,21 +25,27 @@ NODE_EXE = Path(sys.executable).with_name('trb_spectra_node')
 def start_node(*extra, exe=NODE_EXE, env=None, record_dir=None):
     import tempfile
     record_dir = record_dir or tempfile.mkdtemp(prefix='trb_rec_')
-    return subprocess.Popen([str(exe), '--ros-args', '--params-file', str(CONFIG),
-                             '-p', f'record.directory:={record_dir}', *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env or os.environ.copy())
+    # output to files, not pipes: a full pipe would block the node
+    out = tempfile.TemporaryFile('w+')
+    p = subprocess.Popen([str(exe), '--ros-args', '--params-file', str(CONFIG),
+                          '-p', f'record.directory:={record_dir}', *extra],
+                         stdout=out, stderr=out, text=True, env=env or os.environ.copy())
+    p.out = out
+    return p
 
 
 def stop(proc, sig=signal.SIGTERM, timeout=20):
     proc.send_signal(sig)
     try:
-        out, err = proc.communicate(timeout=timeout)
+        proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
         proc.kill()
-        out, err = proc.communicate()
-        pytest.fail(f'node did not stop on {sig!r}: {err[-2000:]}')
-    return proc.returncode, out, err
+        proc.wait()
+        proc.out.seek(0)
+        pytest.fail(f'node did not stop on {sig!r}: {proc.out.read()[-2000:]}')
+    proc.out.seek(0)
+    text = proc.out.read()
+    return proc.returncode, text, text
 
 
 def rss_kib(pid):
@@ -206,6 +212,6 @@ def test_colcon_build_symlink_install(tmp_path):
     assert share.stdout.strip() == str(prefix / 'share' / 'trb_ros'), share.stderr
     proc = start_node(exe=exe, env=env)
     time.sleep(4.0)
-    assert proc.poll() is None, proc.stderr.read()[-2000:]
+    assert proc.poll() is None
     code, _, err = stop(proc)
     assert code == 0 and 'Traceback' not in err

@@ -364,9 +364,9 @@ def test_review_detects_disagreement(recorded, tmp_path):
 def test_replay_round_trip(tmp_path, ros):
     # 1. record a session from a node in its own process
     rec_a = tmp_path / 'a'
+    log_a = open(tmp_path / 'node_a.log', 'w+')
     node_a = subprocess.Popen([str(NODE_EXE), '--ros-args', '--params-file', str(CONFIG),
-                               '-p', f'record.directory:={rec_a}'],
-                              stderr=subprocess.PIPE, text=True)
+                               '-p', f'record.directory:={rec_a}'], stderr=log_a, text=True)
     probe = ros.node('feeder')
     seen = []
     probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', seen.append, LATCHED_QOS)
@@ -390,7 +390,9 @@ def test_replay_round_trip(tmp_path, ros):
         assert ros.spin_until(lambda: seen[-1].header.stamp.sec == 801, 15)
     finally:
         node_a.send_signal(signal.SIGTERM)
-        assert node_a.wait(20) == 0
+        code = node_a.wait(20)
+        log_a.seek(0)
+        assert code == 0, log_a.read()[-3000:]
     (file_a,) = list(rec_a.glob('*.mcap'))
     assert _finished(file_a)
     recorded_bands = {}
@@ -404,7 +406,8 @@ def test_replay_round_trip(tmp_path, ros):
     # 2. a fresh node fed from the recording reproduces the recorded outputs
     seen.clear()
     node_b = subprocess.Popen([str(NODE_EXE), '--ros-args', '--params-file', str(CONFIG),
-                               '-p', 'record.enabled:=false'], stderr=subprocess.PIPE, text=True)
+                               '-p', 'record.enabled:=false'],
+                              stderr=open(tmp_path / 'node_b.log', 'w'), text=True)
     try:
         assert ros.spin_until(lambda: seen, 30)
         replay = subprocess.Popen([sys.executable, '-m', 'trb_ros.tools.replay', str(file_a),
@@ -449,9 +452,11 @@ def test_replay_keeps_latched_topics_latched(tmp_path, ros, recorded):
 
 # -- SIGTERM, SIGKILL and faults of the node --------------------------------------------------
 def _node_proc(tmp_path, *extra):
-    return subprocess.Popen([str(NODE_EXE), '--ros-args', '--params-file', str(CONFIG),
-                             '-p', f'record.directory:={tmp_path}', *extra],
-                            stderr=subprocess.PIPE, text=True)
+    log = open(tmp_path.parent / f'{tmp_path.name}.log', 'w+')
+    p = subprocess.Popen([str(NODE_EXE), '--ros-args', '--params-file', str(CONFIG),
+                          '-p', f'record.directory:={tmp_path}', *extra], stderr=log, text=True)
+    p.log = log
+    return p
 
 
 def _wait_for_file(tmp_path, timeout=30):
@@ -469,7 +474,9 @@ def test_sigterm_finishes_the_file(tmp_path):
     _wait_for_file(tmp_path)
     time.sleep(1.5)
     p.send_signal(signal.SIGTERM)
-    assert p.wait(20) == 0
+    code = p.wait(20)
+    p.log.seek(0)
+    assert code == 0, p.log.read()[-3000:]
     (f,) = list(tmp_path.glob('*.mcap'))
     assert _finished(f) and not read_messages(f).truncated
 

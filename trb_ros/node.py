@@ -346,6 +346,8 @@ class TRBSpectraNode(Node):
 
     # -- health ----------------------------------------------------------------------------
     def _publish_health(self):
+        if not self.context.ok():
+            return
         now = time.monotonic()
         st = self._stats
         level, msg = 0, 'ok'
@@ -473,6 +475,11 @@ def main(args=None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # a signal shuts the context down asynchronously: a callback that was running may
+        # then fail to publish.  That is shutdown, not an error; anything else is.
+        if node.context.ok():
+            raise
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
