@@ -259,6 +259,8 @@ def plot_session(s: Session, path, at_s=None):
                     label=label)
         ax.set_xscale('log')
         ax.set_yscale('log')
+        top = float(np.max(data[1:]))
+        ax.set_ylim(top * 1e-6, top * 3)          # geometric-filter zeros go far below
         ax.set_xlabel('frequency (Hz)')
         ax.set_ylabel('A(f) (m/s²)')
         ax.set_title(f'spectra at t = {times[k]:.2f} s', fontsize=10)
