@@ -586,11 +586,38 @@ def test_tools_on_bad_files(tool, tmp_path):
             assert 'topic /speed is not in the recording' in line
 
 
-def test_truncated_file_reviewed(tmp_path, recorded):
+def test_truncated_files(tmp_path, recorded):
     files, bands, _ = recorded
     data = files[0].read_bytes()
     cut = tmp_path / 'cut.mcap'
-    cut.write_bytes(data[: len(data) * 2 // 3])
+    cut.write_bytes(data[: len(data) * 2 // 3])      # cut after some complete chunks
     r = _run('review', cut)
     assert r.returncode == 0, r.stderr
     assert 'was not finished (cut)' in r.stdout
+    stub = tmp_path / 'stub.mcap'
+    stub.write_bytes(data[:60])                       # cut inside the first records
+    for tool, args in (('review', [stub]), ('replay', [stub, '--topics', '/speed'])):
+        r = _run(tool, *args)
+        assert r.returncode == 2
+        line = r.stderr.strip()
+        assert '\n' not in line and 'Traceback' not in line
+        assert line.startswith(f'trb-{tool}: error: {stub}: truncated before its first '
+                               'complete chunk')
+
+
+def test_node_rotates_files_by_duration(ros, tmp_path):
+    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter('record.directory', value=str(tmp_path)),
+        Parameter('record.max_file_duration_s', value=1.0),
+        Parameter('diagnostics.period_s', value=0.1)]))
+    ros.spin_for(3.5)
+    ros.executor.remove_node(node)
+    ros.nodes.remove(node)
+    node.destroy_node()
+    files = sorted(tmp_path.glob('*.mcap'))
+    assert len(files) >= 3
+    for f in files:
+        assert _finished(f)
+        r = read_messages(f)
+        span = (r.messages[-1].log_time_ns - r.messages[0].log_time_ns) / 1e9
+        assert span < 1.0 and 'trb_parameters' in r.metadata

@@ -494,4 +494,7 @@ def read_messages(path) -> Recording:
     except Exception as e:                # noqa: BLE001 - a cut file ends in a broken record
         problem = f'{type(e).__name__}: {e}'.splitlines()[0]
     msgs.sort(key=lambda m: m.log_time_ns)
+    if not msgs:
+        raise RecordingError(f'{p}: truncated before its first complete chunk; no message can '
+                             f'be recovered ({problem or "no data"})')
     return Recording(p, msgs, meta, truncated=True, problem=problem)

@@ -66,6 +66,9 @@ def _main(argv):
         raise UsageError(f'--rate = {args.rate:g} is not allowed; allowed: > 0')
     remap = _parse_remaps(args.remap)
     rec = read_messages(args.file)
+    if rec.truncated:
+        print(f'trb-replay: warning: {args.file} was not finished (cut); replaying the '
+              f'{len(rec.messages)} messages of its complete chunks', file=sys.stderr)
     topics = rec.topics()
     if args.topics:
         missing = [t for t in args.topics if t not in topics]
