@@ -52,3 +52,35 @@ trb_spectra:
       df_hz: 0.125  # Frequency step (0.125 Hz resolves the car-body bounce peak; see README) [Hz]
       band_edges_hz: [1.0, 10.0, 60.0, 200.0]  # Edges of the low, medium and high bands (4 increasing values) [Hz]
       output_position_m: 15.0  # Rail and deck response point from the left bearing [m]
+    # -- the ROS node only (trb-spectra skips these) ------------------------------------
+    section_id: nanchang_channel_bridge  # Bridge/track section this node models; hardware_id of every output
+    input:
+      speed_tolerance_mps: 0.05  # A speed change smaller than this does not recompute [m/s]
+      min_speed_mps: 1.0  # Below this speed the node keeps its last results (train stopped or absent) [m/s]
+    fastener_fit:
+      min_r_squared: 0.5  # A measured-stiffness fit (Eq. 28 in log-log) with a lower R^2 is rejected
+    diagnostics:
+      period_s: 1.0  # Period of the /diagnostics health report [s]
+    record:
+      enabled: true  # Record inputs, outputs and parameter changes to MCAP
+      directory: trb_recordings  # Directory of the .mcap files (created if missing)
+      max_file_bytes: 104857600  # Start a new file when one reaches this size; 0 = no limit [B]
+      max_file_duration_s: 3600.0  # Start a new file when one spans this long; 0 = no limit [s]
+      flush_period_s: 1.0  # Close the open chunk and fsync this often: the most a crash loses [s]
+      topics: ['speed', 'fastener_params', '~/bands', '~/band_levels', '~/spectra', '/diagnostics', '/parameter_events']  # Topics to record (the node's own, names as given here)
+    alarm:
+      car_body:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the car_body band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the car_body band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+      bogie:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the bogie band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the bogie band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+      wheelset:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the wheelset band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the wheelset band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+      rail:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the rail band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the rail band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+      bridge:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the bridge band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the bridge band RMS (low, medium, high) reaches this; 0 disables [m/s^2]

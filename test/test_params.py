@@ -42,8 +42,14 @@ def test_contract_names_present_and_documented():
 
 
 def test_default_file_equals_builtin_defaults_and_both_parsers_agree():
+    from trb_ros.node_params import NODE_PARAMETER_SPECS
     text = CONFIG.read_text()
-    assert load_parameter_file(CONFIG) == TRBParameters()
+    assert load_parameter_file(CONFIG, ignore=NODE_PARAMETER_SPECS) == TRBParameters()
+    flat = read_parameter_file(CONFIG)
+    for name, spec in NODE_PARAMETER_SPECS.items():     # the node's own, also in the file
+        default = list(spec.default) if spec.kind.endswith('_list') else spec.default
+        assert flat[name] == default, name
+    assert set(flat) == set(PARAMETER_SPECS) | set(NODE_PARAMETER_SPECS)
     # every float written so that PyYAML (and rcl) read numbers, not strings
     flat = read_parameter_file(CONFIG)
     for name, spec in PARAMETER_SPECS.items():
