@@ -46,7 +46,19 @@ def test_paper_checks_on_default_case(default):
     f_cs, a_cs = _peak(r, 'CS', 'wheelset', 10, 200)
     f_fds, a_fds = _peak(r, 'FDS', 'wheelset', 10, 200)
     assert f_fds > f_cs and a_fds > a_cs
-    assert 40 < f_cs < 60 and 50 < f_fds < 70
+    # model-notes §8: the P2-type wheel/rail peak of a 700-1000 kg wheel on this track lies at
+    # 48-56 Hz with constant stiffness and 54-64 Hz with the FDS law (per rail: 885 kg)
+    assert 48.0 <= f_cs <= 56.0 and 54.0 <= f_fds <= 64.0
+
+
+def test_p2_frequency_scales_as_pad_stiffness_to_three_eighths():
+    # model-notes §8: f_P2 ∝ K^(3/8) approximately; fit the exponent over K0 = 20-80 kN/mm
+    p = TRBParameters()
+    ks = np.array([2.0e7, 4.0e7, 8.0e7])
+    f = [_peak(compute_spectra(p.replace(**{'fastener.stiffness_n_per_m': k})), 'CS',
+               'wheelset', 20, 150)[0] for k in ks]
+    exponent = np.polyfit(np.log(ks), np.log(f), 1)[0]
+    assert 0.3 < exponent < 0.45
 
 
 def test_reciprocity_of_flexibility_matrices():
