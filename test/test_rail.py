@@ -40,9 +40,12 @@ def test_reciprocity_and_even_in_distance():
     np.testing.assert_allclose(wv.receptance(1.3), wv.receptance(-1.3))
 
 
-def _ground_track(K=4.0e7, eta=0.25, n_pads=241, f=None, wheel_offset=0.0):
+def _ground_track(K=4.0e7, eta=0.25, n_pads=241, f=None, wheel_offset=0.0, rail=None):
     """Rail on n identical pads on rigid ground; 'wheel 1' at the middle pad + offset."""
     p = TRBParameters().replace(**{'fastener.stiffness_n_per_m': K, 'fastener.loss_factor': eta})
+    if rail is not None:
+        import dataclasses
+        p = dataclasses.replace(p, rail=rail)
     a = p.fastener.spacing_m
     x_p = a * np.arange(n_pads)
     mid = x_p[n_pads // 2]
@@ -66,6 +69,14 @@ def test_quasi_static_receptance_over_a_pad():
     EI = RAIL.youngs_modulus_pa * RAIL.second_moment_m4
     beta = (s / (4 * EI)) ** 0.25
     assert b.real > beta / (2 * s)
+
+
+def test_shear_raises_the_quasi_static_deflection():
+    # model-notes §2: with κ = 0.4 the quasi-static deflection over a pad at 0.6 m spacing is
+    # several percent above Euler-Bernoulli (the same pads, κG -> ∞)
+    timo = _ground_track(eta=0.0, f=np.array([0.5]))[0].real
+    eb = _ground_track(eta=0.0, f=np.array([0.5]), rail=Rail(shear_modulus_pa=1e22))[0].real
+    assert 1.02 < timo / eb < 1.10
 
 
 def test_rail_on_pad_resonance():
