@@ -315,7 +315,7 @@ class McapRecorder:
         params = self._parameters()
         writer.add_metadata('trb_parameters', {'json': json.dumps(params, sort_keys=True)})
         self._file = _OpenFile(path=path, stream=stream, writer=writer,
-                               start_ns=first_log_time_ns, opened=time.monotonic())
+                               start_ns=first_log_time_ns)
         self._set(state='recording', reason='', file=str(path),
                   files=self._status.files + [str(path)])
 
@@ -400,7 +400,6 @@ class _OpenFile:
     stream: object
     writer: object
     start_ns: int
-    opened: float
     count: int = 0
     flushed: int = 0
     first_ns: int = 2 ** 63 - 1

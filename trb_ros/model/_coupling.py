@@ -68,14 +68,11 @@ class RailBridgeResponse:
         Rail displacement at the output point per unit load at wheel j (m/N).
     deck_out : (n_freq, 4) complex
         Deck displacement at the output point per unit load at wheel j (m/N).
-    pad_forces : (n_freq, n_pads, 4) complex or None
-        F of Eq. (16) (N per N), when asked for.
     """
 
     beta_tb: np.ndarray
     rail_out: np.ndarray
     deck_out: np.ndarray
-    pad_forces: np.ndarray | None = None
 
 
 class RailBridge:
@@ -193,14 +190,10 @@ class RailBridge:
         Sgg, Sgm = S[:, :5, :4], S[:, :5, 4:]
         Smg, Smm = S[:, 5:, :4], S[:, 5:, 4:]
         q = np.linalg.solve(self.Dq + Smm, Smg)   # deck modal amplitudes (Woodbury identity)
-        CF = Sgg - Sgm @ q                        # [G_wp; G_op] F with F of Eq. (16)
-        beta_tb = self.G_ww - CF[:, :4]                                    # Eq. (17)
-        rail_out = self.G_ow - CF[:, 4]                                    # Eq. (8)
-        deck_out = np.einsum('m,fmj->fj', self.Phi_o, q)                   # Eq. (12)
-        return RailBridgeResponse(beta_tb=beta_tb, rail_out=rail_out, deck_out=deck_out)
+        return self._outputs(Sgg - Sgm @ q, q)    # [G_wp; G_op] F with F of Eq. (16)
 
     # -- public ---------------------------------------------------------------------------
-    def solve_many(self, s, *, keep_pad_forces: bool = False):
+    def solve_many(self, s):
         """Rail-bridge transfer for several pad flexibilities at once.
 
         Parameters
@@ -213,17 +206,13 @@ class RailBridge:
         list of RailBridgeResponse, one per column.
         """
         s = np.asarray(s, complex)
-        cols = [s[:, j] for j in range(s.shape[1])]
-        if keep_pad_forces:
-            return [self.solve_dense(c, keep_pad_forces=True) for c in cols]
-        return [self._solve_one(c) for c in cols]
+        return [self._solve_one(s[:, j]) for j in range(s.shape[1])]
 
-    def solve(self, s, *, keep_pad_forces: bool = False) -> RailBridgeResponse:
+    def solve(self, s) -> RailBridgeResponse:
         """Rail-bridge transfer for pad flexibility s = 1/K_f(ω) (m/N), shape (n_freq,)."""
-        s = np.asarray(s, complex)
-        return self.solve_many(s[:, None], keep_pad_forces=keep_pad_forces)[0]
+        return self._solve_one(np.asarray(s, complex))
 
-    def solve_dense(self, s, *, keep_pad_forces: bool = False) -> RailBridgeResponse:
+    def solve_dense(self, s) -> RailBridgeResponse:
         """The same, assembling and solving Eq. (16) densely, as the paper does (for checks)."""
         s = np.asarray(s, complex)
         Br = self.waves.receptance(self.x_p[:, None] - self.x_p[None, :])      # Eq. (8) terms
@@ -234,14 +223,14 @@ class RailBridge:
         B[:, idx, idx] += s[:, None]
         F = np.linalg.solve(B, self.G_pw)                                        # Eq. (16)
         q = np.linalg.solve(self.Dq, self.Phi_d.T[None] @ F)
-        return self._outputs(F, q, keep_pad_forces)
+        CF = np.concatenate([np.swapaxes(self.G_pw, 1, 2), self.G_op[:, None, :]], axis=1) @ F
+        return self._outputs(CF, q)
 
-    def _outputs(self, F, q, keep):
-        beta_tb = self.G_ww - np.swapaxes(self.G_pw, 1, 2) @ F                 # Eq. (17)
-        rail_out = self.G_ow - np.einsum('fn,fnj->fj', self.G_op, F)           # Eq. (8)
-        deck_out = np.einsum('m,fmj->fj', self.Phi_o, q)                        # Eq. (12)
-        return RailBridgeResponse(beta_tb=beta_tb, rail_out=rail_out, deck_out=deck_out,
-                                  pad_forces=F if keep else None)
+    def _outputs(self, CF, q) -> RailBridgeResponse:
+        """Transfers from CF = [G_wp; G_op] F (n_freq, 5, 4) and deck modal amplitudes q."""
+        return RailBridgeResponse(beta_tb=self.G_ww - CF[:, :4],                 # Eq. (17)
+                                  rail_out=self.G_ow - CF[:, 4],                 # Eq. (8)
+                                  deck_out=np.einsum('m,fmj->fj', self.Phi_o, q))  # Eq. (12)
 
 
 def _penta_solve(bands, rhs):
