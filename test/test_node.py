@@ -196,6 +196,8 @@ def test_atomic_fastener_update(ros, node):
     assert (k.double_value, lf.double_value) == (5.0e7, 0.25)
     assert probe.bands_with_stamp(78) is None
     assert 'fastener.loss_factor = 2' in node._last_rejection
+    assert node._rejected == 1                      # reported once, as the fastener input's
+    assert node._last_rejection.startswith('fastener_params rejected: ')
 
 
 def test_measured_curve_fit(ros, tmp_path):

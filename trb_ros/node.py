@@ -130,7 +130,8 @@ class TRBSpectraNode(Node):
         self._speed = self._core.speed_mps
         self._last_submitted_speed = None
         self._holding = None
-        self._pending_stamp = None
+        self._pending_stamp = None          # stamp of the input behind a parameter change
+        self._rejection_source = 'parameter'
         self._lock = threading.Lock()
         self._rates = {'speed': _Rate(), 'fastener': _Rate()}
         self._rejected = 0
@@ -201,7 +202,7 @@ class TRBSpectraNode(Node):
         try:
             self._candidate(params)
         except ParameterError as e:
-            self._reject(f'parameter rejected: {e}')
+            self._reject(f'{self._rejection_source} rejected: {e}')
             return SetParametersResult(successful=False, reason=str(e))
         return SetParametersResult(successful=True)
 
@@ -241,7 +242,6 @@ class TRBSpectraNode(Node):
         self._record('/parameter_events', data, info)
 
     def _on_speed(self, msg):
-
         self._rates['speed'].tick(time.monotonic())
         try:
             v = conv.speed_from_twist(msg)
@@ -278,13 +278,13 @@ class TRBSpectraNode(Node):
                              f'below fastener_fit.min_r_squared = {min_r2:g}')
                 return
         params = [Parameter(n, Parameter.Type.DOUBLE, float(v)) for n, v in upd.changes.items()]
-        self._pending_stamp = msg.header.stamp
+        # the on-set callback validates (and reports a rejection) as for any parameter call
+        self._pending_stamp, self._rejection_source = msg.header.stamp, 'fastener_params'
         try:
             result = self.set_parameters_atomically(params)
         finally:
-            self._pending_stamp = None
+            self._pending_stamp, self._rejection_source = None, 'parameter'
         if not result.successful:
-            self._reject(f'fastener_params rejected: {result.reason}')
             return
         if upd.fit is not None:
             self._last_fit = upd.fit
