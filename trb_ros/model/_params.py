@@ -463,11 +463,13 @@ class TRBParameters:
                 out[f'{g}.{f.name}'] = list(v) if isinstance(v, tuple) else v
         return out
 
-    def stage_key(self, stage: str) -> tuple:
-        """Values of all parameters of the given stage (for caching)."""
-        flat = self.to_flat()
-        return tuple((n, tuple(v) if isinstance(v, list) else v) for n, v in flat.items()
-                     if PARAMETER_SPECS[n].stage == stage)
+    def stage_keys(self) -> dict[str, tuple]:
+        """``{stage: values of all parameters of that stage}`` (for caching), in one pass."""
+        keys: dict[str, list] = {}
+        for n, v in self.to_flat().items():
+            keys.setdefault(PARAMETER_SPECS[n].stage, []).append(
+                (n, tuple(v) if isinstance(v, list) else v))
+        return {k: tuple(v) for k, v in keys.items()}
 
 
 def _collect_specs() -> dict[str, ParamSpec]:

@@ -131,8 +131,8 @@ class TRBModel:
         self._s = _Stages()
 
     # -- stages ----------------------------------------------------------------------------
-    def _geometry(self, p: TRBParameters):
-        key = p.stage_key('geometry')
+    def _geometry(self, p: TRBParameters, keys):
+        key = keys['geometry']
         if self._s.keys.get('geometry') != key:
             f = p.analysis.frequencies_hz()
             omega = 2 * np.pi * f
@@ -148,8 +148,8 @@ class TRBModel:
             self._s.keys = {'geometry': key}
         return self._s.geometry
 
-    def _vehicle(self, p: TRBParameters):
-        key = (self._s.keys['geometry'], p.stage_key('vehicle'))
+    def _vehicle(self, p: TRBParameters, keys):
+        key = (self._s.keys['geometry'], keys['vehicle'])
         if self._s.keys.get('vehicle') != key:
             f, omega, rb, _ = self._s.geometry
             share = 1.0 if self.lumped else 1.0 / p.bridge.rails
@@ -161,8 +161,8 @@ class TRBModel:
             self._s.keys.pop('pads', None)
         return self._s.vehicle
 
-    def _pads(self, p: TRBParameters):
-        key = (self._s.keys['vehicle'], p.stage_key('pad'))
+    def _pads(self, p: TRBParameters, keys):
+        key = (self._s.keys['vehicle'], keys['pad'])
         if self._s.keys.get('pads') != key:
             f, omega, rb, _ = self._s.geometry
             H, kc = self._s.vehicle
@@ -186,9 +186,10 @@ class TRBModel:
     def compute(self, params: TRBParameters) -> SpectraResult:
         """CS and FDS spectra and bands of ``params``, reusing what is still valid."""
         p = params
-        f, omega, rb, bridge_f = self._geometry(p)
-        self._vehicle(p)
-        Y = self._pads(p)
+        keys = p.stage_keys()
+        f, omega, rb, bridge_f = self._geometry(p, keys)
+        self._vehicle(p, keys)
+        Y = self._pads(p, keys)
         V = p.speed_mps
         r = roughness_amplitude_m(f, V, p.excitation.roughness)          # Eq. (27)
         x = np.asarray(p.vehicle.wheel_positions_m())
