@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from trb_ros.model import (BANDS, COMPONENTS, MODELS, TRBModel, TRBParameters, band_summary,
-                           compute_spectra)
+from trb_ros.model import (BANDS, COMPONENTS, MODELS, PAD_SOLVERS, TRBModel, TRBParameters,
+                           band_summary, compute_spectra)
 from trb_ros.model._pads import pad_stiffness
 
 
@@ -74,20 +74,36 @@ def test_reciprocity_of_flexibility_matrices():
     np.testing.assert_allclose(H, np.swapaxes(H, 1, 2), rtol=1e-9, atol=0)
 
 
-def test_fast_pad_solver_equals_dense_eq16():
-    cases = [TRBParameters(),
-             TRBParameters().replace(**{'bridge.span_m': 24.0, 'fastener.spacing_m': 0.625}),
-             TRBParameters().replace(**{'fastener.stiffness_n_per_m': 1.0e7,
-                                        'analysis.f_max_hz': 1000.0, 'analysis.df_hz': 2.0})]
-    for p in cases:
-        m = TRBModel()
+@pytest.mark.parametrize('pad_solver', PAD_SOLVERS)
+def test_fast_pad_solvers_equal_dense_eq16(pad_solver):
+    # (case, mirror split expected): the default pads mirror about mid-span (30 m = 50 a);
+    # 24 m with a = 0.625 m does not (38.4 a); 30.6 m = 51 a mirrors but has an odd pad count
+    cases = [(TRBParameters(), True),
+             (TRBParameters().replace(**{'bridge.span_m': 24.0, 'fastener.spacing_m': 0.625}),
+              False),
+             (TRBParameters().replace(**{'bridge.span_m': 30.6, 'vehicle.position_m': 15.3,
+                                         'analysis.output_position_m': 15.3}), False),
+             (TRBParameters().replace(**{'fastener.stiffness_n_per_m': 1.0e7,
+                                         'analysis.f_max_hz': 1000.0, 'analysis.df_hz': 2.0}),
+              True)]
+    for p, split in cases:
+        m = TRBModel(pad_solver=pad_solver)
         m.compute(p)
         f, omega, rb, _ = m._s.geometry
-        s = 1 / pad_stiffness(p.fastener, f, 'FDS')
-        fast, dense = rb.solve(s), rb.solve_dense(s)
-        for name in ('beta_tb', 'rail_out', 'deck_out'):
-            a, b = getattr(fast, name), getattr(dense, name)
-            assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b)), name
+        assert rb.mirror_split is split
+        # 'eigen' needs the mirror split and falls back to the banded sweep without it
+        assert m.pad_solver_in_use == (pad_solver if split else 'sweep')
+        for model in MODELS:
+            s = 1 / pad_stiffness(p.fastener, f, model)
+            fast, dense = rb.solve(s), rb.solve_dense(s)
+            for name in ('beta_tb', 'rail_out', 'deck_out'):
+                a, b = getattr(fast, name), getattr(dense, name)
+                assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b)), (name, model)
+
+
+def test_pad_solver_is_checked():
+    with pytest.raises(ValueError, match="pad_solver = 'lu'"):
+        TRBModel(pad_solver='lu')
 
 
 def test_static_limit_coach_follows_the_irregularity():

@@ -8,13 +8,14 @@ Parameters
     :func:`load_parameter_file`, :class:`ParameterError`.
 Model
     :class:`TRBModel` (cached stages), :func:`compute_spectra`, :class:`SpectraResult`,
-    :class:`BandTable`, :func:`band_summary`.
+    :class:`BandTable`, :func:`band_summary`, :data:`PAD_SOLVERS`.
 Names of axes
     :data:`MODELS` (CS, FDS), :data:`COMPONENTS`, :data:`BANDS`.
 
 This package imports numpy, scipy and PyYAML only (never rclpy).
 """
 from ._bands import BANDS, BandTable, band_summary
+from ._coupling import PAD_SOLVERS
 from ._io import FileFormatError, load_parameter_file, read_parameter_file
 from ._pads import MODELS
 from ._params import (PARAMETER_SPECS, Analysis, Bridge, Excitation, Fastener, ParameterError,
@@ -22,6 +23,6 @@ from ._params import (PARAMETER_SPECS, Analysis, Bridge, Excitation, Fastener, P
 from ._response import COMPONENTS, SpectraResult, TRBModel, compute_spectra
 
 __all__ = ['BANDS', 'BandTable', 'band_summary', 'FileFormatError', 'load_parameter_file',
-           'read_parameter_file', 'MODELS', 'PARAMETER_SPECS', 'Analysis', 'Bridge',
+           'read_parameter_file', 'MODELS', 'PAD_SOLVERS', 'PARAMETER_SPECS', 'Analysis', 'Bridge',
            'Excitation', 'Fastener', 'ParameterError', 'ParamSpec', 'Rail', 'TRBParameters',
            'Vehicle', 'COMPONENTS', 'SpectraResult', 'TRBModel', 'compute_spectra']

@@ -37,7 +37,12 @@ from ._bridge import BridgeModes
 from ._params import TRBParameters
 from ._rail import RailWaves
 
-__all__ = ['pad_positions_m', 'RailBridge', 'RailBridgeResponse']
+__all__ = ['PAD_SOLVERS', 'pad_positions_m', 'RailBridge', 'RailBridgeResponse']
+
+#: How a pad update is solved: 'sweep' (banded solves, fast set-up) or 'eigen'
+#: (eigensolutions of the half systems at set-up, faster pad updates; mirror-symmetric
+#: layouts only, otherwise 'sweep').
+PAD_SOLVERS = ('sweep', 'eigen')
 
 
 def pad_positions_m(params: TRBParameters):
@@ -95,7 +100,9 @@ class RailBridge:
     """
 
     def __init__(self, waves: RailWaves, modes: BridgeModes, pad_x_m, deck_mask, wheel_x_m,
-                 output_x_m, omega):
+                 output_x_m, omega, pad_solver: str = 'sweep'):
+        if pad_solver not in PAD_SOLVERS:
+            raise ValueError(f'pad_solver = {pad_solver!r}: allowed {", ".join(PAD_SOLVERS)}')
         self.waves = waves
         self.modes = modes
         self.x_p = np.asarray(pad_x_m, float)
@@ -116,41 +123,155 @@ class RailBridge:
         self.Dq = modes.modal_dynamic_stiffness(self.omega)                      # (nf, nm, nm)
         # KMS structure of B_r on uniform pads
         a = np.diff(self.x_p)
-        if N < 3 or np.ptp(a) > 1e-9 * a[0]:
-            raise ValueError('the fast pad solver needs at least 3 uniformly spaced pads')
+        if N < 4 or np.ptp(a) > 1e-9 * a[0]:
+            raise ValueError('the fast pad solver needs at least 4 uniformly spaced pads')
         self.spacing = a[0]
-        q1 = np.exp(-1j * waves.k1 * self.spacing)
-        q2 = np.exp(-1j * waves.k2 * self.spacing)
-        self._t1 = self._kms_inverse_bands(q1)      # (3, nf, N): super, diag, sub
-        self._t2 = self._kms_inverse_bands(q2)
-        c1u2 = waves.u2 * (1 - q2 ** 2)
-        c2u1 = waves.u1 * (1 - q1 ** 2)
-        # P = c2u1 T̃₂ + c1u2 T̃₁ + s T̃₁T̃₂ ; store the s-independent bands (5, nf, N)
-        p0 = np.zeros((5, nf, N), complex)
-        p0[1:4] = c2u1[None, :, None] * self._t2 + c1u2[None, :, None] * self._t1
-        self._p0t = np.ascontiguousarray(p0.transpose(0, 2, 1))       # (5, N, nf)
-        self._p1t = np.ascontiguousarray(
-            self._tridiag_product_bands(self._t1, self._t2).transpose(0, 2, 1))
-        # right-hand sides premultiplied by T̃₁: W̃ = T̃₁[G_pw | Φ_d]; output vectors
-        # premultiplied by T̃₂ᵀ: Ũ = T̃₂ᵀ[G_pw | G_op | Φ_d], so that Uᵀ(B_r+sI)⁻¹W = ŨᵀP⁻¹W̃
-        phi = np.broadcast_to(self.Phi_d, (nf,) + self.Phi_d.shape)
-        w = self._tridiag_apply(self._t1, np.concatenate([self.G_pw, phi], axis=2))
-        self._w_t = np.ascontiguousarray(w.transpose(1, 0, 2))       # (N, nf, r)
-        t2T = np.stack([np.roll(self._t2[2], -1, axis=1), self._t2[1],
-                        np.roll(self._t2[0], 1, axis=1)])            # bands of T̃₂ᵀ
-        u = np.concatenate([self.G_pw, self.G_op[:, :, None], phi], axis=2)
-        self._uT = np.ascontiguousarray(np.swapaxes(self._tridiag_apply(t2T, u), 1, 2))
+        q = (np.exp(-1j * waves.k1 * self.spacing), np.exp(-1j * waves.k2 * self.spacing))
+        nm = self.Phi_d.shape[1]
+        parity = self._mirror_parity()
+        self.mirror_split = parity is not None
+        # One or two pad systems, stacked along the batch axis b = block * n_freq + f.
+        # Each holds M pads, the right-hand sides W = [wheels (4) | its modes (k)] and the
+        # output vectors U = [wheels (4) | rail output (1) | its modes (k)], so that
+        # [G_wp; G_op; Φ_dᵀ] (B_r + sI)⁻¹ [G_pw | Φ_d] = Σ_blocks Uᵀ (A_block + sI)⁻¹ W.
+        if parity is None:
+            M, corners = N, [(1.0, 1.0)]
+            folds = [lambda v: v]
+            halves = [1.0]
+            mode_idx = [np.arange(nm)]
+        else:
+            # Pads mirror-symmetric about mid-span (N = 2M): B_r is centrosymmetric, so it
+            # splits into A_± = B11 ± B12 J on the symmetric and antisymmetric vectors, each
+            # again a sum of two KMS-like matrices whose inverses are tridiagonal with the last
+            # corner 1 ∓ q(1 ∓ q) (Sherman-Morrison on E12 J = q v vᵀ, v_n = q^(M-1-n)).
+            # With v_± = v_top ± J v_bottom: uᵀ(B_r + sI)⁻¹w = Σ_± u_±ᵀ (A_± + sI)⁻¹ w_± / 2.
+            M = N // 2
+            corners = [(1 - sg * q[0] * (1 - sg * q[0]), 1 - sg * q[1] * (1 - sg * q[1]))
+                       for sg in (1.0, -1.0)]
+            folds = [lambda v, sg=sg: v[:, :M] + sg * v[:, M:][:, ::-1] for sg in (1.0, -1.0)]
+            halves = [0.5, 0.5]
+            mode_idx = list(parity)
+        k = max(len(i) for i in mode_idx)
+        self.n_blocks, self.block_size, self.block_modes = len(folds), M, k
+        # padded mode index per block: -1 is an empty column (zero vectors, unit stiffness)
+        self._mode_idx = np.full((len(folds), k), -1)
+        for b, idx in enumerate(mode_idx):
+            self._mode_idx[b, :len(idx)] = idx
+        phi_pad = np.concatenate([self.Phi_d, np.zeros((N, 1))], axis=1)   # column -1: zero
+        Wr, Ur, Dq, Po = [], [], [], []
+        for b, (fold, half) in enumerate(zip(folds, halves)):
+            phi = fold(np.broadcast_to(phi_pad[:, self._mode_idx[b]], (nf, N, k)))
+            ub = np.concatenate([fold(self.G_pw), fold(self.G_op[:, :, None]), phi], axis=2)
+            Ur.append(ub)                                   # (nf, M, 5 + k)
+            Wr.append(half * ub)
+            idx = self._mode_idx[b]
+            ok = idx >= 0
+            Db = np.broadcast_to(np.eye(k, dtype=complex), (nf, k, k)).copy()
+            Db[np.ix_(np.arange(nf), ok, ok)] = self.Dq[np.ix_(np.arange(nf), idx[ok], idx[ok])]
+            Dq.append(Db)
+            Po.append(np.where(ok, np.append(self.Phi_o, 0.0)[idx], 0.0))
+        self._Dq_b = np.concatenate(Dq)                                          # (B, k, k)
+        self._phi_o_b = np.repeat(np.stack(Po), nf, axis=0)[:, None, :]          # (B, 1, k)
+        # 'eigen' needs the halves of a mirror-symmetric layout (a full-size eigensolution
+        # would cost more than the finite-element reference)
+        self.pad_solver = pad_solver if self.mirror_split else 'sweep'
+        if self.pad_solver == 'eigen':
+            self._setup_eigen(M, Wr, Ur)
+        else:
+            self._setup_sweep(q, M, corners, Wr, Ur)
+
+    def _setup_sweep(self, q, M, corners, Wr, Ur):
+        """Banded data of the KMS transform: s-independent bands, T̃₁W and T̃₂ᵀU."""
+        t1, t2, W, U = [], [], [], []
+        for b in range(self.n_blocks):
+            t1b = self._kms_inverse_bands(q[0], M, corners[b][0])      # (3, nf, M)
+            t2b = self._kms_inverse_bands(q[1], M, corners[b][1])
+            t1.append(t1b)
+            t2.append(t2b)
+            W.append(self._tridiag_apply(t1b, Wr[b]))                  # W̃ = T̃₁W
+            t2T = np.stack([np.roll(t2b[2], -1, axis=1), t2b[1],
+                            np.roll(t2b[0], 1, axis=1)])              # bands of T̃₂ᵀ
+            U.append(self._tridiag_apply(t2T, Ur[b]))                  # Ũ = T̃₂ᵀU
+        t1, t2 = np.concatenate(t1, axis=1), np.concatenate(t2, axis=1)   # (3, B, M)
+        c2u1 = np.tile(self.waves.u1 * (1 - q[0] ** 2), self.n_blocks)
+        c1u2 = np.tile(self.waves.u2 * (1 - q[1] ** 2), self.n_blocks)
+        # P = T̃₁(B_r + sI)T̃₂ = c2u1 T̃₂ + c1u2 T̃₁ + s T̃₁T̃₂, (B_r + sI)⁻¹ = T̃₂ P⁻¹ T̃₁;
+        # store the s-independent bands (5, M, B)
+        p0 = np.zeros((5,) + t1.shape[1:], complex)
+        p0[1:4] = c2u1[None, :, None] * t2 + c1u2[None, :, None] * t1
+        self._p0t = np.ascontiguousarray(p0.transpose(0, 2, 1))
+        self._p1t = np.ascontiguousarray(self._tridiag_product_bands(t1, t2).transpose(0, 2, 1))
+        # The mode vectors vanish on the pads off the deck, and only their products with
+        # the mode vectors are needed (the wheel-mode block follows by symmetry), so the
+        # mode right-hand sides are solved on the deck rows only (``_rows``).
+        W, U = np.concatenate(W), np.concatenate(U)           # (B, M, 5 + k)
+        nz = np.flatnonzero(np.any(U[:, :, 5:] != 0, axis=(0, 2)))
+        lo = int(nz[0]) if nz.size else M - 1
+        self._rows = slice(lo, M)
+        self._w_g = np.ascontiguousarray(W[:, :, :5].transpose(1, 0, 2))        # (M, B, 5)
+        self._w_m = np.ascontiguousarray(W[:, lo:, 5:].transpose(1, 0, 2))      # (M-lo, B, k)
+        self._u_g = np.ascontiguousarray(np.swapaxes(U[:, :, :5], 1, 2))        # (B, 5, M)
+        self._u_m = np.ascontiguousarray(np.swapaxes(U[:, lo:, 5:], 1, 2))      # (B, k, M-lo)
+
+    def _setup_eigen(self, M, Wr, Ur):
+        """Eigensolutions of the two half systems of Eq. (16) without s (s-independent).
+
+        With the deck folded in, B_± = A_± + ½ F D_q⁻¹ Fᵀ (A_± the rail halves, F the folded
+        mode vectors of that parity) = V Λ V⁻¹, and every transfer is
+        uᵀ(B_± + sI)⁻¹w = (Vᵀu)ᵀ (Λ + sI)⁻¹ (V⁻¹w): a pad update is a diagonal scaling and
+        one 6 × M × 4 product per frequency, no Woodbury step.
+        """
+        # A_±[n, m] = β_r((n-m)a) ± β_r((2M-1-n-m)a): B11 ± B12 J (Eq. 8 terms, Toeplitz)
+        g = self.waves.receptance(self.spacing * np.arange(2 * M))                 # (nf, 2M)
+        n = np.arange(M)
+        lag, mirror = np.abs(n[:, None] - n[None, :]), 2 * M - 1 - n[:, None] - n[None, :]
+        A = np.concatenate([g[:, lag] + sg * g[:, mirror] for sg in (1.0, -1.0)])  # (B, M, M)
+        U, W = np.concatenate(Ur), np.concatenate(Wr)                               # (B, M, 5+k)
+        F = U[:, :, 5:]                                                             # (B, M, k)
+        # deck flexibility at the pads (Eq. 12 terms) and its output row Φ_d D_q⁻¹ Φ_o
+        DiF = np.linalg.solve(self._Dq_b, np.concatenate(
+            [np.swapaxes(F, 1, 2), np.swapaxes(self._phi_o_b, 1, 2)], axis=2))      # (B, k, M+1)
+        A += 0.5 * F @ DiF[:, :, :M]                                                # Eq. (16)
+        lam, V = np.linalg.eig(A)
+        self._lam = lam                                                             # (B, M)
+        self._w_hat = np.linalg.solve(V, W[:, :, :4])                               # (B, M, 4)
+        rows = np.concatenate([U[:, :, :5], F @ DiF[:, :, M:]], axis=2)             # (B, M, 6)
+        self._u_hat = np.ascontiguousarray(np.swapaxes(np.swapaxes(V, 1, 2) @ rows, 1, 2))
+
+    def _mirror_parity(self):
+        """Mode indices (symmetric, antisymmetric) if pads and deck mirror about mid-span.
+
+        None when the pad layout is not symmetric (span not a multiple of the spacing), the
+        pad count is odd, or a deck mode or the modal stiffness does not split.
+        """
+        N, L = self.n_pads, self.modes.span_m
+        if N % 2 or np.max(np.abs(self.x_p[::-1] - (L - self.x_p))) > 1e-9 * self.spacing \
+                or np.any(self.deck[::-1] != self.deck):
+            return None
+        phi = self.Phi_d
+        scale = np.max(np.abs(phi)) or 1.0
+        sym = np.max(np.abs(phi[::-1] - phi), axis=0) <= 1e-9 * scale
+        anti = np.max(np.abs(phi[::-1] + phi), axis=0) <= 1e-9 * scale
+        if not np.all(sym ^ anti):
+            return None
+        i_s, i_a = np.flatnonzero(sym), np.flatnonzero(anti)
+        cross = np.abs(self.Dq[:, i_s][:, :, i_a])
+        if cross.size and cross.max() > 1e-12 * np.abs(self.Dq).max():
+            return None
+        return i_s, i_a
 
     # -- structured linear algebra ---------------------------------------------------------
-    def _kms_inverse_bands(self, q):
-        """Bands of T̃ = (1 - q²) E⁻¹ for E[n, m] = q^{|n-m|}: tridiag(-q, 1+q², -q), corners 1."""
-        nf, N = q.size, self.n_pads
-        t = np.empty((3, nf, N), complex)
+    @staticmethod
+    def _kms_inverse_bands(q, n, corner=1.0):
+        """Bands of T̃ = (1 - q²) E⁻¹ for E[n, m] = q^{|n-m|} (n × n): tridiag(-q, 1+q², -q),
+        first corner 1, last corner ``corner`` (1 for E itself)."""
+        nf = q.size
+        t = np.empty((3, nf, n), complex)
         t[0] = -q[:, None]
         t[2] = -q[:, None]
         t[1] = (1 + q ** 2)[:, None]
         t[1][:, 0] = 1.0
-        t[1][:, -1] = 1.0
+        t[1][:, -1] = corner
         t[0][:, -1] = 0.0      # super-diagonal entry (n, n+1) stored at n; none for n = N-1
         t[2][:, 0] = 0.0       # sub-diagonal entry (n, n-1) stored at n; none for n = 0
         return t
@@ -181,16 +302,29 @@ class RailBridge:
 
     def _solve_one(self, s) -> RailBridgeResponse:
         """Rail-bridge transfer for one pad flexibility s = 1/K_f(ω), shape (n_freq,)."""
-        # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal): bands (5, N, nf)
-        bands = self._p0t + s[None, None, :] * self._p1t
-        y = _penta_solve(bands, self._w_t)                  # P⁻¹ W̃, (N, nf, 4 + nm)
-        # S = Uᵀ (B_r + sI)⁻¹ W = Ũᵀ P⁻¹ W̃: rows [wheels(4) | rail output(1) | modes],
-        # columns [wheels(4) | modes]
-        S = self._uT @ y.transpose(1, 0, 2)
-        Sgg, Sgm = S[:, :5, :4], S[:, :5, 4:]
-        Smg, Smm = S[:, 5:, :4], S[:, 5:, 4:]
-        q = np.linalg.solve(self.Dq + Smm, Smg)   # deck modal amplitudes (Woodbury identity)
-        return self._outputs(Sgg - Sgm @ q, q)    # [G_wp; G_op] F with F of Eq. (16)
+        sb = np.tile(s, self.n_blocks)
+        # S = Uᵀ (A + sI)⁻¹ W per block, rows and columns [wheels(4) | rail output(1) |
+        # modes(k)]; (B_r + sI)⁻¹ and A_± are symmetric, so the wheel-mode block is the
+        # transpose of the mode-wheel one
+        nb, nf = self.n_blocks, self.omega.size
+        if self.pad_solver == 'eigen':
+            # [G_wp; G_op; Φ_oᵀD_q⁻¹Φ_dᵀ] (B + sI)⁻¹ G_pw, Eq. (16), by blocks
+            R = self._u_hat @ (self._w_hat * (1.0 / (self._lam + sb[:, None]))[:, :, None])
+            R = R.reshape(nb, nf, 6, 4).sum(axis=0)
+            return self._outputs(R[:, :5], deck_out=R[:, 5])
+        # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal): bands (5, M, B)
+        fac = _penta_factor(self._p0t + sb[None, None, :] * self._p1t)
+        yg = _penta_substitute(fac, self._w_g, 0).transpose(1, 0, 2)       # (B, M, 5)
+        ym = _penta_substitute(fac, self._w_m, self._rows.start).transpose(1, 0, 2)
+        Sgg = self._u_g @ yg[:, :, :4]                           # (B, 5, 4)
+        Smg = self._u_m @ yg[:, self._rows]                      # (B, k, 5)
+        Smm = self._u_m @ ym                                     # (B, k, k)
+        X = np.linalg.solve(self._Dq_b + Smm, Smg[:, :, :4])     # modal amplitudes (Woodbury)
+        R = np.concatenate([np.swapaxes(Smg, 1, 2), self._phi_o_b], axis=1) @ X   # (B, 6, 4)
+        R = R.reshape(nb, nf, 6, 4).sum(axis=0)
+        Sgg = Sgg.reshape(nb, nf, 5, 4).sum(axis=0)
+        # [G_wp; G_op] F with F of Eq. (16); deck displacement Φ_oᵀ q of Eq. (12)
+        return self._outputs(Sgg - R[:, :5], deck_out=R[:, 5])
 
     # -- public ---------------------------------------------------------------------------
     def solve_many(self, s):
@@ -224,26 +358,26 @@ class RailBridge:
         F = np.linalg.solve(B, self.G_pw)                                        # Eq. (16)
         q = np.linalg.solve(self.Dq, self.Phi_d.T[None] @ F)
         CF = np.concatenate([np.swapaxes(self.G_pw, 1, 2), self.G_op[:, None, :]], axis=1) @ F
-        return self._outputs(CF, q)
+        return self._outputs(CF, deck_out=np.einsum('m,fmj->fj', self.Phi_o, q))  # Eq. (12)
 
-    def _outputs(self, CF, q) -> RailBridgeResponse:
-        """Transfers from CF = [G_wp; G_op] F (n_freq, 5, 4) and deck modal amplitudes q."""
+    def _outputs(self, CF, deck_out) -> RailBridgeResponse:
+        """Transfers from CF = [G_wp; G_op] F (n_freq, 5, 4) and the deck output (n_freq, 4)."""
         return RailBridgeResponse(beta_tb=self.G_ww - CF[:, :4],                 # Eq. (17)
                                   rail_out=self.G_ow - CF[:, 4],                 # Eq. (8)
-                                  deck_out=np.einsum('m,fmj->fj', self.Phi_o, q))  # Eq. (12)
+                                  deck_out=deck_out)
 
 
-def _penta_solve(bands, rhs):
-    """Solve pentadiagonal systems, vectorised over every axis but the first.
+def _penta_factor(bands):
+    """LU factors of pentadiagonal systems, vectorised over every axis but the first.
 
-    ``bands`` (5, N, ...) holds the diagonals +2, +1, 0, -1, -2 with entry (n, n+d) at n;
-    ``rhs`` (N, ..., r) is broadcast over the leading batch axes of ``bands``.
-    Gaussian elimination without pivoting (checked against dense LU in the tests).
+    ``bands`` (5, N, ...) holds the diagonals +2, +1, 0, -1, -2 with entry (n, n+d) at n.
+    Gaussian elimination without pivoting (checked against dense solves in the tests):
+    row n becomes x_n + alpha_n x_{n+1} + beta_n x_{n+2} = z_n.  Returns the arrays
+    (e2, cc, inv, alpha, beta), each (N, ...), for :func:`_penta_substitute`.
     """
     b2, b1, d0, c1, e2 = bands
     N = d0.shape[0]
     batch = d0.shape[1:]
-    # factorisation: row n becomes x_n + alpha_n x_{n+1} + beta_n x_{n+2} = z_n
     alpha = np.zeros((N,) + batch, complex)
     beta = np.zeros((N,) + batch, complex)
     inv = np.empty((N,) + batch, complex)
@@ -262,25 +396,39 @@ def _penta_solve(bands, rhs):
         alpha[n] = a * inv[n]
         beta[n] = b2[n] * inv[n]
         cc[n] = c
-    # forward substitution on all right-hand sides
-    z = np.empty((N,) + batch + rhs.shape[-1:], complex)
-    tmp = np.empty(batch + rhs.shape[-1:], complex)
-    e2x, ccx, invx = e2[..., None], cc[..., None], inv[..., None]
-    for n in range(N):
+    return tuple(v[..., None] for v in (e2, cc, inv, alpha, beta))
+
+
+def _penta_substitute(fac, rhs, lo=0):
+    """Rows lo..N-1 of the solution for right-hand sides that vanish on rows < lo.
+
+    ``rhs`` (N - lo, ..., r) holds rows lo..N-1; the forward sweep starts at row lo
+    (exact: the rows above are zero) and the backward sweep stops there.
+    """
+    e2, cc, inv, alpha, beta = (v[lo:] for v in fac)
+    n_rows = rhs.shape[0]
+    z = np.empty(rhs.shape, complex)
+    tmp = np.empty(rhs.shape[1:], complex)
+    for n in range(n_rows):
         zn = z[n]
-        zn[...] = rhs[n]
         if n >= 2:
-            np.multiply(e2x[n], z[n - 2], out=tmp)
-            zn -= tmp
+            np.multiply(e2[n], z[n - 2], out=zn)
+            np.subtract(rhs[n], zn, out=zn)
+        else:
+            zn[...] = rhs[n]
         if n >= 1:
-            np.multiply(ccx[n], z[n - 1], out=tmp)
+            np.multiply(cc[n], z[n - 1], out=tmp)
             zn -= tmp
-        zn *= invx[n]
-    alphax, betax = alpha[..., None], beta[..., None]
-    for n in range(N - 2, -1, -1):
-        np.multiply(alphax[n], z[n + 1], out=tmp)
+        zn *= inv[n]
+    for n in range(n_rows - 2, -1, -1):
+        np.multiply(alpha[n], z[n + 1], out=tmp)
         z[n] -= tmp
-        if n + 2 < N:
-            np.multiply(betax[n], z[n + 2], out=tmp)
+        if n + 2 < n_rows:
+            np.multiply(beta[n], z[n + 2], out=tmp)
             z[n] -= tmp
     return z
+
+
+def _penta_solve(bands, rhs):
+    """Solve pentadiagonal systems (``bands`` as in :func:`_penta_factor`, ``rhs`` (N, ..., r))."""
+    return _penta_substitute(_penta_factor(bands), rhs)

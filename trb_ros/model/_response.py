@@ -21,7 +21,7 @@ import numpy as np
 from ._bands import BANDS, BandTable, band_summary
 from ._bridge import bridge_modes
 from ._contact import contact_stiffness
-from ._coupling import RailBridge, pad_positions_m
+from ._coupling import PAD_SOLVERS, RailBridge, pad_positions_m
 from ._irregularity import roughness_amplitude_m
 from ._pads import MODELS, pad_stiffness
 from ._params import TRBParameters
@@ -118,6 +118,12 @@ class TRBModel:
         Model the whole coach on all rails lumped into one beam (rail A and I, pad
         stiffness and contact stiffness multiplied by the number of rails, the whole deck);
         must give the same accelerations as the default per-rail model.
+    pad_solver : {'sweep', 'eigen'}
+        How new pad parameters are solved (:data:`PAD_SOLVERS`).  'sweep' (default) re-solves
+        banded systems: the fastest cold start.  'eigen' diagonalises the rail-pad system of
+        each frequency once per geometry (a slower cold start) so that a pad update is a
+        diagonal scaling; it needs pads mirror-symmetric about mid-span and otherwise falls
+        back to 'sweep' (see ``pad_solver_in_use``).  Both are exact.
 
     Examples
     --------
@@ -126,9 +132,17 @@ class TRBModel:
     >>> faster = model.compute(TRBParameters().replace(speed_mps=25.0))  # reuses the flexibility
     """
 
-    def __init__(self, *, lumped: bool = False):
+    def __init__(self, *, lumped: bool = False, pad_solver: str = 'sweep'):
+        if pad_solver not in PAD_SOLVERS:
+            raise ValueError(f'pad_solver = {pad_solver!r}: allowed {", ".join(PAD_SOLVERS)}')
         self.lumped = lumped
+        self.pad_solver = pad_solver
         self._s = _Stages()
+
+    @property
+    def pad_solver_in_use(self):
+        """The pad solver of the current geometry ('sweep' or 'eigen'), None before a compute."""
+        return None if self._s.geometry is None else self._s.geometry[2].pad_solver
 
     # -- stages ----------------------------------------------------------------------------
     def _geometry(self, p: TRBParameters, keys):
@@ -143,7 +157,7 @@ class TRBModel:
                                  rails=1 if self.lumped else None)
             x_p, deck = pad_positions_m(p)
             rb = RailBridge(waves, modes, x_p, deck, p.vehicle.wheel_positions_m(),
-                            p.analysis.output_position_m, omega)
+                            p.analysis.output_position_m, omega, pad_solver=self.pad_solver)
             self._s.geometry = (f, omega, rb, modes.natural_frequencies_hz(p.analysis.f_max_hz))
             self._s.keys = {'geometry': key}
         return self._s.geometry
