@@ -59,6 +59,8 @@ trb_spectra:
       min_speed_mps: 1.0  # Below this speed the node keeps its last results (train stopped or absent) [m/s]
     fastener_fit:
       min_r_squared: 0.5  # A measured-stiffness fit (Eq. 28 in log-log) with a lower R^2 is rejected
+    model:
+      pad_solver: eigen  # How new pad parameters are solved: 'eigen' (slower start and geometry change, fastest pad updates; needs pads mirror-symmetric about mid-span, else 'sweep') or 'sweep' (fast start)
     diagnostics:
       period_s: 1.0  # Period of the /diagnostics health report [s]
     record:

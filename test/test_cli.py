@@ -106,6 +106,11 @@ def test_bench_json_last_line():
     for k in ('fe_reference_s', 'cold_s', 'pad_update_s', 'speed_update_s'):
         assert d[k] > 0
     assert d['n_frequencies'] == 50
+    # the top level is the node's pad solver; both solvers are measured
+    assert d['pad_solver'] == 'eigen' and set(d['solvers']) == {'eigen', 'sweep'}
+    assert d['solvers']['eigen']['pad_solver_in_use'] == 'eigen'      # default pads mirror
+    assert d['pad_update_s'] == d['solvers']['eigen']['pad_update_s']
+    assert 'eigen' in r.stdout and 'sweep' in r.stdout
 
 
 def test_demo_runs_and_exits_by_itself(tmp_path):

@@ -22,7 +22,7 @@ from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64MultiArray
 
-from trb_ros.mcap_io import McapRecorder, qos_metadata, read_messages
+from trb_ros.mcap_io import McapRecorder, RecordingError, qos_metadata, read_messages
 from trb_ros.node import LATCHED_QOS, TRBSpectraNode
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -481,11 +481,25 @@ def test_sigterm_finishes_the_file(tmp_path):
     assert _finished(f) and not read_messages(f).truncated
 
 
+def _wait_for_recorded(path, topic, timeout=60):
+    # the complete chunks of a file still being written, read as a cut file
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            if any(m.topic == topic for m in read_messages(path).messages):
+                return
+        except RecordingError:          # no complete chunk yet
+            pass
+        time.sleep(0.2)
+    raise AssertionError(f'{topic} was not recorded within {timeout} s')
+
+
 def test_sigkill_leaves_recoverable_chunks(tmp_path):
     p = _node_proc(tmp_path, '-p', 'record.flush_period_s:=0.2',
                    '-p', 'diagnostics.period_s:=0.1')
-    _wait_for_file(tmp_path)
-    time.sleep(2.0)
+    (f,) = _wait_for_file(tmp_path)
+    _wait_for_recorded(f, '/trb_spectra/bands')      # the start-up results are in the file
+    time.sleep(1.0)
     p.send_signal(signal.SIGKILL)
     p.wait(20)
     t_kill = time.time_ns()

@@ -139,7 +139,7 @@ class TRBSpectraNode(Node):
         self._last_rejection_time = -math.inf
         self._last_fit = None
         self._stats = {'recomputes': 0, 'last_compute_s': math.nan, 'last_latency_s': math.nan,
-                       'last_recompute_stamp': '', 'error': ''}
+                       'last_recompute_stamp': '', 'error': '', 'pad_solver': None}
         self._last_result = None
 
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -178,7 +178,7 @@ class TRBSpectraNode(Node):
         self._recorded = set()
         self._configure_recorder()
 
-        self._model = TRBModel()
+        self._model = TRBModel(pad_solver=self._node_values['model.pad_solver'])
         self._job = None
         self._cond = threading.Condition()
         self._stop = False
@@ -313,7 +313,16 @@ class TRBSpectraNode(Node):
                 job, self._job = self._job, None
             t0 = time.monotonic()
             try:
+                solver = job.node_values['model.pad_solver']
+                if solver != self._model.pad_solver:
+                    self._model = TRBModel(pad_solver=solver)
                 result = self._model.compute(job.params)
+                if self._model.pad_solver_in_use != self._stats['pad_solver']:
+                    self._stats['pad_solver'] = self._model.pad_solver_in_use
+                    self.get_logger().info(
+                        f'pad solver: {self._stats["pad_solver"]}'
+                        + ('' if self._stats['pad_solver'] == solver else
+                           f" ('{solver}' needs pads mirror-symmetric about mid-span)"))
                 warn, err = thresholds(job.node_values)
                 bands = conv.bands_message(result, stamp=job.stamp,
                                            section_id=job.node_values['section_id'],
@@ -370,6 +379,7 @@ class TRBSpectraNode(Node):
             'rejected': self._rejected,
             'last_rejection': self._last_rejection,
             'holding': self._holding or '',
+            'pad_solver': st['pad_solver'] or '',
         }
         if self._last_fit is not None:
             f = self._last_fit

@@ -7,6 +7,7 @@ read the node's parameter file.
 from __future__ import annotations
 
 from .model._bands import BANDS
+from .model._coupling import PAD_SOLVERS
 from .model._params import ParameterError, ParamSpec
 from .model._response import COMPONENTS
 
@@ -34,6 +35,11 @@ _specs = [
     _s('fastener_fit.min_r_squared', 'float', 0.5, '',
        'A measured-stiffness fit (Eq. 28 in log-log) with a lower R^2 is rejected',
        low=0.0, high=1.0),
+    _s('model.pad_solver', 'str', 'eigen', '',
+       "How new pad parameters are solved: 'eigen' diagonalises the rail-pad-deck system "
+       "once per geometry (slower start and geometry change, fastest pad updates), 'sweep' "
+       "re-solves banded systems (fast start, slower pad updates); 'eigen' needs pads "
+       "mirror-symmetric about mid-span, else 'sweep' is used", choices=PAD_SOLVERS),
     _s('diagnostics.period_s', 'float', 1.0, 's', 'Period of the /diagnostics health report',
        low=0.05, high=3600.0),
     _s('record.enabled', 'bool', True, '', 'Record inputs, outputs and parameter changes to MCAP'),

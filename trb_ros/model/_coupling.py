@@ -23,9 +23,21 @@ tridiagonal (Kac-Murdock-Szegő matrices).  With T̃_k = (1 - q_k²) E_k⁻¹,
     (B_r + sI)⁻¹ = T̃₂ P⁻¹ T̃₁,   P = u₁(1-q₁²) T̃₂ + u₂(1-q₂²) T̃₁ + s T̃₁T̃₂ (pentadiagonal)
 
 and the deck's low-rank term is added by the Woodbury identity.  A pad update is then
-one banded solve for all frequencies at once, O(N) per frequency.
+one banded solve for all frequencies at once, O(N) per frequency ('sweep').
+
+Mirror split.  When the pads mirror about mid-span (span a multiple of the spacing, an
+even pad count) B_r is centrosymmetric and the deck modes are symmetric or antisymmetric,
+so Eq. (16) splits into two half systems of N/2 pads on the symmetric and antisymmetric
+vectors.  Each half keeps the KMS structure (the last corner of T̃ becomes 1 ∓ q(1 ∓ q))
+and carries only its own modes: about half the work.
+
+'eigen' pad solver.  On the halves, B(ω) = B_r + Φ_d D_q⁻¹ Φ_dᵀ of Eq. (16) does not
+depend on the pads, so its eigensolutions B = V Λ V⁻¹ are computed once per geometry and a
+pad update is (B + sI)⁻¹ = V (Λ + sI)⁻¹ V⁻¹: a diagonal scaling and one small product
+per frequency.  The set-up costs an eigensolution per frequency (a slower cold start).
+
 :meth:`RailBridge.solve_dense` solves Eq. (16) densely, as the paper writes it, for
-checking.
+checking; the tests hold both solvers to it.
 """
 from __future__ import annotations
 
@@ -97,6 +109,10 @@ class RailBridge:
         Rail/deck response point (m).
     omega : ndarray
         Circular frequencies (rad/s).
+    pad_solver : {'sweep', 'eigen'}
+        How :meth:`solve` answers a new pad flexibility (see the module notes); 'eigen'
+        needs the mirror split and falls back to 'sweep' without it (``self.pad_solver``
+        says which is used, ``self.mirror_split`` whether the layout splits).
     """
 
     def __init__(self, waves: RailWaves, modes: BridgeModes, pad_x_m, deck_mask, wheel_x_m,

@@ -8,7 +8,9 @@ Default case, both models (CS and FDS) and the band summaries, 1-200 Hz at 0.25 
 - ``pad_update_s``    new pad parameters on a warm model;
 - ``speed_update_s``  a new speed on a warm model.
 
-``--json`` prints one JSON object on the last line.
+for each pad solver ('eigen', the node's default, and 'sweep', the library's).
+``--json`` prints one JSON object on the last line: the four figures of the node's
+solver at the top level (with ``pad_solver``), and each solver's under ``solvers``.
 """
 from __future__ import annotations
 
@@ -19,9 +21,14 @@ import statistics
 import sys
 import time
 
-from ..model import TRBModel, TRBParameters
+from ..model import PAD_SOLVERS, TRBModel, TRBParameters
+from ..node_params import NODE_PARAMETER_SPECS
 from ..reference import fe_spectra
 from ._common import run_cli
+
+#: The node's default pad solver, measured first.
+NODE_SOLVER = NODE_PARAMETER_SPECS['model.pad_solver'].default
+NODE_SOLVER_FIRST = (NODE_SOLVER,) + tuple(s for s in PAD_SOLVERS if s != NODE_SOLVER)
 
 
 def _median_time(fn, repeats):
@@ -33,12 +40,9 @@ def _median_time(fn, repeats):
     return statistics.median(ts)
 
 
-def measure(df_hz=0.25, fe_repeats=3, cold_repeats=5, pad_repeats=15, speed_repeats=101):
-    """Medians (s) of the four timings on the default case."""
-    p = TRBParameters().replace(**{'analysis.df_hz': df_hz})
-    fe = _median_time(lambda i: fe_spectra(p), fe_repeats)
-    cold = _median_time(lambda i: TRBModel().compute(p), cold_repeats)
-    model = TRBModel()
+def _measure_model(p, pad_solver, cold_repeats, pad_repeats, speed_repeats):
+    cold = _median_time(lambda i: TRBModel(pad_solver=pad_solver).compute(p), cold_repeats)
+    model = TRBModel(pad_solver=pad_solver)
     model.compute(p)
     pads = [p.replace(**{'fastener.stiffness_n_per_m': 3.0e7 + 1.0e6 * (i % 7),
                          'fastener.slope': 0.10 + 0.01 * (i % 5)}) for i in range(pad_repeats)]
@@ -46,7 +50,19 @@ def measure(df_hz=0.25, fe_repeats=3, cold_repeats=5, pad_repeats=15, speed_repe
     speeds = [p.replace(speed_mps=10.0 + 0.1 * i) for i in range(speed_repeats)]
     model.compute(speeds[-1])
     speed = _median_time(lambda i: model.compute(speeds[i]), speed_repeats)
-    return {'fe_reference_s': fe, 'cold_s': cold, 'pad_update_s': pad, 'speed_update_s': speed,
+    return {'cold_s': cold, 'pad_update_s': pad, 'speed_update_s': speed,
+            'pad_solver_in_use': model.pad_solver_in_use}
+
+
+def measure(df_hz=0.25, fe_repeats=3, cold_repeats=5, pad_repeats=15, speed_repeats=101):
+    """Medians (s) of the four timings on the default case, for each pad solver."""
+    p = TRBParameters().replace(**{'analysis.df_hz': df_hz})
+    fe = _median_time(lambda i: fe_spectra(p), fe_repeats)
+    solvers = {s: _measure_model(p, s, cold_repeats, pad_repeats, speed_repeats)
+               for s in NODE_SOLVER_FIRST}
+    return {'fe_reference_s': fe, **{k: v for k, v in solvers[NODE_SOLVER].items()
+                                     if k.endswith('_s')},
+            'pad_solver': NODE_SOLVER, 'solvers': solvers,
             'n_frequencies': int(p.analysis.frequencies_hz().size), 'df_hz': df_hz}
 
 
@@ -70,9 +86,13 @@ def _main(argv):
     fe = r['fe_reference_s']
     print(f'trb-bench: default case, CS+FDS and bands, {r["n_frequencies"]} frequencies '
           f'(df = {args.df:g} Hz); {_machine()}')
-    for key, label in (('fe_reference_s', 'FE reference'), ('cold_s', 'cold start'),
-                       ('pad_update_s', 'new pad parameters'), ('speed_update_s', 'new speed')):
-        print(f'  {label:<20} {r[key] * 1e3:10.2f} ms   FE/this = {fe / r[key]:8.1f}x')
+    print(f'  {"FE reference":<20} {fe * 1e3:10.2f} ms')
+    for solver, t in r['solvers'].items():
+        role = 'node default' if solver == NODE_SOLVER else 'library default'
+        print(f'  pad solver {solver!r} ({role}):')
+        for key, label in (('cold_s', 'cold start'), ('pad_update_s', 'new pad parameters'),
+                           ('speed_update_s', 'new speed')):
+            print(f'    {label:<18} {t[key] * 1e3:10.2f} ms   FE/this = {fe / t[key]:8.1f}x')
     if args.json:
         print(json.dumps(r))
     return 0
