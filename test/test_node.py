@@ -175,6 +175,33 @@ def test_parameter_set_and_rejection_with_reason(ros, node):
         **{'fastener.stiffness_n_per_m': 3.0e7}))
 
 
+def test_pad_solver_parameter(ros, node):
+    # default 'eigen' on the mirror-symmetric default layout; 'sweep' on request; 'eigen'
+    # falls back to 'sweep' where the pads do not mirror (24 m = 38.4 × 0.625 m)
+    probe = Probe(ros)
+    probe.wait_connected()
+    assert ros.spin_until(lambda: probe.health() and probe.health()[1]['pad_solver'] == 'eigen',
+                          30)
+    r = probe.set(**{'model.pad_solver': 'lu'})
+    assert not r.successful
+    assert "model.pad_solver = 'lu'" in r.reason and "'sweep', 'eigen'" in r.reason
+    soft = {'fastener.stiffness_n_per_m': 3.0e7}
+    assert probe.set(**{'model.pad_solver': 'sweep'}).successful
+    assert probe.set(**soft).successful
+    assert ros.spin_until(lambda: node.last_result is not None and
+                          node.last_result.parameters.fastener.stiffness_n_per_m == 3.0e7, 20)
+    assert ros.spin_until(lambda: probe.health()[1]['pad_solver'] == 'sweep', 10)
+    assert ros.spin_until(lambda: probe.bands and float(_vals(probe.bands[-1].status[0])[
+        'pad_stiffness_n_per_m']) == 3.0e7, 10)
+    _check_bands_equal_core(probe.bands[-1], TRBParameters().replace(**soft))
+    other = {'bridge.span_m': 24.0, 'fastener.spacing_m': 0.625}
+    assert probe.set(**{'model.pad_solver': 'eigen'}).successful
+    assert probe.set(**other).successful
+    assert ros.spin_until(lambda: node.last_result is not None and
+                          node.last_result.parameters.bridge.span_m == 24.0, 30)
+    assert ros.spin_until(lambda: probe.health()[1]['pad_solver'] == 'sweep', 10)
+
+
 def test_atomic_fastener_update(ros, node):
     probe = Probe(ros)
     probe.wait_connected()
