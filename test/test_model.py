@@ -101,6 +101,22 @@ def test_fast_pad_solvers_equal_dense_eq16(pad_solver):
                 assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b)), (name, model)
 
 
+def test_eigen_solver_guards_its_conditioning(monkeypatch):
+    from trb_ros.model import _coupling
+    p = TRBParameters().replace(**{'analysis.df_hz': 1.0})
+    m = TRBModel(pad_solver='eigen')
+    ref = m.compute(p)
+    cond = m._s.geometry[2].eigen_condition
+    assert 1.0 <= cond < 1e3             # well-conditioned eigenvectors on the default case
+    # where the eigenvectors are too ill-conditioned, 'eigen' sets up the sweep instead
+    monkeypatch.setattr(_coupling, 'EIGEN_MAX_CONDITION', 0.5 * cond)
+    m2 = TRBModel(pad_solver='eigen')
+    r = m2.compute(p)
+    assert m2.pad_solver_in_use == 'sweep'
+    scale = ref.acceleration_m_s2.max(axis=-1, keepdims=True)      # per model and component
+    assert np.all(np.abs(r.acceleration_m_s2 - ref.acceleration_m_s2) <= 1e-9 * scale)
+
+
 def test_pad_solver_is_checked():
     with pytest.raises(ValueError, match="pad_solver = 'lu'"):
         TRBModel(pad_solver='lu')

@@ -55,6 +55,9 @@ __all__ = ['PAD_SOLVERS', 'pad_positions_m', 'RailBridge', 'RailBridgeResponse']
 #: (eigensolutions of the half systems at set-up, faster pad updates; mirror-symmetric
 #: layouts only, otherwise 'sweep').
 PAD_SOLVERS = ('sweep', 'eigen')
+#: 'eigen' is used only where the eigenvector matrices have a 1-norm condition number below
+#: this at every frequency (the error of V(Λ + sI)⁻¹V⁻¹ is about that times 1e-16).
+EIGEN_MAX_CONDITION = 1.0e+6
 
 
 def pad_positions_m(params: TRBParameters):
@@ -147,9 +150,9 @@ class RailBridge:
         parity = self._mirror_parity()
         self.mirror_split = parity is not None
         # One or two pad systems, stacked along the batch axis b = block * n_freq + f.
-        # Each holds M pads, the right-hand sides W = [wheels (4) | its modes (k)] and the
-        # output vectors U = [wheels (4) | rail output (1) | its modes (k)], so that
-        # [G_wp; G_op; Φ_dᵀ] (B_r + sI)⁻¹ [G_pw | Φ_d] = Σ_blocks Uᵀ (A_block + sI)⁻¹ W.
+        # Each holds M pads and the vectors U = [wheels (4) | rail output (1) | its modes (k)]
+        # (W = U, halved on the halves), so that with V = [G_pw | G_op | Φ_d]
+        # Vᵀ (B_r + sI)⁻¹ V = Σ_blocks Uᵀ (A_block + sI)⁻¹ W (modes of its own parity).
         if parity is None:
             M, corners = N, [(1.0, 1.0)]
             folds = [lambda v: v]
@@ -190,10 +193,11 @@ class RailBridge:
         self._phi_o_b = np.repeat(np.stack(Po), nf, axis=0)[:, None, :]          # (B, 1, k)
         # 'eigen' needs the halves of a mirror-symmetric layout (a full-size eigensolution
         # would cost more than the finite-element reference)
+        self.eigen_condition = None
         self.pad_solver = pad_solver if self.mirror_split else 'sweep'
-        if self.pad_solver == 'eigen':
-            self._setup_eigen(M, Wr, Ur)
-        else:
+        if self.pad_solver == 'eigen' and not self._setup_eigen(M, Wr, Ur):
+            self.pad_solver = 'sweep'           # eigenvectors too ill-conditioned somewhere
+        if self.pad_solver == 'sweep':
             self._setup_sweep(q, M, corners, Wr, Ur)
 
     def _setup_sweep(self, q, M, corners, Wr, Ur):
@@ -235,7 +239,9 @@ class RailBridge:
         With the deck folded in, B_± = A_± + ½ F D_q⁻¹ Fᵀ (A_± the rail halves, F the folded
         mode vectors of that parity) = V Λ V⁻¹, and every transfer is
         uᵀ(B_± + sI)⁻¹w = (Vᵀu)ᵀ (Λ + sI)⁻¹ (V⁻¹w): a pad update is a diagonal scaling and
-        one 6 × M × 4 product per frequency, no Woodbury step.
+        one 6 × M × 4 product per frequency, no Woodbury step.  Returns False, keeping
+        nothing, where the eigenvector matrices are too ill-conditioned
+        (:data:`EIGEN_MAX_CONDITION`); the caller then sets up the sweep.
         """
         # A_±[n, m] = β_r((n-m)a) ± β_r((2M-1-n-m)a): B11 ± B12 J (Eq. 8 terms, Toeplitz)
         g = self.waves.receptance(self.spacing * np.arange(2 * M))                 # (nf, 2M)
@@ -249,10 +255,18 @@ class RailBridge:
             [np.swapaxes(F, 1, 2), np.swapaxes(self._phi_o_b, 1, 2)], axis=2))      # (B, k, M+1)
         A += 0.5 * F @ DiF[:, :, :M]                                                # Eq. (16)
         lam, V = np.linalg.eig(A)
+        Vi = np.linalg.inv(V)
+        # the error of V(Λ + sI)⁻¹V⁻¹ grows with the condition of V: use it only when small
+        def norm1(X):                                   # matrix 1-norm per frequency
+            return np.abs(X).sum(axis=1).max(axis=1)
+        self.eigen_condition = float(np.max(norm1(V) * norm1(Vi)))
+        if not self.eigen_condition <= EIGEN_MAX_CONDITION:
+            return False
         self._lam = lam                                                             # (B, M)
-        self._w_hat = np.linalg.solve(V, W[:, :, :4])                               # (B, M, 4)
+        self._w_hat = Vi @ W[:, :, :4]                                              # (B, M, 4)
         rows = np.concatenate([U[:, :, :5], F @ DiF[:, :, M:]], axis=2)             # (B, M, 6)
         self._u_hat = np.ascontiguousarray(np.swapaxes(np.swapaxes(V, 1, 2) @ rows, 1, 2))
+        return True
 
     def _mirror_parity(self):
         """Mode indices (symmetric, antisymmetric) if pads and deck mirror about mid-span.
