@@ -322,7 +322,8 @@ class TRBSpectraNode(Node):
                     self.get_logger().info(
                         f'pad solver: {self._stats["pad_solver"]}'
                         + ('' if self._stats['pad_solver'] == solver else
-                           f" ('{solver}' needs pads mirror-symmetric about mid-span)"))
+                           f" ('{solver}' needs pads mirror-symmetric about mid-span and "
+                           'well-conditioned eigenvectors)'))
                 warn, err = thresholds(job.node_values)
                 bands = conv.bands_message(result, stamp=job.stamp,
                                            section_id=job.node_values['section_id'],

@@ -60,6 +60,13 @@ PAD_SOLVERS = ('sweep', 'eigen')
 EIGEN_MAX_CONDITION = 1.0e+6
 
 
+def check_pad_solver(pad_solver: str) -> str:
+    """Return ``pad_solver`` if it is one of :data:`PAD_SOLVERS`, else raise ValueError."""
+    if pad_solver not in PAD_SOLVERS:
+        raise ValueError(f'pad_solver = {pad_solver!r}: allowed {", ".join(PAD_SOLVERS)}')
+    return pad_solver
+
+
 def pad_positions_m(params: TRBParameters):
     """Pad positions (m from the left bearing) and a mask of those on the deck.
 
@@ -120,8 +127,7 @@ class RailBridge:
 
     def __init__(self, waves: RailWaves, modes: BridgeModes, pad_x_m, deck_mask, wheel_x_m,
                  output_x_m, omega, pad_solver: str = 'sweep'):
-        if pad_solver not in PAD_SOLVERS:
-            raise ValueError(f'pad_solver = {pad_solver!r}: allowed {", ".join(PAD_SOLVERS)}')
+        check_pad_solver(pad_solver)
         self.waves = waves
         self.modes = modes
         self.x_p = np.asarray(pad_x_m, float)
@@ -171,7 +177,7 @@ class RailBridge:
             halves = [0.5, 0.5]
             mode_idx = list(parity)
         k = max(len(i) for i in mode_idx)
-        self.n_blocks, self.block_size, self.block_modes = len(folds), M, k
+        self.n_blocks = len(folds)
         # padded mode index per block: -1 is an empty column (zero vectors, unit stiffness)
         self._mode_idx = np.full((len(folds), k), -1)
         for b, idx in enumerate(mode_idx):
@@ -333,16 +339,16 @@ class RailBridge:
     def _solve_one(self, s) -> RailBridgeResponse:
         """Rail-bridge transfer for one pad flexibility s = 1/K_f(ω), shape (n_freq,)."""
         sb = np.tile(s, self.n_blocks)
-        # S = Uᵀ (A + sI)⁻¹ W per block, rows and columns [wheels(4) | rail output(1) |
-        # modes(k)]; (B_r + sI)⁻¹ and A_± are symmetric, so the wheel-mode block is the
-        # transpose of the mode-wheel one
         nb, nf = self.n_blocks, self.omega.size
         if self.pad_solver == 'eigen':
             # [G_wp; G_op; Φ_oᵀD_q⁻¹Φ_dᵀ] (B + sI)⁻¹ G_pw, Eq. (16), by blocks
             R = self._u_hat @ (self._w_hat * (1.0 / (self._lam + sb[:, None]))[:, :, None])
             R = R.reshape(nb, nf, 6, 4).sum(axis=0)
             return self._outputs(R[:, :5], deck_out=R[:, 5])
-        # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal): bands (5, M, B)
+        # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal): bands (5, M, B).
+        # S = Uᵀ (A + sI)⁻¹ W per block, rows and columns [wheels(4) | rail output(1) |
+        # modes(k)]; (B_r + sI)⁻¹ and A_± are symmetric, so the wheel-mode block is the
+        # transpose of the mode-wheel one
         fac = _penta_factor(self._p0t + sb[None, None, :] * self._p1t)
         yg = _penta_substitute(fac, self._w_g, 0).transpose(1, 0, 2)       # (B, M, 5)
         ym = _penta_substitute(fac, self._w_m, self._rows.start).transpose(1, 0, 2)
@@ -457,8 +463,3 @@ def _penta_substitute(fac, rhs, lo=0):
             np.multiply(beta[n], z[n + 2], out=tmp)
             z[n] -= tmp
     return z
-
-
-def _penta_solve(bands, rhs):
-    """Solve pentadiagonal systems (``bands`` as in :func:`_penta_factor`, ``rhs`` (N, ..., r))."""
-    return _penta_substitute(_penta_factor(bands), rhs)

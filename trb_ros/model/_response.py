@@ -21,7 +21,7 @@ import numpy as np
 from ._bands import BANDS, BandTable, band_summary
 from ._bridge import bridge_modes
 from ._contact import contact_stiffness
-from ._coupling import PAD_SOLVERS, RailBridge, pad_positions_m
+from ._coupling import RailBridge, check_pad_solver, pad_positions_m
 from ._irregularity import roughness_amplitude_m
 from ._pads import MODELS, pad_stiffness
 from ._params import TRBParameters
@@ -133,10 +133,8 @@ class TRBModel:
     """
 
     def __init__(self, *, lumped: bool = False, pad_solver: str = 'sweep'):
-        if pad_solver not in PAD_SOLVERS:
-            raise ValueError(f'pad_solver = {pad_solver!r}: allowed {", ".join(PAD_SOLVERS)}')
         self.lumped = lumped
-        self.pad_solver = pad_solver
+        self.pad_solver = check_pad_solver(pad_solver)
         self._s = _Stages()
 
     @property
