@@ -28,6 +28,7 @@ setup(
             'trb_spectra_node = trb_ros.node:main',
             'trb-demo = trb_ros.tools.demo:main',
             'trb-latency = trb_ros.tools.latency:main',
+            'trb-startup-bench = trb_ros.tools.startup_bench:main',
             'trb-review = trb_ros.tools.review:main',
             'trb-replay = trb_ros.tools.replay:main',
         ],

@@ -12,7 +12,8 @@ from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64MultiArray
 
 from trb_ros.model import TRBParameters, compute_spectra
-from trb_ros.node import LATCHED_QOS, TRBSpectraNode
+from trb_ros.interface import LATCHED
+from trb_ros.node import TRBSpectraNode
 
 
 class Probe:
@@ -23,11 +24,11 @@ class Probe:
         self.n = ros.node('probe')
         self.bands, self.levels, self.spectra, self.diag, self.events = [], [], [], [], []
         self.n.create_subscription(DiagnosticArray, f'{node_ns}/bands', self.bands.append,
-                                   LATCHED_QOS)
+                                   LATCHED.profile())
         self.n.create_subscription(Float64MultiArray, f'{node_ns}/band_levels',
-                                   self.levels.append, LATCHED_QOS)
+                                   self.levels.append, LATCHED.profile())
         self.n.create_subscription(Float64MultiArray, f'{node_ns}/spectra', self.spectra.append,
-                                   LATCHED_QOS)
+                                   LATCHED.profile())
         self.n.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, 10)
         self.n.create_subscription(ParameterEvent, '/parameter_events', self.events.append, 10)
         self.speed_pub = self.n.create_publisher(TwistStamped, 'speed', 10)
@@ -217,14 +218,14 @@ def test_atomic_fastener_update(ros, node):
         **{'fastener.stiffness_n_per_m': 5.0e7, 'fastener.slope': 0.2}))
     # one bad value rejects the whole message: nothing is applied
     probe.send_fastener(sec=78, stiffness_n_per_m='6.0e7', loss_factor='2.0')
-    assert ros.spin_until(lambda: node._rejected >= 1, 10)
+    assert ros.spin_until(lambda: node.health.rejected >= 1, 10)
     ros.spin_for(0.5)
     k, lf = probe.get('fastener.stiffness_n_per_m', 'fastener.loss_factor')
     assert (k.double_value, lf.double_value) == (5.0e7, 0.25)
     assert probe.bands_with_stamp(78) is None
-    assert 'fastener.loss_factor = 2' in node._last_rejection
-    assert node._rejected == 1                      # reported once, as the fastener input's
-    assert node._last_rejection.startswith('fastener_params rejected: ')
+    assert 'fastener.loss_factor = 2' in node.health.last_rejection
+    assert node.health.rejected == 1                      # reported once, as the fastener input's
+    assert node.health.last_rejection.startswith('fastener_params rejected: ')
 
 
 def test_measured_curve_fit(ros, tmp_path):
@@ -265,8 +266,8 @@ def test_bad_inputs_rejected_and_nothing_lost(ros, tmp_path, send, reason):
     assert ros.spin_until(lambda: probe.bands, 20)
     before = node.last_result
     send(probe)
-    assert ros.spin_until(lambda: node._rejected >= 1, 10), 'not rejected'
-    assert reason in node._last_rejection
+    assert ros.spin_until(lambda: node.health.rejected >= 1, 10), 'not rejected'
+    assert reason in node.health.last_rejection
     ros.spin_for(0.5)
     assert probe.bands_with_stamp(5) is None
     assert node.last_result is before                      # last good results kept
@@ -282,3 +283,33 @@ def test_integer_override_for_a_double_parameter(ros, tmp_path):
     node = make_node(ros, tmp_path, **{'fastener.stiffness_n_per_m': 60000000})
     assert ros.spin_until(lambda: node.last_result is not None, 30)
     assert node.last_result.parameters.fastener.stiffness_n_per_m == 6.0e7
+
+
+def test_live_graph_matches_the_declared_interface(ros, node):
+    # every topic of trb_ros.interface.TOPICS is on the graph with its type, direction and
+    # QoS (reliability, durability) as `ros2 topic info -v` shows them
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    from trb_ros.interface import node_topic, TOPICS
+    probe = ros.node('inspector')
+    rel = {'reliable': ReliabilityPolicy.RELIABLE, 'best_effort': ReliabilityPolicy.BEST_EFFORT}
+    dur = {'volatile': DurabilityPolicy.VOLATILE,
+           'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}
+
+    def endpoints(topic):
+        name = node_topic(topic.key)
+        info = (probe.get_publishers_info_by_topic if topic.direction == 'out'
+                else probe.get_subscriptions_info_by_topic)(name)
+        return [e for e in info if e.node_name == 'trb_spectra']
+
+    assert ros.spin_until(lambda: all(endpoints(t) for t in TOPICS.values()), 30)
+    types = dict(probe.get_topic_names_and_types())
+    assert {t.key for t in TOPICS.values()} == {
+        'speed', 'fastener_params', '~/bands', '~/band_levels', '~/spectra', '/diagnostics',
+        '/parameter_events'}
+    for t in TOPICS.values():
+        assert t.type_name in types[node_topic(t.key)], t.key
+        (e,) = endpoints(t)
+        assert e.topic_type == t.type_name
+        assert e.qos_profile.reliability == rel[t.qos.reliability], t.key
+        assert e.qos_profile.durability == dur[t.qos.durability], t.key

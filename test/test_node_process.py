@@ -15,7 +15,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from trb_ros.model import TRBParameters, compute_spectra
-from trb_ros.node import LATCHED_QOS
+from trb_ros.interface import LATCHED
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
@@ -89,7 +89,7 @@ def test_cross_process_graph_latched_and_sigterm(ros):
         time.sleep(1.0)
         got = []
         probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', got.append,
-                                  LATCHED_QOS)
+                                  LATCHED.profile())
         assert ros.spin_until(lambda: got, 20)
         assert len(got[0].status) == 10 and got[0].status[0].hardware_id == 'span-42'
         ref = compute_spectra(TRBParameters())
@@ -118,7 +118,7 @@ def test_sigint_stops_cleanly(ros):
     proc = start_node()
     probe = ros.node('waiter')
     got = []
-    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', got.append, LATCHED_QOS)
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', got.append, LATCHED.profile())
     try:
         assert ros.spin_until(lambda: got, 30)
     finally:
@@ -133,10 +133,15 @@ def test_flood_200_hz_for_10_s(ros):
         pub = probe.create_publisher(TwistStamped, 'speed', 10)
         bands = []
         probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
-                                  LATCHED_QOS)
+                                  LATCHED.profile())
         client = AsyncParameterClient(probe, 'trb_spectra')
-        assert ros.spin_until(lambda: pub.get_subscription_count() > 0 and bands
-                              and client.wait_for_services(timeout_sec=0.0), 30)
+        ready = []                 # start-up is over once the eigen solver is built and in use
+        probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: ready.extend(
+            s for s in m.status if s.name == 'trb_spectra: health'
+            and any(kv.key == 'eigen_solver_state' and kv.value == 'ready' for kv in s.values)),
+            10)
+        assert ros.spin_until(lambda: pub.get_subscription_count() > 0 and bands and ready
+                              and client.wait_for_services(timeout_sec=0.0), 120)
         ros.spin_for(1.0)
         rss0 = rss_kib(proc.pid)
         rng = np.random.default_rng(7)

@@ -22,8 +22,10 @@ from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64MultiArray
 
-from trb_ros.mcap_io import McapRecorder, RecordingError, qos_metadata, read_messages
-from trb_ros.node import LATCHED_QOS, TRBSpectraNode
+from trb_ros.interface import QoS
+from trb_ros.mcap_io import McapRecorder, RecordingError, read_messages
+from trb_ros.interface import LATCHED
+from trb_ros.node import TRBSpectraNode
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
@@ -61,11 +63,11 @@ def _run(tool, *args, timeout=300):
 def test_recorder_round_trip_two_readers(tmp_path):
     rec = McapRecorder(tmp_path, parameters=lambda: {'speed_mps': 12.5})
     rec.add_channel('/speed', 'geometry_msgs/msg/TwistStamped',
-                    qos_metadata(reliability='best_effort', depth=5))
+                    QoS(reliability='best_effort', depth=5).to_metadata())
     rec.add_channel('/x/bands', 'diagnostic_msgs/msg/DiagnosticArray',
-                    qos_metadata(durability='transient_local', depth=1))
+                    QoS(durability='transient_local', depth=1).to_metadata())
     rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray',
-                    qos_metadata(durability='transient_local', depth=1))
+                    QoS(durability='transient_local', depth=1).to_metadata())
     t = time.time_ns()
     for i in range(25):
         rec.write('/speed', serialize_message(_twist(float(i), i)), t + i * 1000, t + i * 1000 - 7)
@@ -116,7 +118,7 @@ def test_recorder_round_trip_two_readers(tmp_path):
 
 def test_rotation_by_size_and_by_duration(tmp_path):
     rec = McapRecorder(tmp_path / 'size', max_file_bytes=40_000, chunk_size=8_000)
-    rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', qos_metadata())
+    rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', QoS().to_metadata())
     t = time.time_ns()
     rng = np.random.default_rng(0)            # incompressible payloads, 3.2 kB each
     for i in range(60):
@@ -135,7 +137,7 @@ def test_rotation_by_size_and_by_duration(tmp_path):
             assert sum(c.msgcount for c in ar.connections) == len(r.messages)
     assert total == 60
     rec = McapRecorder(tmp_path / 'time', max_file_duration_s=1.0)
-    rec.add_channel('/speed', 'geometry_msgs/msg/TwistStamped', qos_metadata())
+    rec.add_channel('/speed', 'geometry_msgs/msg/TwistStamped', QoS().to_metadata())
     for i in range(50):                             # log times 0.1 s apart: 5 s in all
         rec.write('/speed', serialize_message(_twist(1.0, i)), t + i * 100_000_000)
     rec.close()
@@ -174,7 +176,7 @@ class _FullDisk:
 def test_disk_full_reported_and_resumed(tmp_path):
     opener = _FullDisk(limit=3000)
     rec = McapRecorder(tmp_path, flush_period_s=0.1, opener=opener)
-    rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', qos_metadata())
+    rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', QoS().to_metadata())
     t = time.time_ns()
     rng = np.random.default_rng(1)
     for i in range(20):
@@ -202,10 +204,11 @@ def test_disk_full_reported_and_resumed(tmp_path):
 def test_killed_writer_loses_at_most_the_flush_period(tmp_path):
     script = textwrap.dedent(f'''
         import sys, time
-        from trb_ros.mcap_io import McapRecorder, qos_metadata
+        from trb_ros.interface import QoS
+        from trb_ros.mcap_io import McapRecorder
         from std_msgs.msg import Float64MultiArray
         rec = McapRecorder({str(tmp_path)!r}, flush_period_s=0.2)
-        rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', qos_metadata())
+        rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', QoS().to_metadata())
         i = 0
         while True:
             rec.write('/x/levels', Float64MultiArray(data=[float(i)]), time.time_ns())
@@ -238,7 +241,7 @@ def recorded(ros, tmp_path):
         Parameter('diagnostics.period_s', value=0.2)]))
     probe = ros.node('probe')
     bands = []
-    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append, LATCHED_QOS)
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append, LATCHED.profile())
     sp = probe.create_publisher(TwistStamped, 'speed', 10)
     fp = probe.create_publisher(DiagnosticArray, 'fastener_params', 10)
     assert ros.spin_until(lambda: bands and sp.get_subscription_count() and
@@ -369,7 +372,7 @@ def test_replay_round_trip(tmp_path, ros):
                                '-p', f'record.directory:={rec_a}'], stderr=log_a, text=True)
     probe = ros.node('feeder')
     seen = []
-    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', seen.append, LATCHED_QOS)
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', seen.append, LATCHED.profile())
     sp = probe.create_publisher(TwistStamped, 'speed', 10)
     fp = probe.create_publisher(DiagnosticArray, 'fastener_params', 10)
     try:
@@ -443,7 +446,7 @@ def test_replay_keeps_latched_topics_latched(tmp_path, ros, recorded):
         time.sleep(3.0)                 # join late: the last message must still come
         probe = ros.node('late')
         got = []
-        probe.create_subscription(DiagnosticArray, '/replayed/bands', got.append, LATCHED_QOS)
+        probe.create_subscription(DiagnosticArray, '/replayed/bands', got.append, LATCHED.profile())
         assert ros.spin_until(lambda: got, 10)
         assert got[-1].header.stamp == bands[-1].header.stamp
     finally:
@@ -535,7 +538,7 @@ def test_recorder_faults_keep_the_node_computing(ros, tmp_path, fault):
     probe = ros.node('probe')
     diag, bands = [], []
     probe.create_subscription(DiagnosticArray, '/diagnostics', diag.append, 10)
-    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append, LATCHED_QOS)
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append, LATCHED.profile())
     sp = probe.create_publisher(TwistStamped, 'speed', 10)
     assert ros.spin_until(lambda: bands and sp.get_subscription_count(), 30)
     if fault == 'directory removed':
@@ -578,7 +581,7 @@ def test_tools_on_bad_files(tool, tmp_path):
     text.write_text('hello')
     foreign = tmp_path / 'foreign.mcap'
     rec = McapRecorder(tmp_path / 'f')
-    rec.add_channel('/chatter', 'std_msgs/msg/Float64MultiArray', qos_metadata())
+    rec.add_channel('/chatter', 'std_msgs/msg/Float64MultiArray', QoS().to_metadata())
     rec.write('/chatter', Float64MultiArray(data=[1.0]), time.time_ns())
     rec.close()
     os.replace(rec.status().files[0], foreign)

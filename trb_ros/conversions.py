@@ -8,6 +8,14 @@ Inputs
     of Eq. (28) to a measured dynamic-stiffness curve).
 Outputs
     ``~/bands`` (DiagnosticArray), ``~/band_levels`` and ``~/spectra`` (Float64MultiArray).
+
+Every format is written here once, each encoder beside its decoder
+(:func:`bands_message` / :func:`bands_from_message`, :func:`band_levels_message` /
+:func:`band_levels_from_message`, :func:`spectra_message` / :func:`spectra_from_message`,
+:func:`twist_message` / :func:`speed_from_twist`, :func:`fastener_message` /
+:func:`fastener_update_from_diagnostics`, and :func:`parameter_value` for the
+``rcl_interfaces/ParameterValue`` of recorded parameter events); review, replay, the demo
+and the tests decode through these, never ad hoc.
 """
 from __future__ import annotations
 
@@ -19,11 +27,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 
-__all__ = ['InputError', 'speed_from_twist', 'FastenerUpdate', 'FitResult', 'fit_fds_law',
-           'fastener_update_from_diagnostics', 'bands_message', 'band_levels_message',
-           'spectra_message', 'health_status', 'BAND_STATUS_PREFIX']
+from .interface import BAND_STATUS_PREFIX
 
-BAND_STATUS_PREFIX = 'trb_spectra'
+__all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 'FitResult',
+           'fit_fds_law', 'fastener_update_from_diagnostics', 'fastener_message',
+           'bands_message', 'bands_from_message', 'BandsMessage', 'band_levels_message',
+           'band_levels_from_message', 'spectra_message', 'spectra_from_message',
+           'SpectraMessage', 'health_status', 'status_values', 'parameter_value',
+           'stamp_text', 'BAND_STATUS_PREFIX']
 _FASTENER_KEYS = ('stiffness_n_per_m', 'loss_factor', 'reference_frequency_hz', 'slope',
                   'spacing_m')
 _CURVE_KEYS = ('measured_frequency_hz', 'measured_stiffness_n_per_m')
@@ -40,6 +51,22 @@ def speed_from_twist(msg) -> float:
     if not math.isfinite(v):
         raise InputError(f'speed: twist.linear.x = {v} is not a finite speed in m/s')
     return abs(v)
+
+
+def twist_message(speed_mps: float, stamp=None):
+    """A ``TwistStamped`` carrying ``speed_mps`` (m/s) in ``twist.linear.x`` (the encoder of
+    :func:`speed_from_twist`)."""
+    from geometry_msgs.msg import TwistStamped
+    m = TwistStamped()
+    if stamp is not None:
+        m.header.stamp = stamp
+    m.twist.linear.x = float(speed_mps)
+    return m
+
+
+def stamp_text(stamp) -> str:
+    """``sec.nanosec`` of a ``builtin_interfaces/Time`` (nanosec zero-padded to 9 digits)."""
+    return f'{stamp.sec}.{stamp.nanosec:09d}'
 
 
 @dataclass(frozen=True)
@@ -150,6 +177,22 @@ def fastener_update_from_diagnostics(msg, current_reference_frequency_hz: float
     return FastenerUpdate(changes=changes, fit=fit)
 
 
+def fastener_message(stamp=None, name: str = 'fastener monitor', **values) -> DiagnosticArray:
+    """A ``fastener_params`` message: one status whose KeyValues are ``values`` (numbers
+    written with ``repr``, lists comma-separated); the encoder of
+    :func:`fastener_update_from_diagnostics`."""
+    def text(v):
+        if isinstance(v, (list, tuple, np.ndarray)):
+            return ','.join(repr(float(x)) for x in v)
+        return repr(v) if isinstance(v, float) else str(v)
+    m = DiagnosticArray()
+    if stamp is not None:
+        m.header.stamp = stamp
+    m.status = [DiagnosticStatus(name=name, values=[KeyValue(key=k, value=text(v))
+                                                    for k, v in values.items()])]
+    return m
+
+
 # -- outputs -------------------------------------------------------------------------------
 def _kv(key, value):
     if isinstance(value, float):
@@ -208,6 +251,57 @@ def bands_message(result, *, stamp, section_id: str, warn, error) -> DiagnosticA
     return arr
 
 
+#: Values of a ``~/bands`` status that are text, not numbers.
+_TEXT_VALUES = ('pad_model',)
+
+
+@dataclass(frozen=True)
+class BandsMessage:
+    """A decoded ``~/bands`` message.
+
+    Attributes
+    ----------
+    stamp : str
+        ``header.stamp`` as ``sec.nanosec``.
+    values : dict
+        ``{(model, component): {key: float}}`` (``pad_model`` stays text).
+    levels, messages : dict
+        ``{(model, component): int}`` (0 OK, 1 WARN, 2 ERROR) and the one-line messages.
+    hardware_id : str
+        The section id.
+    """
+
+    stamp: str
+    values: dict
+    levels: dict
+    messages: dict
+    hardware_id: str
+
+    def band(self, model: str, component: str, band: str, quantity: str = 'rms_m_s2'):
+        """One band figure, e.g. ``band('CS', 'wheelset', 'high')`` (m/s^2)."""
+        return self.values[(model, component)][f'{band}_{quantity}']
+
+
+def bands_from_message(msg) -> BandsMessage:
+    """Decode a ``~/bands`` DiagnosticArray (the inverse of :func:`bands_message`).
+
+    Statuses not named ``<prefix>/<model>/<component>`` are skipped.
+    """
+    values, levels, texts, hw = {}, {}, {}, ''
+    for st in msg.status:
+        parts = st.name.split('/')
+        if len(parts) != 3:
+            continue
+        key = (parts[1], parts[2])
+        values[key] = {kv.key: (kv.value if kv.key in _TEXT_VALUES else float(kv.value))
+                       for kv in st.values}
+        levels[key] = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
+        texts[key] = st.message
+        hw = st.hardware_id
+    return BandsMessage(stamp=stamp_text(msg.header.stamp), values=values, levels=levels,
+                        messages=texts, hardware_id=hw)
+
+
 def _layout(dims):
     """MultiArrayLayout for C-order dims [(label, size)], strides per std_msgs convention."""
     layout = MultiArrayLayout()
@@ -233,6 +327,23 @@ def band_levels_message(result) -> Float64MultiArray:
     return msg
 
 
+def _labelled_dims(msg):
+    """[(label name, [entries]), ...] and sizes of a labelled Float64MultiArray."""
+    out = []
+    for d in msg.layout.dim:
+        name, _, entries = d.label.partition(':')
+        out.append((name, entries.split(',') if entries else []))
+    return out, [int(d.size) for d in msg.layout.dim]
+
+
+def band_levels_from_message(msg):
+    """Decode ``~/band_levels``: ``(labels, rms)`` with labels ``{'model': [...],
+    'component': [...], 'band': [...]}`` and rms (model, component, band) in m/s^2."""
+    dims, sizes = _labelled_dims(msg)
+    return ({n: e for n, e in dims},
+            np.asarray(msg.data, float)[msg.layout.data_offset:].reshape(sizes))
+
+
 def spectra_message(result) -> Float64MultiArray:
     """``~/spectra``: 2-D, row 0 the frequency axis (Hz), then one row per model × component
     (A(f) in m/s²), rows ordered CS/car_body, CS/bogie, ..., FDS/bridge.
@@ -250,6 +361,33 @@ def spectra_message(result) -> Float64MultiArray:
     return msg
 
 
+@dataclass(frozen=True)
+class SpectraMessage:
+    """A decoded ``~/spectra`` message: ``frequency_hz`` (n,), ``acceleration_m_s2``
+    (model, component, n) in m/s^2, and the axis names ``models`` and ``components``."""
+
+    frequency_hz: np.ndarray
+    acceleration_m_s2: np.ndarray
+    models: tuple
+    components: tuple
+
+    def rows(self) -> np.ndarray:
+        """The message's 2-D data: the frequency row, then one row per model x component."""
+        return np.concatenate([self.frequency_hz[None], self.acceleration_m_s2.reshape(
+            -1, self.frequency_hz.size)])
+
+
+def spectra_from_message(msg) -> SpectraMessage:
+    """Decode ``~/spectra`` (the inverse of :func:`spectra_message`)."""
+    dims, (rows, cols) = _labelled_dims(msg)
+    labels = dims[0][1][1:]
+    models = tuple(dict.fromkeys(lb.split('/')[0] for lb in labels))
+    comps = tuple(dict.fromkeys(lb.split('/')[1][:-len('_m_s2')] for lb in labels))
+    data = np.asarray(msg.data, float).reshape(rows, cols)
+    return SpectraMessage(frequency_hz=data[0], acceleration_m_s2=data[1:].reshape(
+        len(models), len(comps), cols), models=models, components=comps)
+
+
 def health_status(*, name: str, section_id: str, level: int, message: str,
                   values: dict) -> DiagnosticStatus:
     """The node's own health, for ``/diagnostics``."""
@@ -260,4 +398,26 @@ def health_status(*, name: str, section_id: str, level: int, message: str,
     st.message = message
     st.values = [_kv(k, v) for k, v in values.items()]
     return st
+
+
+def status_values(status) -> dict:
+    """``{key: value}`` (text) of a DiagnosticStatus."""
+    return {kv.key: kv.value for kv in status.values}
+
+
+def parameter_value(value):
+    """Plain Python value of an ``rcl_interfaces/ParameterValue`` (None when not set)."""
+    from rcl_interfaces.msg import ParameterType as T
+    fields = {T.PARAMETER_BOOL: 'bool_value', T.PARAMETER_INTEGER: 'integer_value',
+              T.PARAMETER_DOUBLE: 'double_value', T.PARAMETER_STRING: 'string_value',
+              T.PARAMETER_BYTE_ARRAY: 'byte_array_value',
+              T.PARAMETER_BOOL_ARRAY: 'bool_array_value',
+              T.PARAMETER_INTEGER_ARRAY: 'integer_array_value',
+              T.PARAMETER_DOUBLE_ARRAY: 'double_array_value',
+              T.PARAMETER_STRING_ARRAY: 'string_array_value'}
+    name = fields.get(value.type)
+    if name is None:
+        return None
+    v = getattr(value, name)
+    return v if value.type <= T.PARAMETER_STRING else list(v)
 

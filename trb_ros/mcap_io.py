@@ -29,13 +29,14 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ['message_definition', 'type_hash', 'qos_metadata', 'McapRecorder', 'RecorderStatus',
-           'RecordingError', 'read_messages', 'message_class', 'ROS_DISTRO']
+import yaml
+
+__all__ = ['message_definition', 'type_hash', 'McapRecorder', 'RecorderStatus',
+           'RecordingError', 'read_messages', 'message_class', 'bag_metadata', 'ROS_DISTRO']
 
 ROS_DISTRO = 'jazzy'
 _PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
                'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
-_INF_SEC, _INF_NSEC = 9223372036, 854775807
 
 
 class RecordingError(ValueError):
@@ -122,16 +123,6 @@ def message_class(type_name: str):
     """The Python message class of ``pkg/msg/Type``."""
     pkg, name = _split(type_name)
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
-
-
-def qos_metadata(*, reliability='reliable', durability='volatile', history='keep_last',
-                 depth=10) -> str:
-    """``offered_qos_profiles`` YAML of one publisher (rosbag2 Jazzy format, nine keys)."""
-    inf = f'    sec: {_INF_SEC}\n    nsec: {_INF_NSEC}\n'
-    return (f'- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n'
-            f'  durability: {durability}\n  deadline:\n{inf}  lifespan:\n{inf}'
-            f'  liveliness: automatic\n  liveliness_lease_duration:\n{inf}'
-            f'  avoid_ros_namespace_conventions: false')
 
 
 # -- writing -------------------------------------------------------------------------------
@@ -236,8 +227,8 @@ class McapRecorder:
                 setattr(self._status, k, v)
 
     def _run(self):
-        retry_at = 0.0
-        last_flush = time.monotonic()
+        self._retry_at = 0.0
+        self._last_flush = time.monotonic()
         while True:
             try:
                 item = self._q.get(timeout=min(self.flush_period_s, 0.5))
@@ -246,44 +237,46 @@ class McapRecorder:
             if item is None:
                 break
             now = time.monotonic()
-            if item:
-                if self._file is None and now >= retry_at:
-                    try:
-                        self._open(item[2])
-                    except Exception as e:    # noqa: BLE001 - any failure is reported
-                        self._fail(e)
-                        retry_at = now + 1.0
-                if self._file is None:
-                    self._set(dropped=self._status.dropped + 1)
-                    continue
-                try:
-                    if self._starts_new_file(item[2]):
-                        self._finish()
-                        self._open(item[2])
-                    self._write(*item)
-                except Exception as e:        # noqa: BLE001
-                    self._fail(e)
-                    retry_at = now + 1.0
-                    continue
-            if self._file is not None and now - last_flush >= self.flush_period_s:
-                last_flush = now
-                try:
-                    if not self._file.path.exists():
-                        raise FileNotFoundError(
-                            f'{self._file.path} was removed while recording')
-                    self._file.writer.flush()
-                    os.fsync(self._file.stream.fileno())
-                    self._file.flushed = self._file.count
-                except Exception as e:        # noqa: BLE001
-                    self._fail(e)
-                    retry_at = now + 1.0
+            written = not item
+            try:                              # the one error path of the writer
+                if item:
+                    written = self._handle(item, now)
+                self._flush_if_due(now)
+            except Exception as e:            # noqa: BLE001 - any failure is reported
+                self._fail(e, lost_item=not written)
+                self._retry_at = now + 1.0
         try:
             self._finish()
         except Exception as e:                # noqa: BLE001
             self._fail(e)
         self._set(state='closed' if self._status.state != 'error' else 'error')
 
-    def _fail(self, e):
+    def _handle(self, item, now) -> bool:
+        """Write one queued message; False when it was dropped (waiting to retry)."""
+        if self._file is None:
+            if now < self._retry_at:
+                self._set(dropped=self._status.dropped + 1)
+                return False
+            self._open(item[2])
+        elif self._starts_new_file(item[2]):
+            self._finish()
+            self._open(item[2])
+        self._write(*item)
+        return True
+
+    def _flush_if_due(self, now):
+        """Close the open chunk and fsync every flush_period_s."""
+        if self._file is None or now - self._last_flush < self.flush_period_s:
+            return
+        self._last_flush = now
+        if not self._file.path.exists():
+            raise FileNotFoundError(f'{self._file.path} was removed while recording')
+        self._file.writer.flush()
+        os.fsync(self._file.stream.fileno())
+        self._file.flushed = self._file.count
+
+    def _fail(self, e, lost_item=False):
+        """Report ``e``, drop the open file (what it had not flushed counts as dropped)."""
         reason = f'{type(e).__name__}: {e}' if not isinstance(e, OSError) else (
             f'{e.strerror or e}: {e.filename}' if e.filename else f'{e.strerror or e}')
         f = self._file
@@ -295,7 +288,8 @@ class McapRecorder:
                 f.stream.close()
             except Exception:                 # noqa: BLE001
                 pass
-        self._set(state='error', reason=reason, file='', dropped=self._status.dropped + lost)
+        self._set(state='error', reason=reason, file='',
+                  dropped=self._status.dropped + lost + int(lost_item))
 
     def _open(self, first_log_time_ns):
         from mcap.writer import CompressionType, Writer
@@ -370,28 +364,40 @@ class McapRecorder:
         self._set(state='idle', file='')
 
     def _bag_metadata(self, f) -> str:
+        with self._lock:
+            chans = [self._channels[t] for t in f.channel_ids]
         first = f.first_ns if f.count else f.start_ns
         dur = max(0, f.last_ns - first) if f.count else 0
-        topics = []
-        with self._lock:
-            chans = {t: self._channels[t] for t in f.channel_ids}
-        for t, ch in chans.items():
-            qos = ch.qos.replace('\n', '\n          ')
-            topics.append(
-                f'    - topic_metadata:\n        name: {t}\n        type: {ch.type_name}\n'
-                f'        serialization_format: cdr\n        offered_qos_profiles:\n'
-                f'          {qos}\n        type_description_hash: {type_hash(ch.type_name)}\n'
-                f'      message_count: {f.counts.get(t, 0)}')
-        return (
-            'rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n'
-            f'  duration:\n    nanoseconds: {dur}\n  starting_time:\n'
-            f'    nanoseconds_since_epoch: {first}\n  message_count: {f.count}\n'
-            '  topics_with_message_count:\n' + ('\n'.join(topics) if topics else '    []') +
-            '\n  compression_format: ""\n  compression_mode: ""\n'
-            f'  relative_file_paths:\n    - {f.path.name}\n  files:\n    - path: {f.path.name}\n'
-            f'      starting_time:\n        nanoseconds_since_epoch: {first}\n'
-            f'      duration:\n        nanoseconds: {dur}\n      message_count: {f.count}\n'
-            f'  custom_data: ~\n  ros_distro: {ROS_DISTRO}\n')
+        return bag_metadata(path_name=f.path.name, starting_ns=first, duration_ns=dur,
+                            message_count=f.count,
+                            topics=[(ch.topic, ch.type_name, ch.qos, f.counts.get(ch.topic, 0))
+                                    for ch in chans])
+
+
+def bag_metadata(*, path_name: str, starting_ns: int, duration_ns: int, message_count: int,
+                 topics) -> str:
+    """rosbag2's (Jazzy, version 9) ``metadata.yaml`` text of one single-file bag.
+
+    ``topics``: (name, type, offered_qos_profiles YAML, message count) per topic.  Read back
+    with ``yaml.safe_load`` (as rosbag2 and the tests do).
+    """
+    info = {
+        'version': 9, 'storage_identifier': 'mcap',
+        'duration': {'nanoseconds': duration_ns},
+        'starting_time': {'nanoseconds_since_epoch': starting_ns},
+        'message_count': message_count,
+        'topics_with_message_count': [
+            {'topic_metadata': {'name': name, 'type': type_name,
+                                'serialization_format': 'cdr',
+                                'offered_qos_profiles': yaml.safe_load(qos) if qos else [],
+                                'type_description_hash': type_hash(type_name)},
+             'message_count': count} for name, type_name, qos, count in topics],
+        'compression_format': '', 'compression_mode': '',
+        'relative_file_paths': [path_name],
+        'files': [{'path': path_name, 'starting_time': {'nanoseconds_since_epoch': starting_ns},
+                   'duration': {'nanoseconds': duration_ns}, 'message_count': message_count}],
+        'custom_data': None, 'ros_distro': ROS_DISTRO}
+    return yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False)
 
 
 @dataclass

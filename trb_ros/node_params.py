@@ -1,96 +1,226 @@
-"""Parameters of the ROS node beyond the model's, declared once (no rclpy here).
+"""Parameters of the ROS node beyond the model's, declared once, read back typed (no rclpy).
 
-The node declares every parameter of :data:`trb_ros.model.PARAMETER_SPECS` (the model)
-and of :data:`NODE_PARAMETER_SPECS` (below).  The offline tools skip the latter when they
+As generate_parameter_library does for C++ nodes: every node-only parameter is declared
+once below, as a field of a keyword-only dataclass with its type, default, range and a
+description with its unit (the same ``_p`` declarations as the model's
+:mod:`trb_ros.model._params`).  :data:`NODE_PARAMETER_SPECS` (what the node declares) is
+derived from them, and the node reads its values back as one typed, validated struct,
+:class:`NodeSettings` (``settings.input.min_speed_mps``, ``settings.record.directory``,
+``settings.alarm.wheelset.warn_rms_m_s2``).  The offline tools skip these names when they
 read the node's parameter file.
 """
 from __future__ import annotations
 
+import dataclasses
+import difflib
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from .interface import RECORDABLE_TOPICS
 from .model._bands import BANDS
 from .model._coupling import PAD_SOLVERS
-from .model._params import ParameterError, ParamSpec
+from .model._params import _Group, _p, _spec_of, ParameterError, ParamSpec
 from .model._response import COMPONENTS
 
-__all__ = ['NODE_PARAMETER_SPECS', 'validate_node_values', 'thresholds']
+__all__ = ['NODE_PARAMETER_SPECS', 'NodeSettings', 'validate_node_values', 'thresholds',
+           'RECORDABLE_TOPICS']
 
 
-#: The node's topics that it can record (relative names resolve in the node's namespace).
-RECORDABLE_TOPICS = ('speed', 'fastener_params', '~/bands', '~/band_levels', '~/spectra',
-                     '/diagnostics', '/parameter_events')
+def _n(default, unit, description, **kw):
+    return _p(default, unit, description, stage='node', **kw)
 
 
-def _s(name, kind, default, unit, description, **kw):
-    return ParamSpec(name=name, kind=kind, default=default, unit=unit, description=description,
-                     stage='node', **kw)
+@dataclass(frozen=True, kw_only=True)
+class InputSettings(_Group):
+    """How speed inputs are filtered."""
+
+    _prefix = 'input'
+    speed_tolerance_mps: float = _n(0.05, 'm/s', 'A speed change smaller than this does not '
+                                    'recompute', low=0.0, high=10.0)
+    min_speed_mps: float = _n(1.0, 'm/s', 'Below this speed the node keeps its last results '
+                              '(train stopped or absent)', low=0.0, high=150.0)
 
 
-_specs = [
-    _s('section_id', 'str', 'nanchang_channel_bridge', '',
-       'Bridge/track section this node models; hardware_id of every output'),
-    _s('input.speed_tolerance_mps', 'float', 0.05, 'm/s',
-       'A speed change smaller than this does not recompute', low=0.0, high=10.0),
-    _s('input.min_speed_mps', 'float', 1.0, 'm/s',
-       'Below this speed the node keeps its last results (train stopped or absent)',
-       low=0.0, high=150.0),
-    _s('fastener_fit.min_r_squared', 'float', 0.5, '',
-       'A measured-stiffness fit (Eq. 28 in log-log) with a lower R^2 is rejected',
-       low=0.0, high=1.0),
-    _s('model.pad_solver', 'str', 'eigen', '',
-       "How new pad parameters are solved: 'eigen' diagonalises the rail-pad-deck system "
-       "once per geometry (slower start and geometry change, fastest pad updates), 'sweep' "
-       "re-solves banded systems (fast start, slower pad updates); 'eigen' needs pads "
-       "mirror-symmetric about mid-span, else 'sweep' is used", choices=PAD_SOLVERS),
-    _s('diagnostics.period_s', 'float', 1.0, 's', 'Period of the /diagnostics health report',
-       low=0.05, high=3600.0),
-    _s('record.enabled', 'bool', True, '', 'Record inputs, outputs and parameter changes to MCAP'),
-    _s('record.directory', 'str', 'trb_recordings', '',
-       'Directory of the .mcap files (created if missing)'),
-    _s('record.max_file_bytes', 'int', 100 * 1024 * 1024, 'B',
-       'Start a new file when one reaches this size; 0 = no limit', low=0, high=2 ** 62),
-    _s('record.max_file_duration_s', 'float', 3600.0, 's',
-       'Start a new file when one spans this long; 0 = no limit', low=0.0, high=1.0e+7),
-    _s('record.flush_period_s', 'float', 1.0, 's',
-       'Close the open chunk and fsync this often: the most a crash loses', low=0.05,
-       high=60.0),
-    _s('record.topics', 'str_list', RECORDABLE_TOPICS, '',
-       'Topics to record (the node\'s own, names as given here)', choices=RECORDABLE_TOPICS),
-]
-for _c in COMPONENTS:
-    for _lvl in ('warn', 'error'):
-        _specs.append(_s(f'alarm.{_c}.{_lvl}_rms_m_s2', 'float_list', (0.0, 0.0, 0.0), 'm/s^2',
-                         f'{_lvl.upper()} when the {_c} band RMS (low, medium, high) reaches '
-                         'this; 0 disables', low=0.0))
+@dataclass(frozen=True, kw_only=True)
+class FitSettings(_Group):
+    """Acceptance of a measured-stiffness fit."""
 
-#: ``{dotted name: ParamSpec}`` of the node-only parameters.
-NODE_PARAMETER_SPECS: dict[str, ParamSpec] = {s.name: s for s in _specs}
+    _prefix = 'fastener_fit'
+    min_r_squared: float = _n(0.5, '', 'A measured-stiffness fit (Eq. 28 in log-log) with a '
+                              'lower R^2 is rejected', low=0.0, high=1.0)
 
 
-def validate_node_values(values: dict) -> dict:
-    """Check and coerce node-only values (``{name: value}``); raise ParameterError."""
-    out = {}
-    for name, value in values.items():
-        spec = NODE_PARAMETER_SPECS[name]
-        v = spec.check(value)
-        if spec.kind == 'float_list' and name.startswith('alarm.') and len(v) != len(BANDS):
-            raise ParameterError(name, list(v), f'{len(BANDS)} values (low, medium, high)')
-        out[name] = v
-    for c in COMPONENTS:
-        w = out.get(f'alarm.{c}.warn_rms_m_s2')
-        e = out.get(f'alarm.{c}.error_rms_m_s2')
-        if w is not None and e is not None:
-            for b, (wv, ev) in enumerate(zip(w, e)):
-                if wv > 0 and ev > 0 and ev < wv:
-                    raise ParameterError(
-                        f'alarm.{c}.error_rms_m_s2', list(e),
-                        f'values >= alarm.{c}.warn_rms_m_s2 ({list(w)}) or 0',
-                        f'alarm.{c}.error_rms_m_s2 = {list(e)} is below the warning '
-                        f'threshold {list(w)} in the {BANDS[b]} band; allowed: >= warn or 0')
-    return out
+@dataclass(frozen=True, kw_only=True)
+class ModelSettings(_Group):
+    """How the node runs the model."""
+
+    _prefix = 'model'
+    pad_solver: str = _n(
+        'eigen', '', "How new pad parameters are solved: 'eigen' diagonalises the "
+        'rail-pad-deck system once per geometry (built in the background after a sweep '
+        "result; fastest pad updates), 'sweep' re-solves banded systems (fast start, slower "
+        "pad updates); 'eigen' needs pads mirror-symmetric about mid-span, else 'sweep' is "
+        'used', kind='str', choices=PAD_SOLVERS)
+    math_threads: int = _n(1, '', 'Threads of the maths library (OpenBLAS) in the node; 1 '
+                           'keeps several nodes on a shared machine from fighting for the '
+                           'cores, 0 = the library default (one per core)', kind='int',
+                           low=0, high=256)
 
 
-def thresholds(values: dict):
-    """(warn, error) arrays of shape (component, band) from node values; 0 = disabled."""
+@dataclass(frozen=True, kw_only=True)
+class DiagnosticsSettings(_Group):
+    """The /diagnostics report."""
+
+    _prefix = 'diagnostics'
+    period_s: float = _n(1.0, 's', 'Period of the /diagnostics health report', low=0.05,
+                         high=3600.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RecordSettings(_Group):
+    """MCAP recording."""
+
+    _prefix = 'record'
+    enabled: bool = _n(True, '', 'Record inputs, outputs and parameter changes to MCAP',
+                       kind='bool')
+    directory: str = _n('trb_recordings', '', 'Directory of the .mcap files (created if '
+                        'missing)', kind='str')
+    max_file_bytes: int = _n(100 * 1024 * 1024, 'B', 'Start a new file when one reaches this '
+                             'size; 0 = no limit', kind='int', low=0, high=2 ** 62)
+    max_file_duration_s: float = _n(3600.0, 's', 'Start a new file when one spans this long; '
+                                    '0 = no limit', low=0.0, high=1.0e+7)
+    flush_period_s: float = _n(1.0, 's', 'Close the open chunk and fsync this often: the most '
+                               'a crash loses', low=0.05, high=60.0)
+    topics: tuple = _n(RECORDABLE_TOPICS, '', "Topics to record (the node's own, names as "
+                       'given here)', kind='str_list', choices=RECORDABLE_TOPICS)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AlarmLimits(_Group):
+    """WARN and ERROR limits of one component's band RMS (low, medium, high); 0 disables.
+
+    One subclass per component carries its prefix (``alarm.<component>``).
+    """
+
+    _prefix = 'alarm'
+    warn_rms_m_s2: tuple = _n((0.0, 0.0, 0.0), 'm/s^2', 'WARN when the band RMS (low, medium, '
+                              'high) reaches this; 0 disables', kind='float_list', low=0.0)
+    error_rms_m_s2: tuple = _n((0.0, 0.0, 0.0), 'm/s^2', 'ERROR when the band RMS (low, '
+                               'medium, high) reaches this; 0 disables', kind='float_list',
+                               low=0.0)
+
+    def _check(self):
+        p = self._prefix
+        for name in ('warn_rms_m_s2', 'error_rms_m_s2'):
+            v = getattr(self, name)
+            if len(v) != len(BANDS):
+                raise ParameterError(f'{p}.{name}', list(v),
+                                     f'{len(BANDS)} values (low, medium, high)')
+        w, e = self.warn_rms_m_s2, self.error_rms_m_s2
+        for b, (wv, ev) in enumerate(zip(w, e)):
+            if wv > 0 and ev > 0 and ev < wv:
+                raise ParameterError(
+                    f'{p}.error_rms_m_s2', list(e), f'values >= {p}.warn_rms_m_s2 ({list(w)}) '
+                    'or 0', f'{p}.error_rms_m_s2 = {list(e)} is below the warning threshold '
+                    f'{list(w)} in the {BANDS[b]} band; allowed: >= warn or 0')
+
+
+#: One AlarmLimits class per component (its prefix names the component).
+_ALARM_CLASSES = {c: type(f'AlarmLimits_{c}', (AlarmLimits,),
+                          {'_prefix': f'alarm.{c}', '__doc__': f'Alarm limits of the {c}.'})
+                  for c in COMPONENTS}
+#: ``alarm.<component>``: the alarm limits of every component.
+Alarms = dataclasses.make_dataclass(
+    'Alarms', [(c, AlarmLimits, field(default_factory=cls)) for c, cls in _ALARM_CLASSES.items()],
+    frozen=True, kw_only=True)
+Alarms.__doc__ = 'Alarm limits per component (fields in COMPONENTS order).'
+
+
+@dataclass(frozen=True, kw_only=True)
+class NodeSettings:
+    """Every node-only parameter, typed and validated (the node's typed parameter struct).
+
+    Build from dotted names with :meth:`from_flat`; :meth:`to_flat` gives them back.
+    """
+
+    section_id: str = _n('nanchang_channel_bridge', '', 'Bridge/track section this node '
+                         'models; hardware_id of every output', kind='str')
+    input: InputSettings = field(default_factory=InputSettings)
+    fastener_fit: FitSettings = field(default_factory=FitSettings)
+    model: ModelSettings = field(default_factory=ModelSettings)
+    diagnostics: DiagnosticsSettings = field(default_factory=DiagnosticsSettings)
+    record: RecordSettings = field(default_factory=RecordSettings)
+    alarm: Alarms = field(default_factory=Alarms)
+
+    def __post_init__(self):
+        spec = _spec_of('', dataclasses.fields(self)[0])
+        object.__setattr__(self, 'section_id', spec.check(self.section_id))
+
+    @classmethod
+    def from_flat(cls, values: Mapping[str, Any], base: 'NodeSettings | None' = None
+                  ) -> 'NodeSettings':
+        """Build from ``{'input.min_speed_mps': 2.0, ...}`` over ``base``; ParameterError
+        for an unknown name or a value out of range."""
+        tree: dict = {}
+        for name, value in values.items():
+            if name not in NODE_PARAMETER_SPECS:
+                close = difflib.get_close_matches(name, list(NODE_PARAMETER_SPECS), n=1)
+                hint = f"; did you mean '{close[0]}'?" if close else ''
+                raise ParameterError(name, value, 'a known parameter name',
+                                     f"unknown parameter '{name}'{hint}")
+            node = tree
+            *path, leaf = name.split('.')
+            for part in path:
+                node = node.setdefault(part, {})
+            node[leaf] = value
+        return _replace_tree(base or cls(), tree)
+
+    def replace(self, **values) -> 'NodeSettings':
+        """A copy with dotted names changed: ``replace(**{'record.enabled': False})``."""
+        return self.from_flat(values, base=self)
+
+    def to_flat(self) -> dict:
+        """Every value as ``{dotted name: value}`` (lists for list parameters)."""
+        out = {}
+        for name in NODE_PARAMETER_SPECS:
+            v = self
+            for part in name.split('.'):
+                v = getattr(v, part)
+            out[name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+
+def _replace_tree(obj, tree: dict):
+    changes = {k: (_replace_tree(getattr(obj, k), v) if isinstance(v, dict) else v)
+               for k, v in tree.items()}
+    return dataclasses.replace(obj, **changes) if changes else obj
+
+
+def _collect(cls, prefix='') -> dict:
+    specs = {}
+    for f in dataclasses.fields(cls):
+        if 'spec' in f.metadata:
+            s = _spec_of(prefix, f)
+            specs[s.name] = s
+        else:
+            sub = f.default_factory
+            specs.update(_collect(sub, getattr(sub, '_prefix', f'{prefix}.{f.name}'.strip('.'))))
+    return specs
+
+
+#: ``{dotted name: ParamSpec}`` of the node-only parameters, derived from NodeSettings.
+NODE_PARAMETER_SPECS: dict[str, ParamSpec] = _collect(NodeSettings)
+
+
+def validate_node_values(values: Mapping[str, Any]) -> NodeSettings:
+    """Check and coerce node-only values (``{name: value}``) into :class:`NodeSettings`;
+    raise ParameterError naming the first bad one."""
+    return NodeSettings.from_flat(values)
+
+
+def thresholds(settings: NodeSettings):
+    """(warn, error) arrays of shape (component, band) in m/s^2; 0 = disabled."""
     import numpy as np
-    warn = np.array([values[f'alarm.{c}.warn_rms_m_s2'] for c in COMPONENTS], float)
-    err = np.array([values[f'alarm.{c}.error_rms_m_s2'] for c in COMPONENTS], float)
-    return warn, err
+    lim = [getattr(settings.alarm, c) for c in COMPONENTS]
+    return (np.array([a.warn_rms_m_s2 for a in lim], float),
+            np.array([a.error_rms_m_s2 for a in lim], float))

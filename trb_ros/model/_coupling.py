@@ -49,7 +49,8 @@ from ._bridge import BridgeModes
 from ._params import TRBParameters
 from ._rail import RailWaves
 
-__all__ = ['PAD_SOLVERS', 'pad_positions_m', 'RailBridge', 'RailBridgeResponse']
+__all__ = ['PAD_SOLVERS', 'pad_positions_m', 'RailBridge', 'RailBridgeResponse',
+           'ComputeAborted']
 
 #: How a pad update is solved: 'sweep' (banded solves, fast set-up) or 'eigen'
 #: (eigensolutions of the half systems at set-up, faster pad updates; mirror-symmetric
@@ -58,6 +59,12 @@ PAD_SOLVERS = ('sweep', 'eigen')
 #: 'eigen' is used only where the eigenvector matrices have a 1-norm condition number below
 #: this at every frequency (the error of V(Λ + sI)⁻¹V⁻¹ is about that times 1e-16).
 EIGEN_MAX_CONDITION = 1.0e+6
+#: Frequencies per chunk of the 'eigen' set-up (between two checks of ``abort``).
+EIGEN_CHUNK = 128
+
+
+class ComputeAborted(Exception):
+    """A set-up stopped by its ``abort`` callable (nothing of it is kept)."""
 
 
 def check_pad_solver(pad_solver: str) -> str:
@@ -123,11 +130,15 @@ class RailBridge:
         How :meth:`solve` answers a new pad flexibility (see the module notes); 'eigen'
         needs the mirror split and falls back to 'sweep' without it (``self.pad_solver``
         says which is used, ``self.mirror_split`` whether the layout splits).
+    abort : callable returning bool, optional
+        Checked between frequency chunks of the 'eigen' set-up; when it returns True the
+        set-up stops with :class:`ComputeAborted`.
     """
 
     def __init__(self, waves: RailWaves, modes: BridgeModes, pad_x_m, deck_mask, wheel_x_m,
-                 output_x_m, omega, pad_solver: str = 'sweep'):
+                 output_x_m, omega, pad_solver: str = 'sweep', abort=None):
         check_pad_solver(pad_solver)
+        self._abort = abort or (lambda: False)
         self.waves = waves
         self.modes = modes
         self.x_p = np.asarray(pad_x_m, float)
@@ -260,8 +271,15 @@ class RailBridge:
         DiF = np.linalg.solve(self._Dq_b, np.concatenate(
             [np.swapaxes(F, 1, 2), np.swapaxes(self._phi_o_b, 1, 2)], axis=2))      # (B, k, M+1)
         A += 0.5 * F @ DiF[:, :, :M]                                                # Eq. (16)
-        lam, V = np.linalg.eig(A)
-        Vi = np.linalg.inv(V)
+        lam = np.empty(A.shape[:2], complex)
+        V = np.empty(A.shape, complex)
+        Vi = np.empty(A.shape, complex)
+        for c in range(0, A.shape[0], EIGEN_CHUNK):         # chunks: a set-up can be aborted
+            if self._abort():
+                raise ComputeAborted('eigen set-up aborted')
+            sl = slice(c, c + EIGEN_CHUNK)
+            lam[sl], V[sl] = np.linalg.eig(A[sl])
+            Vi[sl] = np.linalg.inv(V[sl])
         # the error of V(Λ + sI)⁻¹V⁻¹ grows with the condition of V: use it only when small
         def norm1(X):                                   # matrix 1-norm per frequency
             return np.abs(X).sum(axis=1).max(axis=1)

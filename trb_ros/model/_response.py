@@ -124,6 +124,9 @@ class TRBModel:
         each frequency once per geometry (a slower cold start) so that a pad update is a
         diagonal scaling; it needs pads mirror-symmetric about mid-span and otherwise falls
         back to 'sweep' (see ``pad_solver_in_use``).  Both are exact.
+    abort : callable returning bool, optional
+        Checked between frequency chunks of the 'eigen' set-up; True stops it with
+        ``ComputeAborted`` (the model keeps nothing of it).
 
     Examples
     --------
@@ -132,8 +135,9 @@ class TRBModel:
     >>> faster = model.compute(TRBParameters().replace(speed_mps=25.0))  # reuses the flexibility
     """
 
-    def __init__(self, *, lumped: bool = False, pad_solver: str = 'sweep'):
+    def __init__(self, *, lumped: bool = False, pad_solver: str = 'sweep', abort=None):
         self.lumped = lumped
+        self._abort = abort
         self.pad_solver = check_pad_solver(pad_solver)
         self._s = _Stages()
 
@@ -155,7 +159,8 @@ class TRBModel:
                                  rails=1 if self.lumped else None)
             x_p, deck = pad_positions_m(p)
             rb = RailBridge(waves, modes, x_p, deck, p.vehicle.wheel_positions_m(),
-                            p.analysis.output_position_m, omega, pad_solver=self.pad_solver)
+                            p.analysis.output_position_m, omega, pad_solver=self.pad_solver,
+                            abort=self._abort)
             self._s.geometry = (f, omega, rb, modes.natural_frequencies_hz(p.analysis.f_max_hz))
             self._s.keys = {'geometry': key}
         return self._s.geometry

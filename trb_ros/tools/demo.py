@@ -13,11 +13,12 @@ import sys
 import time
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import TwistStamped
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
 
-from ..node import LATCHED_QOS
+from .. import conversions as conv
+from ..interface import node_topic, TOPICS
+from ..model import BANDS
 from ._node_proc import start_node, stop_node
 
 SHOW = (('CS', 'wheelset'), ('FDS', 'wheelset'), ('CS', 'rail'), ('FDS', 'rail'),
@@ -25,15 +26,13 @@ SHOW = (('CS', 'wheelset'), ('FDS', 'wheelset'), ('CS', 'rail'), ('FDS', 'rail')
 
 
 def _summary(msg, t):
-    st = {s.name: {kv.key: kv.value for kv in s.values} for s in msg.status}
-    any_ = next(iter(st.values()))
-    head = (f'{t:5.1f} s  V = {float(any_["speed_mps"]):5.2f} m/s  K0 = '
-            f'{float(any_["pad_stiffness_n_per_m"]):.3g} N/m  k = {float(any_["pad_slope"]):.3f}')
+    b = conv.bands_from_message(msg)
+    any_ = next(iter(b.values.values()))
+    head = (f'{t:5.1f} s  V = {any_["speed_mps"]:5.2f} m/s  K0 = '
+            f'{any_["pad_stiffness_n_per_m"]:.3g} N/m  k = {any_["pad_slope"]:.3f}')
     cols = []
     for m, c in SHOW:
-        v = st[f'trb_spectra/{m}/{c}']
-        cols.append(f'{m} {c}: ' + '/'.join(f'{float(v[f"{b}_rms_m_s2"]):.3g}'
-                                           for b in ('low', 'medium', 'high')))
+        cols.append(f'{m} {c}: ' + '/'.join(f'{b.band(m, c, band):.3g}' for band in BANDS))
     levels = [s for s in msg.status if s.level != DiagnosticStatus.OK]
     alarm = f'  ALARM {levels[0].name}: {levels[0].message}' if levels else ''
     return head + '\n        band RMS low/medium/high m/s2: ' + '; '.join(cols) + alarm
@@ -54,11 +53,13 @@ def _main(argv):
     ex.add_node(node)
     t0 = time.monotonic()
     seen = []
-    node.create_subscription(DiagnosticArray, '/trb_spectra/bands',
+    bands = TOPICS['~/bands']
+    node.create_subscription(bands.message_class(), node_topic(bands.key),
                              lambda m: (seen.append(m), print(_summary(m, time.monotonic() - t0),
-                                                              flush=True)), LATCHED_QOS)
-    speed = node.create_publisher(TwistStamped, 'speed', 10)
-    fast = node.create_publisher(DiagnosticArray, 'fastener_params', 10)
+                                                              flush=True)), bands.qos.profile())
+    speed = node.create_publisher(TOPICS['speed'].message_class(), 'speed', 10)
+    fast = node.create_publisher(TOPICS['fastener_params'].message_class(), 'fastener_params',
+                                 10)
     print('trb-demo: starting trb_spectra_node on the default case (80 km/h, 40 kN/mm)...',
           flush=True)
     try:
@@ -82,18 +83,11 @@ def _main(argv):
                 _, kind, value = plan.pop(0)
                 stamp = node.get_clock().now().to_msg()
                 if kind == 'speed':
-                    m = TwistStamped()
-                    m.header.stamp = stamp
-                    m.twist.linear.x = value
                     print(f'        feed: speed {value:.1f} m/s', flush=True)
-                    speed.publish(m)
+                    speed.publish(conv.twist_message(value, stamp))
                 else:
-                    m = DiagnosticArray()
-                    m.header.stamp = stamp
-                    m.status = [DiagnosticStatus(name='fastener monitor', values=[
-                        KeyValue(key=k, value=v) for k, v in value.items()])]
                     print(f'        feed: fastener {value}', flush=True)
-                    fast.publish(m)
+                    fast.publish(conv.fastener_message(stamp, **value))
             ex.spin_once(timeout_sec=0.05)
         print(f'trb-demo: {len(seen)} band updates received; stopping the node.', flush=True)
         return 0

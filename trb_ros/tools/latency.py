@@ -16,11 +16,10 @@ import time
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import TwistStamped
 from rclpy.executors import SingleThreadedExecutor
 
-from ..node import LATCHED_QOS
+from .. import conversions as conv
+from ..interface import node_topic, TOPICS
 from ._node_proc import start_node, stop_node
 
 
@@ -36,16 +35,18 @@ def measure(n=200, extra=(), record=True):
     ex.add_node(node)
     arrivals, compute = {}, []
     node.create_subscription(
-        DiagnosticArray, '/trb_spectra/bands',
-        lambda m: arrivals.setdefault(m.header.stamp.sec, time.perf_counter()), LATCHED_QOS)
+        TOPICS['~/bands'].message_class(), node_topic('~/bands'),
+        lambda m: arrivals.setdefault(m.header.stamp.sec, time.perf_counter()),
+        TOPICS['~/bands'].qos.profile())
 
     def on_diag(m):
         for s in m.status:
             for kv in s.values:
                 if kv.key == 'last_compute_s' and kv.value != 'nan':
                     compute.append(float(kv.value))
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-    pub = node.create_publisher(TwistStamped, 'speed', 10)
+    node.create_subscription(TOPICS['/diagnostics'].message_class(), '/diagnostics', on_diag,
+                             TOPICS['/diagnostics'].qos.profile())
+    pub = node.create_publisher(TOPICS['speed'].message_class(), 'speed', 10)
     try:
         t_end = time.monotonic() + 60
         while (not arrivals or pub.get_subscription_count() == 0) and time.monotonic() < t_end:
@@ -55,9 +56,8 @@ def measure(n=200, extra=(), record=True):
         lat = []
         for i in range(n):
             sec = 10_000 + i
-            m = TwistStamped()
+            m = conv.twist_message(10.0 + 15.0 * ((i * 0.618) % 1.0))
             m.header.stamp.sec = sec
-            m.twist.linear.x = 10.0 + 15.0 * ((i * 0.618) % 1.0)
             t0 = time.perf_counter()
             pub.publish(m)
             end = time.monotonic() + 10

@@ -17,28 +17,14 @@ import argparse
 import sys
 import time
 
-import yaml
-
+from ..interface import QoS
 from ..mcap_io import RecordingError, message_class, read_messages
 from ._common import UsageError, run_cli
 
 
 def qos_from_metadata(text: str):
     """rclpy QoSProfile from an ``offered_qos_profiles`` YAML list (first profile)."""
-    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
-    try:
-        profiles = yaml.safe_load(text) if text else None
-    except yaml.YAMLError:
-        profiles = None
-    p = profiles[0] if isinstance(profiles, list) and profiles else {}
-    depth = int(p.get('depth', 10) or 10)
-    rel = {'best_effort': ReliabilityPolicy.BEST_EFFORT}.get(str(p.get('reliability')),
-                                                              ReliabilityPolicy.RELIABLE)
-    dur = {'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}.get(str(p.get('durability')),
-                                                                    DurabilityPolicy.VOLATILE)
-    hist = {'keep_all': HistoryPolicy.KEEP_ALL}.get(str(p.get('history')),
-                                                    HistoryPolicy.KEEP_LAST)
-    return QoSProfile(depth=max(depth, 1), reliability=rel, durability=dur, history=hist)
+    return QoS.from_metadata(text).profile()
 
 
 def _parse_remaps(items):

@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import conversions as conv
+from ..interface import TOPICS
 from ..mcap_io import RecordingError, message_class, read_messages
 from ..model import BANDS, COMPONENTS, MODELS, TRBModel, TRBParameters
 from ._common import atomic_write, run_cli
@@ -57,21 +59,13 @@ class Session:
     truncated: list = field(default_factory=list)
 
 
-def _param_value(v):
-    t = v.type
-    return {1: lambda: v.bool_value, 2: lambda: v.integer_value, 3: lambda: v.double_value,
-            4: lambda: v.string_value, 6: lambda: list(v.bool_array_value),
-            7: lambda: list(v.integer_array_value), 8: lambda: list(v.double_array_value),
-            9: lambda: list(v.string_array_value)}.get(t, lambda: None)()
-
-
 def load_session(paths) -> Session:
     """Decode the recordings (in time order) into one Session; RecordingError if unusable."""
     from rclpy.serialization import deserialize_message
     recs = [read_messages(p) for p in paths]
     msgs = sorted((m for r in recs for m in r.messages), key=lambda m: m.log_time_ns)
     bands_topics = [t for r in recs for t, (ty, _) in r.topics().items()
-                    if t.endswith('/bands') and ty == 'diagnostic_msgs/msg/DiagnosticArray']
+                    if t.endswith('/bands') and ty == TOPICS['~/bands'].type_name]
     if not bands_topics:
         names = sorted({t for r in recs for t in r.topics()})
         raise RecordingError(f'{paths[0]}: no trb_spectra bands topic in the recording '
@@ -90,30 +84,22 @@ def load_session(paths) -> Session:
         cls = cls_cache.get(m.type_name) or cls_cache.setdefault(m.type_name,
                                                                   message_class(m.type_name))
         if m.topic == bands_topic:
-            msg = deserialize_message(m.data, cls)
-            vals, lv = {}, {}
-            for st in msg.status:
-                parts = st.name.split('/')
-                if len(parts) != 3:
-                    continue
-                key = (parts[1], parts[2])
-                vals[key] = {kv.key: (float(kv.value) if kv.key != 'pad_model' else kv.value)
-                             for kv in st.values}
-                lv[key] = st.level[0] if isinstance(st.level, bytes) else int(st.level)
-            bands.append(BandsRecord(m.log_time_ns, f'{msg.header.stamp.sec}.'
-                                     f'{msg.header.stamp.nanosec:09d}', vals, lv))
+            b = conv.bands_from_message(deserialize_message(m.data, cls))
+            bands.append(BandsRecord(m.log_time_ns, b.stamp, b.values, b.levels))
         elif m.topic == f'{node_ns}/spectra':
-            msg = deserialize_message(m.data, cls)
-            rows, cols = msg.layout.dim[0].size, msg.layout.dim[1].size
-            spectra.append((m.log_time_ns, np.array(msg.data).reshape(rows, cols)))
-        elif m.type_name == 'geometry_msgs/msg/TwistStamped':
-            speeds.append(abs(deserialize_message(m.data, cls).twist.linear.x))
+            sp = conv.spectra_from_message(deserialize_message(m.data, cls))
+            spectra.append((m.log_time_ns, sp.rows()))
+        elif m.type_name == TOPICS['speed'].type_name:
+            try:
+                speeds.append(conv.speed_from_twist(deserialize_message(m.data, cls)))
+            except conv.InputError:
+                pass                        # a rejected (non-finite) speed input
         elif m.topic.endswith('fastener_params'):
             fast += 1
-        elif m.type_name == 'rcl_interfaces/msg/ParameterEvent':
+        elif m.type_name == TOPICS['/parameter_events'].type_name:
             ev = deserialize_message(m.data, cls)
             if ev.node == node_ns:
-                ch = {p.name: _param_value(p.value) for p in
+                ch = {p.name: conv.parameter_value(p.value) for p in
                       list(ev.new_parameters) + list(ev.changed_parameters)}
                 if ch:
                     changes.append((m.log_time_ns, ch))

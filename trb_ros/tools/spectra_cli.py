@@ -2,6 +2,7 @@
 
     trb-spectra --params FILE.yaml [--node NAME] [--set name=value ...]
                 [--json OUT.json] [--plot DIR]
+    trb-spectra --list-parameters [--markdown]
 
 FILE is a ROS 2 parameter file (``<node>: ros__parameters: {...}``), the same file the
 node uses; ``--set`` overrides single parameters by dotted name.
@@ -32,7 +33,33 @@ def _parser():
     ap.add_argument('--json', metavar='OUT.json', help="write spectra and bands as JSON ('-' "
                     'for standard output)')
     ap.add_argument('--plot', metavar='DIR', help='write one PNG per component and a band chart')
+    ap.add_argument('--list-parameters', action='store_true',
+                    help="print every parameter's declaration (model, then node-only) and exit")
+    ap.add_argument('--markdown', action='store_true',
+                    help='with --list-parameters: as the two Markdown tables of README')
     return ap
+
+
+def parameter_table(specs, markdown=True) -> str:
+    """The declarations of ``specs`` ({name: ParamSpec}) as a table: name, default, unit,
+    allowed range, description (README's parameter tables are this output)."""
+    def default(s):
+        v = s.default
+        return str(list(v)) if isinstance(v, tuple) else str(v)
+    rows = [(f'`{n}`', default(s), s.unit or '-', s.allowed(), s.description)
+            for n, s in specs.items()]
+    if not markdown:
+        return '\n'.join('  '.join(r) for r in rows)
+    head = '| name | default | unit | allowed | description |\n|---|---|---|---|---|'
+    return head + '\n' + '\n'.join('| ' + ' | '.join(c.replace('|', '\\|') for c in r) + ' |'
+                                    for r in rows)
+
+
+def parameter_tables(markdown=True) -> str:
+    """Both tables: the model's parameters, then the node-only ones."""
+    from ..model import PARAMETER_SPECS
+    return (f'Model parameters:\n\n{parameter_table(PARAMETER_SPECS, markdown)}\n\n'
+            f'Node-only parameters:\n\n{parameter_table(NODE_PARAMETER_SPECS, markdown)}')
 
 
 def load_case(params_file, node, sets) -> TRBParameters:
@@ -66,6 +93,9 @@ def band_table(result) -> str:
 
 def _main(argv):
     args = _parser().parse_args(argv)
+    if args.list_parameters:
+        print(parameter_tables(markdown=args.markdown))
+        return 0
     params = load_case(args.params, args.node, args.set)
     result = TRBModel().compute(params)
     if args.json:

@@ -1,0 +1,98 @@
+"""The node's recording adapter: which topics go to MCAP, and the recorder's status (no rclpy).
+
+:class:`Recording` owns the :class:`~trb_ros.mcap_io.McapRecorder` of the node's current
+``record.*`` settings; channel types and offered QoS come from :data:`trb_ros.interface.
+TOPICS`, full topic names from the node's endpoints.
+"""
+from __future__ import annotations
+
+import time
+
+from . import conversions as conv
+from .interface import TOPICS
+from .mcap_io import McapRecorder
+
+__all__ = ['Recording']
+
+
+class Recording:
+    """Records the node's topics per its settings.
+
+    Parameters
+    ----------
+    names : dict
+        ``{topic key: full topic name}`` of the node's endpoints (after remapping).
+    parameters : callable returning dict
+        The parameter snapshot written at the start of each file.
+    """
+
+    def __init__(self, names: dict, parameters):
+        self._names = dict(names)
+        self._parameters = parameters
+        self._recorder: McapRecorder | None = None
+        self._keys: frozenset = frozenset()
+
+    @property
+    def recorder(self) -> McapRecorder | None:
+        """The McapRecorder in use (None when recording is disabled)."""
+        return self._recorder
+
+    def configure(self, settings):
+        """(Re)start recording for ``settings`` (NodeSettings): the open file is finished."""
+        old, self._recorder = self._recorder, None
+        self._keys = frozenset()
+        if old is not None:
+            old.close()
+        rs = settings.record
+        if not rs.enabled:
+            return
+        rec = McapRecorder(rs.directory, prefix=f'trb_{settings.section_id}',
+                           max_file_bytes=rs.max_file_bytes,
+                           max_file_duration_s=rs.max_file_duration_s,
+                           flush_period_s=rs.flush_period_s, parameters=self._parameters)
+        for key in rs.topics:
+            rec.add_channel(self._names[key], TOPICS[key].type_name,
+                            TOPICS[key].qos.to_metadata())
+        self._keys = frozenset(rs.topics)
+        self._recorder = rec
+
+    def record(self, key: str, data, info=None):
+        """Queue one message of topic ``key``: CDR bytes with the rmw message info of a
+        received input (receive and source times), or a message the node publishes now."""
+        rec = self._recorder
+        if rec is None or key not in self._keys:
+            return
+        if info is not None:
+            log_ns = info.get('received_timestamp') or time.time_ns()
+            pub_ns = info.get('source_timestamp') or log_ns
+        else:
+            log_ns = pub_ns = time.time_ns()
+        rec.write(self._names[key], data, log_ns, pub_ns)
+
+    def status(self, name: str, settings):
+        """The ``<name>`` DiagnosticStatus of the recorder (ERROR while it cannot write), for
+        the node's current ``settings``."""
+        s = settings
+        rec = self._recorder
+        st = None
+        if rec is None:
+            level, msg = 0, 'recording disabled (record.enabled = false)'
+        else:
+            st = rec.status()
+            if st.state == 'error':
+                level, msg = 2, f'recorder error: {st.reason}; retrying'
+            elif st.file:
+                level, msg = 0, f'recording to {st.file}'
+            else:
+                level, msg = 0, f'recording to {s.record.directory} (no file open yet)'
+        values = {'directory': str(s.record.directory)}
+        if st is not None:
+            values.update(file=st.file, files=len(st.files), messages=st.messages,
+                          dropped=st.dropped, state=st.state)
+        return conv.health_status(name=name, section_id=s.section_id, level=level,
+                                  message=msg, values=values)
+
+    def close(self):
+        """Finish the current file (summary and index) and stop the writer."""
+        if self._recorder is not None:
+            self._recorder.close()

@@ -1,0 +1,190 @@
+"""``trb-startup-bench``: how long the node takes to answer, measured from another process.
+
+    trb-startup-bench [--runs N] [--load K] [--json]
+
+For each of ``--runs`` runs (default 5) it starts ``trb_spectra_node`` on the default case
+and measures
+
+- process start -> the first ``~/bands`` message received (s), and the node's peak
+  resident memory (``VmHWM``) at that moment (MB); the time a fresh interpreter takes to
+  import the node (measured apart, ``python -c 'import trb_ros.node'``) and the rest,
+  from the process being ready to its first results;
+- a geometry change (``bridge.mass_per_length_kg_m``, a new deck modal basis and a new
+  rail-bridge solve) -> the first ``~/bands`` computed on the new geometry (s);
+- and, while that geometry change is being computed, a speed message -> its ``~/bands``
+  (s): how long a geometry change holds up other inputs.
+
+It reports the median (p50) and the largest value of each.  ``--load K`` runs K CPU-bound
+busy loops beside the node for the whole measurement (a shared machine).  ``--json``
+prints one JSON object on the last line.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+
+def _busy():                                    # pragma: no cover - runs in a child process
+    x = 0
+    while True:
+        x += 1
+
+
+def _peak_rss_mb(pid):
+    try:
+        with open(f'/proc/{pid}/status') as fh:
+            for line in fh:
+                if line.startswith('VmHWM:'):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return float('nan')
+
+
+def _one_run(timeout_s=300.0):
+    """One node process: (start-up s, peak MB, geometry change s, speed during it s)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    from .. import conversions as conv
+    from ..interface import node_topic, TOPICS
+    from ._node_proc import start_node, stop_node
+
+    rec = tempfile.mkdtemp(prefix='trb_startup_')
+    t_start = time.monotonic()
+    proc = start_node(extra=['-p', 'record.enabled:=false', '-p', f'record.directory:={rec}'],
+                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('trb_startup_probe', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    bands = []
+    node.create_subscription(TOPICS['~/bands'].message_class(), node_topic('~/bands'),
+                             lambda m: bands.append((time.monotonic(), m)),
+                             TOPICS['~/bands'].qos.profile())
+    speed = node.create_publisher(TOPICS['speed'].message_class(), 'speed',
+                                  TOPICS['speed'].qos.profile())
+    params = AsyncParameterClient(node, 'trb_spectra')
+
+    def spin_until(pred, what):
+        end = time.monotonic() + timeout_s
+        while not pred():
+            if proc.poll() is not None:
+                raise RuntimeError('the node stopped: ' + proc.stderr.read()[-300:])
+            if time.monotonic() > end:
+                raise RuntimeError(f'no {what} within {timeout_s:g} s')
+            ex.spin_once(timeout_sec=0.01)
+
+    def speed_of(m):
+        return conv.bands_from_message(m).values[('CS', 'car_body')]['speed_mps']
+
+    def bridge_low(m):
+        return conv.bands_from_message(m).band('CS', 'bridge', 'low')
+    try:
+        spin_until(lambda: bands, 'first ~/bands')
+        t_first = bands[0][0] - t_start
+        peak = _peak_rss_mb(proc.pid)
+        spin_until(lambda: params.wait_for_services(timeout_sec=0.0)
+                   and speed.get_subscription_count() > 0, 'parameter services')
+        n0 = len(bands)
+        t0 = time.monotonic()
+        params.set_parameters([Parameter('bridge.mass_per_length_kg_m', value=14500.0)])
+        # a new speed right behind the geometry change: served on whichever geometry is ready
+        time.sleep(0.05)
+        m = conv.twist_message(17.0)
+        m.header.stamp.sec = 4242
+        t_speed = time.monotonic()
+        speed.publish(m)
+        spin_until(lambda: any(b.header.stamp.sec == 4242 for _, b in bands[n0:]),
+                   'bands for the speed message')
+        t_sp = next(t for t, b in bands[n0:] if b.header.stamp.sec == 4242) - t_speed
+        # the geometry change is done when a bands message of the new geometry arrives; the
+        # deck mass changes the bridge response, so compare with the first result
+        ref = bridge_low(bands[0][1])
+        spin_until(lambda: any(speed_of(b) == 17.0 and bridge_low(b) != ref
+                               for _, b in bands[n0:]), 'bands of the new geometry')
+        t_geo = next(t for t, b in bands[n0:] if speed_of(b) == 17.0) - t0
+        return t_first, peak, t_geo, t_sp
+    finally:
+        stop_node(proc)
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        import shutil
+        shutil.rmtree(rec, ignore_errors=True)
+
+
+def _import_s():
+    """Seconds a fresh interpreter takes to import the node module (before it can start)."""
+    t0 = time.monotonic()
+    subprocess.run([sys.executable, '-c', 'import trb_ros.node'], check=True)
+    return time.monotonic() - t0
+
+
+def measure(runs=5, load=0):
+    loops = [multiprocessing.Process(target=_busy, daemon=True) for _ in range(load)]
+    for p in loops:
+        p.start()
+    try:
+        rows = [_one_run() + (_import_s(),) for _ in range(runs)]
+    finally:
+        for p in loops:
+            p.terminate()
+            p.join()
+    a = np.array(rows)
+
+    def stat(col):
+        return {'p50': float(np.median(a[:, col])), 'max': float(np.max(a[:, col])),
+                'all': [float(x) for x in a[:, col]]}
+    a = np.column_stack([a, a[:, 0] - a[:, 4]])
+    return {'runs': runs, 'load': load, 'startup_s': stat(0), 'import_s': stat(4),
+            'ready_to_first_bands_s': stat(5), 'startup_peak_rss_mb': stat(1),
+            'geometry_change_s': stat(2), 'speed_during_geometry_change_s': stat(3)}
+
+
+def _main(argv):
+    ap = argparse.ArgumentParser(prog='trb-startup-bench',
+                                 description=__doc__.split('\n\n')[0])
+    ap.add_argument('--runs', type=int, default=5)
+    ap.add_argument('--load', type=int, default=0, help='CPU-bound busy loops beside the node')
+    ap.add_argument('--json', action='store_true')
+    args = ap.parse_args(argv)
+    r = measure(args.runs, args.load)
+    print(f'trb-startup-bench: {r["runs"]} runs, default case, {r["load"]} busy loops beside')
+    for key, label, unit in (('startup_s', 'process start -> first ~/bands', 's'),
+                             ('import_s', 'process start -> imports done (python -c)', 's'),
+                             ('ready_to_first_bands_s', 'imports done -> first ~/bands', 's'),
+                             ('startup_peak_rss_mb', 'peak resident memory at first ~/bands',
+                              'MB'),
+                             ('geometry_change_s', 'geometry change -> first new ~/bands', 's'),
+                             ('speed_during_geometry_change_s',
+                              'speed during a geometry change -> its ~/bands', 's')):
+        print(f'  {label}: p50 {r[key]["p50"]:.3g} {unit}, max {r[key]["max"]:.3g} {unit}')
+    if args.json:
+        print(json.dumps(r))
+    return 0
+
+
+def main(argv=None) -> int:
+    """Console entry point."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        return 130
+    except RuntimeError as e:
+        print(f'trb-startup-bench: error: {e}', file=sys.stderr)
+        return 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

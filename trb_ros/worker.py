@@ -1,0 +1,278 @@
+"""The node's recompute worker: one thread, always on the latest inputs (no rclpy here).
+
+:class:`RecomputeWorker` takes :class:`Job` objects; a job submitted while another waits
+replaces it (coalescing: nothing queues), so the worker always computes the newest inputs.
+Results go to a callback (the node publishes them); :class:`WorkerStats` says what it did.
+
+:class:`ModelPool` answers every job fast and still gives the node the fastest pad
+updates: a geometry it has not seen is computed with the ``'sweep'`` pad solver (the
+fastest cold start, a fraction of a second), while the ``'eigen'`` solution of that
+geometry (several seconds) is built in a background thread and swapped in when ready, if
+the geometry is still current.  Both solvers are exact (the tests hold them to the dense
+Eq. (16)), so which one served a result changes nothing but its time; ``WorkerStats``
+and ``/diagnostics`` say which it was.
+"""
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+from .model import TRBModel, TRBParameters
+from .model._coupling import ComputeAborted
+
+__all__ = ['Job', 'WorkerStats', 'ModelPool', 'RecomputeWorker', 'limit_math_threads']
+
+
+def limit_math_threads(n: int):
+    """Size the maths library's thread pools (OpenBLAS, MKL, OpenMP) for this process.
+
+    ``n`` = 0 leaves the library default (one thread per core).  Returns what threadpoolctl
+    reports after the change (a list of dicts), or None when it is not installed.
+    """
+    try:
+        from threadpoolctl import threadpool_info, threadpool_limits
+    except ImportError:                    # pragma: no cover - pinned in requirements.txt
+        return None
+    if n > 0:
+        threadpool_limits(limits=int(n))
+    return threadpool_info()
+
+
+@dataclass(frozen=True)
+class Job:
+    """One recompute: the model inputs, the node settings, and what caused it.
+
+    ``stamp`` is the ``builtin_interfaces/Time`` of the causing input (copied to every
+    output), ``received`` its arrival (``time.monotonic()``), ``cause`` a word for logs.
+    """
+
+    params: TRBParameters
+    settings: object
+    stamp: object
+    received: float
+    cause: str
+
+
+@dataclass
+class WorkerStats:
+    """What the worker has done (read by the health report)."""
+
+    recomputes: int = 0
+    last_compute_s: float = math.nan
+    last_latency_s: float = math.nan
+    last_stamp: str = ''
+    last_cause: str = ''
+    last_pad_solver: str = ''           # the solver that served the last published result
+    error: str = ''
+    computing_since: float | None = None
+
+
+class ModelPool:
+    """The models that answer jobs: a sweep model for new geometries, an eigen model when built.
+
+    Parameters
+    ----------
+    on_event : callable(str), optional
+        Called with one line when the eigen solution of a geometry becomes ready, or
+        turns out unavailable for it (the node logs it).
+    background : bool
+        Build the eigen solution in a background thread (False: in the caller, for tests
+        and one-shot use).
+    """
+
+    def __init__(self, on_event: Callable[[str], None] | None = None, background: bool = True):
+        self._on_event = on_event or (lambda text: None)
+        self._background = background
+        self._lock = threading.Lock()
+        self._sweep = TRBModel(pad_solver='sweep')
+        self._eigen: TRBModel | None = None
+        self._eigen_key = None
+        self._wanted = None                 # (geometry key, params) to build 'eigen' for
+        self._unavailable = set()           # geometry keys where 'eigen' falls back
+        self._cond = threading.Condition(self._lock)
+        self._stop = False
+        self._builder = None
+        self.eigen_state = 'not requested'
+
+    def solver_for(self, params: TRBParameters, pad_solver: str) -> str:
+        """The solver that would serve ``params`` now ('sweep' or 'eigen')."""
+        if pad_solver != 'eigen':
+            return 'sweep'
+        key = params.stage_keys()['geometry']
+        with self._lock:
+            return 'eigen' if self._eigen is not None and self._eigen_key == key else 'sweep'
+
+    def compute(self, params: TRBParameters, pad_solver: str):
+        """(SpectraResult, solver that served it) of ``params``."""
+        key = params.stage_keys()['geometry']
+        if pad_solver == 'eigen':
+            with self._lock:
+                eigen = self._eigen if self._eigen_key == key else None
+            if eigen is not None:
+                return eigen.compute(params), 'eigen'
+            self._request_eigen(key, params)
+        else:
+            self._cancel_eigen()
+        return self._sweep.compute(params), 'sweep'
+
+    # -- the background build --------------------------------------------------------------
+    def _request_eigen(self, key, params):
+        with self._cond:
+            if key in self._unavailable:
+                self.eigen_state = 'unavailable for this geometry (sweep in use)'
+                return
+            if self._wanted is not None and self._wanted[0] == key:
+                return
+            self._wanted = (key, params)
+            self.eigen_state = 'building'
+            self._cond.notify()
+            if self._background and (self._builder is None or not self._builder.is_alive()):
+                self._builder = threading.Thread(target=self._build_loop, daemon=True,
+                                                 name='trb-eigen-builder')
+                self._builder.start()
+        if not self._background:
+            self._build_one()
+
+    def _cancel_eigen(self):
+        with self._cond:
+            self._wanted = None
+            self._eigen = self._eigen_key = None
+            self.eigen_state = 'not requested'
+
+    def _build_loop(self):
+        while True:
+            with self._cond:
+                while self._wanted is None and not self._stop:
+                    self._cond.wait()
+                if self._stop:
+                    return
+            self._build_one()
+
+    def _build_one(self):
+        with self._cond:
+            if self._wanted is None:
+                return
+            key, params = self._wanted
+        model = TRBModel(pad_solver='eigen', abort=lambda: self._stop or not self._is_wanted(key))
+        try:
+            model.compute(params)
+        except ComputeAborted:
+            return                          # stopping, or the geometry changed meanwhile
+        except Exception as e:              # noqa: BLE001 - the sweep keeps serving
+            with self._cond:
+                self._unavailable.add(key)
+                if self._wanted is not None and self._wanted[0] == key:
+                    self._wanted = None
+                self.eigen_state = f'failed ({e}); sweep in use'
+            self._on_event(f"pad solver 'eigen' failed for this geometry ({e}); "
+                           "'sweep' stays in use")
+            return
+        ok = model.pad_solver_in_use == 'eigen'
+        with self._cond:
+            current = self._wanted is not None and self._wanted[0] == key
+            if not current:
+                return                       # the geometry changed meanwhile: build the next
+            self._wanted = None
+            if ok:
+                self._eigen, self._eigen_key = model, key
+                self._sweep = TRBModel(pad_solver='sweep')     # free the sweep's arrays
+                self.eigen_state = 'ready'
+            else:
+                self._unavailable.add(key)
+                self.eigen_state = 'unavailable for this geometry (sweep in use)'
+        self._on_event("pad solver: eigen (built in the background; it serves from now on)"
+                       if ok else
+                       "pad solver: sweep ('eigen' needs pads mirror-symmetric about "
+                       'mid-span and well-conditioned eigenvectors)')
+
+    def _is_wanted(self, key) -> bool:
+        with self._cond:
+            return self._wanted is not None and self._wanted[0] == key
+
+    def close(self, timeout: float = 10.0):
+        """Stop the builder thread (an eigen build under way stops at its next chunk)."""
+        with self._cond:
+            self._stop = True
+            self._wanted = None
+            self._cond.notify_all()
+        if self._builder is not None and self._builder.is_alive():
+            self._builder.join(timeout)
+
+
+class RecomputeWorker:
+    """One thread computing the latest :class:`Job` with a :class:`ModelPool`.
+
+    Parameters
+    ----------
+    publish : callable(Job, SpectraResult, str)
+        Called in the worker thread with each result and the solver that served it; an
+        exception there is recorded in ``stats.error`` (the last good results stay).
+    pool : ModelPool
+    on_error : callable(str), optional
+        Called with the one line of a failed recompute (the node logs it).
+    """
+
+    def __init__(self, publish: Callable, pool: ModelPool,
+                 on_error: Callable[[str], None] | None = None):
+        self._publish = publish
+        self._on_error = on_error or (lambda text: None)
+        self.pool = pool
+        self.stats = WorkerStats()
+        self.last_result = None
+        self._job: Job | None = None
+        self._cond = threading.Condition()
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, name='trb-spectra-worker', daemon=True)
+        self._thread.start()
+
+    def submit(self, job: Job):
+        """Compute ``job`` next; a job still waiting is replaced (coalesced)."""
+        with self._cond:
+            self._job = job
+            self._cond.notify()
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop
+
+    def _run(self):
+        while True:
+            with self._cond:
+                while self._job is None and not self._stop:
+                    self._cond.wait()
+                if self._stop:
+                    return
+                job, self._job = self._job, None
+            t0 = time.monotonic()
+            self.stats.computing_since = t0
+            try:
+                result, solver = self.pool.compute(job.params, job.settings.model.pad_solver)
+                if self._stop:
+                    return
+                self._publish(job, result, solver)
+            except Exception as e:          # noqa: BLE001 - keep the last good results
+                self.stats.error = f'recompute failed: {e}'
+                self.stats.computing_since = None
+                self._on_error(self.stats.error)
+                continue
+            t1 = time.monotonic()
+            self.last_result = result
+            st = self.stats
+            st.recomputes += 1
+            st.last_compute_s, st.last_latency_s = t1 - t0, t1 - job.received
+            st.last_stamp = f'{job.stamp.sec}.{job.stamp.nanosec:09d}'
+            st.last_cause, st.last_pad_solver, st.error = job.cause, solver, ''
+            st.computing_since = None
+
+    def close(self, timeout: float = 10.0):
+        """Stop after the compute under way (if any); stop the pool's builder too."""
+        with self._cond:
+            self._stop = True
+            self._cond.notify()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+        self.pool.close(timeout)
+
