@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.trb_ros-installed
 
-.PHONY: demo test bench latency spectra venv clean
+.PHONY: demo test test-under-load bench latency startup spectra venv clean
 
 venv: $(STAMP)
 
@@ -22,6 +22,14 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest
+
+# the whole suite with two CPU-bound busy loops beside it (a shared 2-core machine)
+test-under-load: $(STAMP)
+	bash -c 'for i in 1 2; do $(PY) -c "while True: pass" & done; \
+	         trap "kill \$$(jobs -p) 2>/dev/null" EXIT; $(PY) -m pytest'
+
+startup: $(STAMP)
+	$(VENV)/bin/trb-startup-bench
 
 bench: $(STAMP)
 	$(VENV)/bin/trb-bench

@@ -1,7 +1,7 @@
 """Test session set-up: ROS isolation variables before anything imports rclpy."""
-import sys
-from pathlib import Path
 import os
+from pathlib import Path
+import sys
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))

@@ -1,13 +1,12 @@
 """trb-spectra and trb-bench as a user runs them: output, JSON format, plots, clean errors."""
 import json
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-from trb_ros.model import TRBParameters, compute_spectra
+from trb_ros.model import compute_spectra, TRBParameters
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'

@@ -2,8 +2,7 @@
 import numpy as np
 import pytest
 import scipy.linalg as sl
-
-from trb_ros.model import Bridge, Fastener, TRBParameters, Vehicle
+from trb_ros.model import Bridge, Fastener, Vehicle
 from trb_ros.model._bridge import bridge_modes, simply_supported_hz, yang_fundamental_hz
 from trb_ros.model._contact import contact_stiffness, hertz_coefficient
 from trb_ros.model._irregularity import roughness_amplitude_m, roughness_level_db

@@ -1,13 +1,12 @@
 """Message <-> model conversions, without a ROS graph (no rclpy Context)."""
 import math
 
-import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
-
+import numpy as np
+import pytest
 from trb_ros import conversions as conv
-from trb_ros.model import TRBParameters, compute_spectra
+from trb_ros.model import compute_spectra, TRBParameters
 from trb_ros.node_params import NODE_PARAMETER_SPECS, thresholds, validate_node_values
 
 

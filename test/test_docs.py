@@ -1,6 +1,6 @@
 """README tells what the code declares: the parameter tables and the topic contract."""
-import re
 from pathlib import Path
+import re
 
 from trb_ros.interface import TOPICS
 from trb_ros.tools.spectra_cli import parameter_tables

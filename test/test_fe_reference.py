@@ -1,8 +1,7 @@
 """The flexibility model against the independent finite-element reference (issue item 4)."""
 import numpy as np
 import pytest
-
-from trb_ros.model import COMPONENTS, MODELS, Rail, TRBParameters, compute_spectra
+from trb_ros.model import COMPONENTS, compute_spectra, MODELS, Rail, TRBParameters
 from trb_ros.model._rail import rail_waves
 from trb_ros.reference import fe_spectra, semi_infinite_stiffness, timoshenko_element
 
@@ -71,6 +70,7 @@ def test_band_rms_within_two_percent(pair):
     a, b = flex.bands.rms_m_s2, fe.bands.rms_m_s2
     for i, m in enumerate(MODELS):
         for j, c in enumerate(COMPONENTS):
-            big = b[i, j] >= 0.01 * b[i, j].max()       # bands ≥ 1 % of the largest of that component
+            # bands ≥ 1 % of the largest of that component
+            big = b[i, j] >= 0.01 * b[i, j].max()
             rel = np.abs(a[i, j] - b[i, j]) / b[i, j]
             assert np.all(rel[big] < 0.02), f'{m} {c}: band RMS differences {rel}'

@@ -1,9 +1,8 @@
 """The coupled model: paper checks, reciprocity, static limit, lumping, caching, grid, units."""
 import numpy as np
 import pytest
-
-from trb_ros.model import (BANDS, COMPONENTS, MODELS, PAD_SOLVERS, TRBModel, TRBParameters,
-                           band_summary, compute_spectra)
+from trb_ros.model import (band_summary, BANDS, COMPONENTS, compute_spectra, MODELS, PAD_SOLVERS,
+                           TRBModel, TRBParameters)
 from trb_ros.model._pads import pad_stiffness
 
 

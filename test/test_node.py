@@ -1,18 +1,17 @@
 """The trb_spectra node in-process: its own Context, a test node publishing and listening."""
 import math
 
-import numpy as np
-import pytest
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
+import numpy as np
+import pytest
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64MultiArray
-
-from trb_ros.model import TRBParameters, compute_spectra
 from trb_ros.interface import LATCHED
+from trb_ros.model import compute_spectra, TRBParameters
 from trb_ros.node import TRBSpectraNode
 
 
@@ -67,12 +66,12 @@ class Probe:
                     return s, {kv.key: kv.value for kv in s.values}
         return None
 
-    def set(self, **values):
+    def set(self, **values):  # noqa: A003 - the parameter call it makes
         fut = self.params.set_parameters([Parameter(k, value=v) for k, v in values.items()])
         return self.ros.call(fut).results[0]
 
     def get(self, *names):
-        return [p for p in self.ros.call(self.params.get_parameters(list(names))).values]
+        return list(self.ros.call(self.params.get_parameters(list(names))).values)
 
 
 def _vals(status):
@@ -212,8 +211,8 @@ def test_atomic_fastener_update(ros, node):
     assert (k.double_value, s.double_value) == (5.0e7, 0.2)
     # one parameter event carries both changes
     ev = [e for e in probe.events if e.node == '/trb_spectra' and e.changed_parameters]
-    assert any({p.name for p in e.changed_parameters} == {'fastener.stiffness_n_per_m',
-                                                           'fastener.slope'} for e in ev)
+    both = {'fastener.stiffness_n_per_m', 'fastener.slope'}
+    assert any({p.name for p in e.changed_parameters} == both for e in ev)
     _check_bands_equal_core(probe.bands_with_stamp(77), TRBParameters().replace(
         **{'fastener.stiffness_n_per_m': 5.0e7, 'fastener.slope': 0.2}))
     # one bad value rejects the whole message: nothing is applied

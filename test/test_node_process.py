@@ -1,21 +1,20 @@
 """The node as users run it: a separate process, inspected the way ``ros2 topic`` would."""
 import os
+from pathlib import Path
 import shutil
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
+import numpy as np
+import pytest
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
-
-from trb_ros.model import TRBParameters, compute_spectra
 from trb_ros.interface import LATCHED
+from trb_ros.model import compute_spectra, TRBParameters
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
@@ -71,7 +70,7 @@ def test_cross_process_graph_latched_and_sigterm(ros):
                 '/fastener_params': 'diagnostic_msgs/msg/DiagnosticArray'}
 
         def topics():   # what `ros2 topic list -t` shows
-            return dict((n, t[0]) for n, t in probe.get_topic_names_and_types())
+            return {n: t[0] for n, t in probe.get_topic_names_and_types()}
         assert ros.spin_until(lambda: all(topics().get(k) == v for k, v in want.items()), 30), \
             topics()
         # `ros2 topic info -v`: the outputs are reliable and transient-local (latched)
@@ -104,7 +103,8 @@ def test_cross_process_graph_latched_and_sigterm(ros):
 
 def test_bad_parameter_file_fails_cleanly(tmp_path):
     bad = tmp_path / 'bad.yaml'
-    bad.write_text(CONFIG.read_text().replace('loss_factor: 0.25  # Pad', 'loss_factor: 1.5  # Pad'))
+    bad.write_text(CONFIG.read_text().replace('loss_factor: 0.25  # Pad',
+                                              'loss_factor: 1.5  # Pad'))
     proc = subprocess.run([str(NODE_EXE), '--ros-args', '--params-file', str(bad),
                            '-p', f'record.directory:={tmp_path}'],
                           capture_output=True, text=True, timeout=60)

@@ -3,10 +3,9 @@ import math
 from pathlib import Path
 
 import pytest
+from trb_ros.model import (load_parameter_file, PARAMETER_SPECS, ParameterError,
+                           read_parameter_file, TRBParameters)
 import yaml
-
-from trb_ros.model import (PARAMETER_SPECS, ParameterError, TRBParameters, load_parameter_file,
-                           read_parameter_file)
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'nanchang_metro.yaml'
 
@@ -159,7 +158,8 @@ def test_integer_for_float_is_accepted():
 
 def test_yaml_exponent_without_sign_reported(tmp_path):
     f = tmp_path / 'p.yaml'
-    f.write_text('trb_spectra:\n  ros__parameters:\n    fastener:\n      stiffness_n_per_m: 4.0e7\n')
+    f.write_text('trb_spectra:\n  ros__parameters:\n    fastener:\n'
+                 '      stiffness_n_per_m: 4.0e7\n')
     assert yaml.safe_load(f.read_text())['trb_spectra']['ros__parameters']['fastener'][
         'stiffness_n_per_m'] == '4.0e7'
     with pytest.raises(ParameterError, match=r'write exponents with a sign'):

@@ -1,7 +1,6 @@
 """Rail Green's function (Eqs. 4-7) and the rail on discrete pads, against closed forms."""
 import numpy as np
 import pytest
-
 from trb_ros.model import Rail, TRBParameters
 from trb_ros.model._bridge import bridge_modes
 from trb_ros.model._coupling import RailBridge

@@ -3,29 +3,27 @@ import csv
 import errno
 import json
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import textwrap
 import time
-from pathlib import Path
 
-import numpy as np
-import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+import pytest
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64MultiArray
-
-from trb_ros.interface import QoS
-from trb_ros.mcap_io import McapRecorder, RecordingError, read_messages
-from trb_ros.interface import LATCHED
+from trb_ros.interface import LATCHED, QoS
+from trb_ros.mcap_io import McapRecorder, read_messages, RecordingError
 from trb_ros.node import TRBSpectraNode
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
@@ -202,7 +200,7 @@ def test_disk_full_reported_and_resumed(tmp_path):
 
 
 def test_killed_writer_loses_at_most_the_flush_period(tmp_path):
-    script = textwrap.dedent(f'''
+    script = textwrap.dedent(f"""
         import sys, time
         from trb_ros.interface import QoS
         from trb_ros.mcap_io import McapRecorder
@@ -216,7 +214,7 @@ def test_killed_writer_loses_at_most_the_flush_period(tmp_path):
             if i == 50:
                 print('ready', flush=True)
             time.sleep(0.01)
-    ''')
+    """)
     p = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE, text=True)
     assert p.stdout.readline().strip() == 'ready'
     time.sleep(1.5)
@@ -227,7 +225,7 @@ def test_killed_writer_loses_at_most_the_flush_period(tmp_path):
     assert not _finished(f)
     r = read_messages(f)
     assert r.truncated and len(r.messages) > 50
-    values = [m for m in r.messages]
+    values = list(r.messages)
     loss_s = (t_kill - values[-1].log_time_ns) / 1e9
     assert loss_s < 0.2 + 0.5                       # flush period plus scheduling slack
 
@@ -241,7 +239,8 @@ def recorded(ros, tmp_path):
         Parameter('diagnostics.period_s', value=0.2)]))
     probe = ros.node('probe')
     bands = []
-    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append, LATCHED.profile())
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
+                              LATCHED.profile())
     sp = probe.create_publisher(TwistStamped, 'speed', 10)
     fp = probe.create_publisher(DiagnosticArray, 'fastener_params', 10)
     assert ros.spin_until(lambda: bands and sp.get_subscription_count() and
@@ -286,8 +285,8 @@ def test_node_recording_read_by_two_readers(recorded):
                 'reliable', 'transient_local', 1)
         q = yaml.safe_load(chans['/speed'].metadata['offered_qos_profiles'])[0]
         assert q['reliability'] == 'best_effort'
-        counts = {chans_by_id.topic: n for chans_by_id, n in (
-            (summary.channels[i], n) for i, n in summary.statistics.channel_message_counts.items())}
+        counts = {summary.channels[i].topic: n
+                  for i, n in summary.statistics.channel_message_counts.items()}
         assert counts['/speed'] == 3 and counts['/fastener_params'] == 1
         assert counts['/trb_spectra/bands'] == len(bands) == counts['/trb_spectra/spectra']
         dec = {}
@@ -372,7 +371,8 @@ def test_replay_round_trip(tmp_path, ros):
                                '-p', f'record.directory:={rec_a}'], stderr=log_a, text=True)
     probe = ros.node('feeder')
     seen = []
-    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', seen.append, LATCHED.profile())
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', seen.append,
+                              LATCHED.profile())
     sp = probe.create_publisher(TwistStamped, 'speed', 10)
     fp = probe.create_publisher(DiagnosticArray, 'fastener_params', 10)
     try:
@@ -446,7 +446,8 @@ def test_replay_keeps_latched_topics_latched(tmp_path, ros, recorded):
         time.sleep(3.0)                 # join late: the last message must still come
         probe = ros.node('late')
         got = []
-        probe.create_subscription(DiagnosticArray, '/replayed/bands', got.append, LATCHED.profile())
+        probe.create_subscription(DiagnosticArray, '/replayed/bands', got.append,
+                                  LATCHED.profile())
         assert ros.spin_until(lambda: got, 10)
         assert got[-1].header.stamp == bands[-1].header.stamp
     finally:
@@ -538,7 +539,8 @@ def test_recorder_faults_keep_the_node_computing(ros, tmp_path, fault):
     probe = ros.node('probe')
     diag, bands = [], []
     probe.create_subscription(DiagnosticArray, '/diagnostics', diag.append, 10)
-    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append, LATCHED.profile())
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
+                              LATCHED.profile())
     sp = probe.create_publisher(TwistStamped, 'speed', 10)
     assert ros.spin_until(lambda: bands and sp.get_subscription_count(), 30)
     if fault == 'directory removed':

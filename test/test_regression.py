@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from trb_ros.model import TRBModel, TRBParameters
 
 STORED = json.loads((Path(__file__).parent / 'data' / 'regression_default_case.json').read_text())

@@ -19,13 +19,12 @@ and the tests decode through these, never ad hoc.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
-
 
 from .interface import BAND_STATUS_PREFIX
 
@@ -340,7 +339,7 @@ def band_levels_from_message(msg):
     """Decode ``~/band_levels``: ``(labels, rms)`` with labels ``{'model': [...],
     'component': [...], 'band': [...]}`` and rms (model, component, band) in m/s^2."""
     dims, sizes = _labelled_dims(msg)
-    return ({n: e for n, e in dims},
+    return (dict(dims),
             np.asarray(msg.data, float)[msg.layout.data_offset:].reshape(sizes))
 
 
@@ -420,4 +419,3 @@ def parameter_value(value):
         return None
     v = getattr(value, name)
     return v if value.type <= T.PARAMETER_STRING else list(v)
-

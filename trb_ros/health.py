@@ -7,10 +7,10 @@ speed hold, the last stiffness fit) and renders, with the worker's
 from __future__ import annotations
 
 import collections
+from dataclasses import dataclass, field
 import math
 import threading
 import time
-from dataclasses import dataclass, field
 
 from . import conversions as conv
 

@@ -16,18 +16,18 @@ file are recovered).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import datetime as _dt
 import errno
 import importlib
 import json
 import os
+from pathlib import Path
 import queue
 import re
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import yaml
 

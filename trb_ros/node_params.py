@@ -12,8 +12,8 @@ read the node's parameter file.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 from dataclasses import dataclass, field
+import difflib
 from typing import Any, Mapping
 
 from .interface import RECORDABLE_TOPICS
@@ -145,7 +145,7 @@ class NodeSettings:
 
     section_id: str = _n('nanchang_channel_bridge', '', 'Bridge/track section this node '
                          'models; hardware_id of every output', kind='str')
-    input: InputSettings = field(default_factory=InputSettings)
+    input: InputSettings = field(default_factory=InputSettings)  # noqa: A003 - input.*
     fastener_fit: FitSettings = field(default_factory=FitSettings)
     model: ModelSettings = field(default_factory=ModelSettings)
     diagnostics: DiagnosticsSettings = field(default_factory=DiagnosticsSettings)

@@ -14,10 +14,10 @@ and ``/diagnostics`` say which it was.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 import threading
 import time
-from dataclasses import dataclass
 from typing import Callable
 
 from .model import TRBModel, TRBParameters
@@ -113,9 +113,10 @@ class ModelPool:
                 eigen = self._eigen if self._eigen_key == key else None
             if eigen is not None:
                 return eigen.compute(params), 'eigen'
-            self._request_eigen(key, params)
-        else:
-            self._cancel_eigen()
+            result = self._sweep.compute(params)
+            self._request_eigen(key, params)        # after the sweep: it has both cores first
+            return result, 'sweep'
+        self._cancel_eigen()
         return self._sweep.compute(params), 'sweep'
 
     # -- the background build --------------------------------------------------------------
@@ -183,7 +184,7 @@ class ModelPool:
             else:
                 self._unavailable.add(key)
                 self.eigen_state = 'unavailable for this geometry (sweep in use)'
-        self._on_event("pad solver: eigen (built in the background; it serves from now on)"
+        self._on_event('pad solver: eigen (built in the background; it serves from now on)'
                        if ok else
                        "pad solver: sweep ('eigen' needs pads mirror-symmetric about "
                        'mid-span and well-conditioned eigenvectors)')
@@ -275,4 +276,3 @@ class RecomputeWorker:
         if self._thread.is_alive():
             self._thread.join(timeout)
         self.pool.close(timeout)
-

@@ -14,13 +14,13 @@ Names of axes
 
 This package imports numpy, scipy and PyYAML only (never rclpy).
 """
-from ._bands import BANDS, BandTable, band_summary
+from ._bands import band_summary, BANDS, BandTable
 from ._coupling import PAD_SOLVERS
-from ._io import FileFormatError, load_parameter_file, read_parameter_file
 from ._pads import MODELS
-from ._params import (PARAMETER_SPECS, Analysis, Bridge, Excitation, Fastener, ParameterError,
+from ._paramfile import FileFormatError, load_parameter_file, read_parameter_file
+from ._params import (Analysis, Bridge, Excitation, Fastener, PARAMETER_SPECS, ParameterError,
                       ParamSpec, Rail, TRBParameters, Vehicle)
-from ._response import COMPONENTS, SpectraResult, TRBModel, compute_spectra
+from ._response import COMPONENTS, compute_spectra, SpectraResult, TRBModel
 
 __all__ = ['BANDS', 'BandTable', 'band_summary', 'FileFormatError', 'load_parameter_file',
            'read_parameter_file', 'MODELS', 'PAD_SOLVERS', 'PARAMETER_SPECS', 'Analysis', 'Bridge',

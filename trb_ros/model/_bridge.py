@@ -143,7 +143,7 @@ def yang_fundamental_hz(bridge: Bridge) -> float:
     f₁ = f_ss √((π + 4κ)/(π + 8κ + 2πκ²)),  κ = EI π³/(K_b L³), K_b per bearing.
     """
     L = bridge.span_m
-    kappa = bridge.bending_stiffness_n_m2 * np.pi ** 3 / (bridge.bearing_stiffness_n_per_m
-                                                         * L ** 3)        # Eq. (26c)
+    kappa = (bridge.bending_stiffness_n_m2 * np.pi ** 3
+             / (bridge.bearing_stiffness_n_per_m * L ** 3))                # Eq. (26c)
     return simply_supported_hz(bridge) * np.sqrt(
         (np.pi + 4 * kappa) / (np.pi + 8 * kappa + 2 * np.pi * kappa ** 2))   # Eq. (26a)

@@ -281,6 +281,7 @@ class RailBridge:
             lam[sl], V[sl] = np.linalg.eig(A[sl])
             Vi[sl] = np.linalg.inv(V[sl])
         # the error of V(Λ + sI)⁻¹V⁻¹ grows with the condition of V: use it only when small
+
         def norm1(X):                                   # matrix 1-norm per frequency
             return np.abs(X).sum(axis=1).max(axis=1)
         self.eigen_condition = float(np.max(norm1(V) * norm1(Vi)))

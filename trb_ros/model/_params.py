@@ -14,9 +14,9 @@ the whole deck carrying ``bridge.rails`` rails.
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass, field
 import difflib
 import math
-from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 __all__ = [
@@ -141,7 +141,8 @@ class ParamSpec:
         if not math.isfinite(x):
             raise ParameterError(self.name, shown, 'a finite number in ' + self.allowed())
         bad = ((self.low is not None and (x < self.low or (self.low_open and x == self.low)))
-               or (self.high is not None and (x > self.high or (self.high_open and x == self.high))))
+               or (self.high is not None
+                   and (x > self.high or (self.high_open and x == self.high))))
         if bad:
             raise ParameterError(self.name, shown, self.allowed(),
                                  f'{self.name} = {_fmt_value(shown)} is out of range; '
@@ -168,13 +169,14 @@ def _as_float(spec: ParamSpec, value: Any) -> float:
 def _p(default, unit, description, *, kind='float', low=None, high=None, low_open=False,
        high_open=False, choices=None, stage='geometry'):
     """Declare a parameter field (its spec lives in the field's metadata)."""
-    spec = dict(kind=kind, default=default, unit=unit, description=description, low=low,
-                high=high, low_open=low_open, high_open=high_open, choices=choices, stage=stage)
+    spec = {'kind': kind, 'default': default, 'unit': unit, 'description': description,
+            'low': low, 'high': high, 'low_open': low_open, 'high_open': high_open,
+            'choices': choices, 'stage': stage}
     return field(default=default, metadata={'spec': spec})
 
 
-_POS = dict(low=0.0, low_open=True)          # strictly positive
-_LOSS = dict(low=0.0, high=1.0, high_open=True)  # loss factor in [0, 1)
+_POS = {'low': 0.0, 'low_open': True}                    # strictly positive
+_LOSS = {'low': 0.0, 'high': 1.0, 'high_open': True}     # loss factor in [0, 1)
 
 
 class _Group:

@@ -18,10 +18,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._bands import BANDS, BandTable, band_summary
+from ._bands import band_summary, BANDS, BandTable
 from ._bridge import bridge_modes
 from ._contact import contact_stiffness
-from ._coupling import RailBridge, check_pad_solver, pad_positions_m
+from ._coupling import check_pad_solver, pad_positions_m, RailBridge
 from ._irregularity import roughness_amplitude_m
 from ._pads import MODELS, pad_stiffness
 from ._params import TRBParameters

@@ -1,4 +1,4 @@
 """Independent finite-element reference of the TRB system (for verification and benchmarks)."""
-from ._fe import FEModel, fe_spectra, semi_infinite_stiffness, timoshenko_element
+from ._fe import fe_spectra, FEModel, semi_infinite_stiffness, timoshenko_element
 
 __all__ = ['FEModel', 'fe_spectra', 'semi_infinite_stiffness', 'timoshenko_element']

@@ -30,7 +30,7 @@ from ..model._contact import contact_stiffness
 from ..model._irregularity import roughness_amplitude_m
 from ..model._pads import MODELS, pad_stiffness
 from ..model._params import TRBParameters
-from ..model._response import COMPONENTS, SpectraResult
+from ..model._response import SpectraResult
 
 __all__ = ['fe_spectra', 'timoshenko_element', 'semi_infinite_stiffness', 'FEModel']
 
@@ -92,8 +92,10 @@ def euler_bernoulli_element(L, EI, m):
     """Hermite beam element (DOFs w₁, θ₁, w₂, θ₂): stiffness and consistent mass."""
     K = EI / L ** 3 * np.array([[12, 6 * L, -12, 6 * L], [6 * L, 4 * L * L, -6 * L, 2 * L * L],
                                 [-12, -6 * L, 12, -6 * L], [6 * L, 2 * L * L, -6 * L, 4 * L * L]])
-    M = m * L / 420 * np.array([[156, 22 * L, 54, -13 * L], [22 * L, 4 * L * L, 13 * L, -3 * L * L],
-                                [54, 13 * L, 156, -22 * L], [-13 * L, -3 * L * L, -22 * L, 4 * L * L]])
+    M = m * L / 420 * np.array([[156, 22 * L, 54, -13 * L],
+                                [22 * L, 4 * L * L, 13 * L, -3 * L * L],
+                                [54, 13 * L, 156, -22 * L],
+                                [-13 * L, -3 * L * L, -22 * L, 4 * L * L]])
     return K, M
 
 
@@ -183,7 +185,8 @@ class FEModel:
             add(np.repeat(d, 4), np.tile(d, 4), ke, Kr)
             add(np.repeat(d, 4), np.tile(d, 4), me, Mr)
         # deck elements (per rail)
-        EIb = p.bridge.bending_stiffness_n_m2 / (1 if lumped else n_r) * (1 + 1j * p.bridge.loss_factor)
+        EIb = (p.bridge.bending_stiffness_n_m2 / (1 if lumped else n_r)
+               * (1 + 1j * p.bridge.loss_factor))
         mb = p.bridge.mass_per_length_kg_m / (1 if lumped else n_r)
         for e, le in enumerate(np.diff(self.deck_x)):
             ke, me = euler_bernoulli_element(le, EIb, mb)

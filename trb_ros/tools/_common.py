@@ -1,10 +1,10 @@
-"""Shared helpers of the command-line tools: clean one-line errors, --set parsing, atomic writes."""
+"""Shared helpers of the command-line tools: one-line errors, --set parsing, atomic writes."""
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import sys
 import tempfile
-from pathlib import Path
 
 import yaml
 
@@ -20,7 +20,7 @@ def parse_set(items) -> dict:
     out = {}
     for item in items or ():
         if '=' not in item:
-            raise UsageError(f"--set {item!r}: expected name=value")
+            raise UsageError(f'--set {item!r}: expected name=value')
         name, text = item.split('=', 1)
         try:
             value = yaml.safe_load(text)

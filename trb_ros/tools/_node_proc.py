@@ -2,10 +2,10 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
-from pathlib import Path
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'nanchang_metro.yaml'
 

@@ -21,10 +21,10 @@ import statistics
 import sys
 import time
 
+from ._common import run_cli
 from ..model import PAD_SOLVERS, TRBModel, TRBParameters
 from ..node_params import NODE_PARAMETER_SPECS
 from ..reference import fe_spectra
-from ._common import run_cli
 
 #: The node's default pad solver, measured first.
 NODE_SOLVER = NODE_PARAMETER_SPECS['model.pad_solver'].default

@@ -12,14 +12,14 @@ import subprocess
 import sys
 import time
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
+import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from ._node_proc import start_node, stop_node
 from .. import conversions as conv
 from ..interface import node_topic, TOPICS
 from ..model import BANDS
-from ._node_proc import start_node, stop_node
 
 SHOW = (('CS', 'wheelset'), ('FDS', 'wheelset'), ('CS', 'rail'), ('FDS', 'rail'),
         ('FDS', 'car_body'))

@@ -18,15 +18,16 @@ import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from ._node_proc import start_node, stop_node
 from .. import conversions as conv
 from ..interface import node_topic, TOPICS
-from ._node_proc import start_node, stop_node
 
 
 def measure(n=200, extra=(), record=True):
     import tempfile
     rec_dir = tempfile.mkdtemp(prefix='trb_latency_')
-    proc = start_node(extra=['-p', 'diagnostics.period_s:=0.1', '-p', f'record.directory:={rec_dir}',
+    proc = start_node(extra=['-p', 'diagnostics.period_s:=0.1',
+                             '-p', f'record.directory:={rec_dir}',
                              '-p', f'record.enabled:={"true" if record else "false"}', *extra],
                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     rclpy.init()

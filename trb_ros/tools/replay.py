@@ -17,9 +17,9 @@ import argparse
 import sys
 import time
 
+from ._common import run_cli, UsageError
 from ..interface import QoS
-from ..mcap_io import RecordingError, message_class, read_messages
-from ._common import UsageError, run_cli
+from ..mcap_io import message_class, read_messages, RecordingError
 
 
 def qos_from_metadata(text: str):
@@ -31,7 +31,7 @@ def _parse_remaps(items):
     out = {}
     for it in items or ():
         if ':=' not in it:
-            raise UsageError(f"--remap {it!r}: expected FROM:=TO")
+            raise UsageError(f'--remap {it!r}: expected FROM:=TO')
         a, b = it.split(':=', 1)
         out[a] = b
     return out

@@ -14,18 +14,18 @@ from __future__ import annotations
 
 import argparse
 import csv
+from dataclasses import dataclass, field
 import io
 import json
 import sys
-from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._common import atomic_write, run_cli
 from .. import conversions as conv
 from ..interface import TOPICS
-from ..mcap_io import RecordingError, message_class, read_messages
+from ..mcap_io import message_class, read_messages, RecordingError
 from ..model import BANDS, COMPONENTS, MODELS, TRBModel, TRBParameters
-from ._common import atomic_write, run_cli
 
 QUANTITIES = ('rms_m_s2', 'peak_m_s2', 'peak_hz', 'level_db')
 CSV_COLUMNS = (['time_s', 'stamp', 'model', 'component', 'level', 'speed_mps',
@@ -81,8 +81,9 @@ def load_session(paths) -> Session:
     cls_cache = {}
     for m in msgs:
         counts[m.topic] = counts.get(m.topic, 0) + 1
-        cls = cls_cache.get(m.type_name) or cls_cache.setdefault(m.type_name,
-                                                                  message_class(m.type_name))
+        if m.type_name not in cls_cache:
+            cls_cache[m.type_name] = message_class(m.type_name)
+        cls = cls_cache[m.type_name]
         if m.topic == bands_topic:
             b = conv.bands_from_message(deserialize_message(m.data, cls))
             bands.append(BandsRecord(m.log_time_ns, b.stamp, b.values, b.levels))
@@ -304,4 +305,3 @@ def main(argv=None) -> int:
 
 if __name__ == '__main__':
     sys.exit(main())
-

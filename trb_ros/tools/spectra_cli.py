@@ -13,10 +13,10 @@ import argparse
 import json
 import sys
 
-from ..model import TRBModel, TRBParameters, load_parameter_file
+from ._common import atomic_write, parse_set, run_cli
+from ..model import load_parameter_file, TRBModel, TRBParameters
 from ..model._bridge import yang_fundamental_hz
 from ..node_params import NODE_PARAMETER_SPECS
-from ._common import atomic_write, parse_set, run_cli
 
 #: Names a parameter file may hold for the ROS node only; the offline tools skip them.
 NODE_ONLY_PARAMETERS: frozenset = frozenset(NODE_PARAMETER_SPECS)
@@ -51,8 +51,8 @@ def parameter_table(specs, markdown=True) -> str:
     if not markdown:
         return '\n'.join('  '.join(r) for r in rows)
     head = '| name | default | unit | allowed | description |\n|---|---|---|---|---|'
-    return head + '\n' + '\n'.join('| ' + ' | '.join(c.replace('|', '\\|') for c in r) + ' |'
-                                    for r in rows)
+    body = ['| ' + ' | '.join(c.replace('|', '\\|') for c in r) + ' |' for r in rows]
+    return head + '\n' + '\n'.join(body)
 
 
 def parameter_tables(markdown=True) -> str:
@@ -76,7 +76,7 @@ def band_table(result) -> str:
     lines = [f'TRB spectra: V = {p.speed_mps:.3f} m/s ({p.speed_mps * 3.6:.1f} km/h), '
              f'K0 = {p.fastener.stiffness_n_per_m:.3e} N/m, k = {p.fastener.slope:g}, '
              f'bridge f1 = {f1:.3f} Hz (Yang Eq. 26: {yang_fundamental_hz(p.bridge):.3f} Hz)',
-             f'bands (Hz): ' + ', '.join(
+             'bands (Hz): ' + ', '.join(
                  f'{n} {lo:g}-{hi:g}' for n, lo, hi in zip(result.band_names,
                                                            p.analysis.band_edges_hz[:-1],
                                                            p.analysis.band_edges_hz[1:])),
