@@ -13,7 +13,7 @@ import pytest  # noqa: E402
 
 @pytest.fixture
 def ros():
-    """A fresh rclpy Context with an executor, torn down after the test."""
+    """Give a fresh rclpy Context with an executor, torn down after the test."""
     from ros_harness import RosHarness
     h = RosHarness()
     try:

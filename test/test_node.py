@@ -92,7 +92,7 @@ def _check_bands_equal_core(msg, params):
 
 
 def make_node(ros, tmp_path, **overrides):
-    """The node under test, recording into the test's own directory."""
+    """Start the node under test, recording into the test's own directory."""
     overrides.setdefault('record.directory', str(tmp_path / 'rec'))
     return ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
         Parameter(k, value=v) for k, v in overrides.items()]))

@@ -43,7 +43,7 @@ def _diag(i):
 
 
 def _finished(path):
-    """A finished file: the summary (statistics, chunk index) is there."""
+    """Tell a finished file: the summary (statistics, chunk index) is there."""
     try:
         with open(path, 'rb') as fh:
             summary = make_reader(fh).get_summary()
@@ -233,7 +233,7 @@ def test_killed_writer_loses_at_most_the_flush_period(tmp_path):
 # -- files made by the running node ---------------------------------------------------------
 @pytest.fixture
 def recorded(ros, tmp_path):
-    """A node recording a short session in-process; returns (files, what the probe saw)."""
+    """Record a short session in-process; return (files, what the probe saw)."""
     node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
         Parameter('record.directory', value=str(tmp_path / 'rec')),
         Parameter('diagnostics.period_s', value=0.2)]))

@@ -1,4 +1,5 @@
-"""The default case gives the numbers of main before the reshaping of issue 8 (stored file).
+"""
+The default case gives the numbers of main before the reshaping of issue 8 (stored file).
 
 ``data/regression_default_case.json`` was written once by main at commit c7d29ff (before
 the change), for both pad solvers: the default case, a pad update (30 kN/mm) and then a

@@ -1,4 +1,5 @@
-"""Messages to model inputs and model results to messages: every conversion of the node.
+"""
+Messages to model inputs and model results to messages: every conversion of the node.
 
 Imports message classes only (no rclpy), so it is tested without a ROS graph.
 
@@ -53,8 +54,11 @@ def speed_from_twist(msg) -> float:
 
 
 def twist_message(speed_mps: float, stamp=None):
-    """A ``TwistStamped`` carrying ``speed_mps`` (m/s) in ``twist.linear.x`` (the encoder of
-    :func:`speed_from_twist`)."""
+    """
+    Build a ``TwistStamped`` carrying ``speed_mps`` (m/s) in ``twist.linear.x``.
+
+    The encoder of :func:`speed_from_twist`.
+    """
     from geometry_msgs.msg import TwistStamped
     m = TwistStamped()
     if stamp is not None:
@@ -70,7 +74,8 @@ def stamp_text(stamp) -> str:
 
 @dataclass(frozen=True)
 class FitResult:
-    """Least-squares fit of log K = k (log f - log f₀) + log K₀ (Eq. 28) to measured points.
+    """
+    Least-squares fit of log K = k (log f - log f₀) + log K₀ (Eq. 28) to measured points.
 
     Attributes: stiffness_n_per_m (K₀ at f₀), slope (k), reference_frequency_hz (f₀),
     r_squared (of the log-log fit), rms_log10_residual, n_points.
@@ -136,7 +141,8 @@ def _numbers(key, text):
 
 def fastener_update_from_diagnostics(msg, current_reference_frequency_hz: float
                                      ) -> FastenerUpdate:
-    """Fastener parameter changes from a DiagnosticArray (all statuses, in order).
+    """
+    Fastener parameter changes from a DiagnosticArray (all statuses, in order).
 
     Keys are the ``fastener.*`` parameter names without the prefix, or a measured curve as
     ``measured_frequency_hz`` and ``measured_stiffness_n_per_m`` (comma-separated lists),
@@ -177,9 +183,12 @@ def fastener_update_from_diagnostics(msg, current_reference_frequency_hz: float
 
 
 def fastener_message(stamp=None, name: str = 'fastener monitor', **values) -> DiagnosticArray:
-    """A ``fastener_params`` message: one status whose KeyValues are ``values`` (numbers
-    written with ``repr``, lists comma-separated); the encoder of
-    :func:`fastener_update_from_diagnostics`."""
+    """
+    Build a ``fastener_params`` message (the encoder of the fastener decoder).
+
+    One status whose KeyValues are ``values`` (numbers written with ``repr``, lists
+    comma-separated); :func:`fastener_update_from_diagnostics` reads it back.
+    """
     def text(v):
         if isinstance(v, (list, tuple, np.ndarray)):
             return ','.join(repr(float(x)) for x in v)
@@ -256,7 +265,8 @@ _TEXT_VALUES = ('pad_model',)
 
 @dataclass(frozen=True)
 class BandsMessage:
-    """A decoded ``~/bands`` message.
+    """
+    A decoded ``~/bands`` message.
 
     Attributes
     ----------
@@ -268,6 +278,7 @@ class BandsMessage:
         ``{(model, component): int}`` (0 OK, 1 WARN, 2 ERROR) and the one-line messages.
     hardware_id : str
         The section id.
+
     """
 
     stamp: str
@@ -277,12 +288,13 @@ class BandsMessage:
     hardware_id: str
 
     def band(self, model: str, component: str, band: str, quantity: str = 'rms_m_s2'):
-        """One band figure, e.g. ``band('CS', 'wheelset', 'high')`` (m/s^2)."""
+        """Return one band figure (m/s^2 for the RMS), e.g. of CS, wheelset, high."""
         return self.values[(model, component)][f'{band}_{quantity}']
 
 
 def bands_from_message(msg) -> BandsMessage:
-    """Decode a ``~/bands`` DiagnosticArray (the inverse of :func:`bands_message`).
+    """
+    Decode a ``~/bands`` DiagnosticArray (the inverse of :func:`bands_message`).
 
     Statuses not named ``<prefix>/<model>/<component>`` are skipped.
     """
@@ -302,7 +314,7 @@ def bands_from_message(msg) -> BandsMessage:
 
 
 def _layout(dims):
-    """MultiArrayLayout for C-order dims [(label, size)], strides per std_msgs convention."""
+    """Build the layout of C-order dims [(label, size)], strides per std_msgs convention."""
     layout = MultiArrayLayout()
     sizes = [s for _, s in dims]
     for k, (label, size) in enumerate(dims):
@@ -313,7 +325,8 @@ def _layout(dims):
 
 
 def band_levels_message(result) -> Float64MultiArray:
-    """``~/band_levels``: band RMS (m/s²), 3-D model × component × band, labelled dims.
+    """
+    ``~/band_levels``: band RMS (m/s²), 3-D model × component × band, labelled dims.
 
     Dimension labels: ``model:CS,FDS``, ``component:car_body,...``, ``band:low,medium,high``;
     element [i, j, k] is at ``i*15 + j*3 + k``.
@@ -336,16 +349,23 @@ def _labelled_dims(msg):
 
 
 def band_levels_from_message(msg):
-    """Decode ``~/band_levels``: ``(labels, rms)`` with labels ``{'model': [...],
-    'component': [...], 'band': [...]}`` and rms (model, component, band) in m/s^2."""
+    """
+    Decode ``~/band_levels`` into ``(labels, rms)``.
+
+    ``labels`` is ``{'model': [...], 'component': [...], 'band': [...]}``, ``rms`` the array
+    (model, component, band) in m/s^2.
+    """
     dims, sizes = _labelled_dims(msg)
     return (dict(dims),
             np.asarray(msg.data, float)[msg.layout.data_offset:].reshape(sizes))
 
 
 def spectra_message(result) -> Float64MultiArray:
-    """``~/spectra``: 2-D, row 0 the frequency axis (Hz), then one row per model × component
-    (A(f) in m/s²), rows ordered CS/car_body, CS/bogie, ..., FDS/bridge.
+    """
+    Build ``~/spectra``: 2-D, row 0 the frequency axis (Hz), then A(f) per row.
+
+    One row per model × component (A(f) in m/s²), ordered CS/car_body, CS/bogie, ...,
+    FDS/bridge.
 
     Dimension labels: ``row:frequency_hz,CS/car_body_m_s2,...`` and ``frequency``.
     """
@@ -362,8 +382,12 @@ def spectra_message(result) -> Float64MultiArray:
 
 @dataclass(frozen=True)
 class SpectraMessage:
-    """A decoded ``~/spectra`` message: ``frequency_hz`` (n,), ``acceleration_m_s2``
-    (model, component, n) in m/s^2, and the axis names ``models`` and ``components``."""
+    """
+    A decoded ``~/spectra`` message.
+
+    ``frequency_hz`` (n,), ``acceleration_m_s2`` (model, component, n) in m/s^2, and the
+    axis names ``models`` and ``components``.
+    """
 
     frequency_hz: np.ndarray
     acceleration_m_s2: np.ndarray
@@ -371,7 +395,7 @@ class SpectraMessage:
     components: tuple
 
     def rows(self) -> np.ndarray:
-        """The message's 2-D data: the frequency row, then one row per model x component."""
+        """Return the message's 2-D data: the frequency row, then one per model x component."""
         return np.concatenate([self.frequency_hz[None], self.acceleration_m_s2.reshape(
             -1, self.frequency_hz.size)])
 
@@ -389,7 +413,7 @@ def spectra_from_message(msg) -> SpectraMessage:
 
 def health_status(*, name: str, section_id: str, level: int, message: str,
                   values: dict) -> DiagnosticStatus:
-    """The node's own health, for ``/diagnostics``."""
+    """Build one status of the node's own health, for ``/diagnostics``."""
     st = DiagnosticStatus()
     st.level = bytes([level])
     st.name = name

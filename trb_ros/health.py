@@ -1,4 +1,5 @@
-"""The node's health report for ``/diagnostics`` (no rclpy here).
+"""
+The node's health report for ``/diagnostics`` (no rclpy here).
 
 :class:`Health` holds what the node counts about its inputs (rates, rejections, the
 speed hold, the last stiffness fit) and renders, with the worker's
@@ -40,7 +41,8 @@ class Rate:
 
 @dataclass
 class Health:
-    """Input counters of the node and its health status.
+    """
+    Input counters of the node and its health status.
 
     ``rejected``/``last_rejection`` count and name every rejected input or parameter
     change; ``holding`` is the reason results are held (speed below the minimum), '' if
@@ -65,8 +67,12 @@ class Health:
 
     def status(self, *, name: str, section_id: str, stats, speed_mps: float,
                pad_solver: str, eigen_state: str, now: float | None = None):
-        """The ``<name>`` DiagnosticStatus: ERROR after a failed recompute, WARN while holding
-        or within :data:`REJECTION_WARN_S` of a rejection, else OK."""
+        """
+        Render the ``<name>`` DiagnosticStatus.
+
+        ERROR after a failed recompute, WARN while holding or within
+        :data:`REJECTION_WARN_S` of a rejection, else OK.
+        """
         now = time.monotonic() if now is None else now
         level, msg = 0, 'ok'
         if stats.error:

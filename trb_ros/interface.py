@@ -1,4 +1,5 @@
-"""The node's external contract, declared once: its name, every topic, type and QoS.
+"""
+The node's external contract, declared once: its name, every topic, type and QoS.
 
 Nothing here needs rclpy to be read: :data:`TOPICS` is plain data.  The node creates its
 endpoints from it, the recorder takes channel types and ``offered_qos_profiles`` from it,
@@ -32,7 +33,8 @@ _INFINITE = {'sec': 9223372036, 'nsec': 854775807}
 
 @dataclass(frozen=True)
 class QoS:
-    """A QoS profile as words (``reliable``/``best_effort``, ``volatile``/``transient_local``).
+    """
+    A QoS profile as words (``reliable``/``best_effort``, ``volatile``/``transient_local``).
 
     Deadline, lifespan and liveliness lease are infinite and liveliness automatic, as for
     every endpoint of the node.
@@ -53,7 +55,7 @@ class QoS:
             raise ValueError(f'QoS depth = {self.depth!r}; allowed: an integer >= 1')
 
     def profile(self):
-        """The rclpy ``QoSProfile`` (imports rclpy)."""
+        """Return the rclpy ``QoSProfile`` (imports rclpy)."""
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
         return QoSProfile(
             depth=self.depth,
@@ -78,8 +80,12 @@ class QoS:
 
     @classmethod
     def from_metadata(cls, text: str) -> 'QoS':
-        """The first profile of an ``offered_qos_profiles`` YAML list (defaults where the
-        text is empty or unreadable: reliable, volatile, keep_last, depth 10)."""
+        """
+        Decode the first profile of an ``offered_qos_profiles`` YAML list.
+
+        Defaults where the text is empty or unreadable: reliable, volatile, keep_last,
+        depth 10.
+        """
         try:
             profiles = yaml.safe_load(text) if text else None
         except yaml.YAMLError:
@@ -107,7 +113,8 @@ SENSOR_DATA = QoS(reliability='best_effort', durability='volatile', depth=5)
 
 @dataclass(frozen=True)
 class Topic:
-    """One endpoint of the node.
+    """
+    One endpoint of the node.
 
     Attributes
     ----------
@@ -121,6 +128,7 @@ class Topic:
         Subscribed input, published output, or a topic the node only records.
     description : str
         Content, with units.
+
     """
 
     key: str
@@ -131,11 +139,11 @@ class Topic:
 
     @property
     def name(self) -> str:
-        """The name given to ``create_publisher``/``create_subscription`` (= the key)."""
+        """Give the name for ``create_publisher``/``create_subscription`` (= the key)."""
         return self.key
 
     def message_class(self):
-        """The Python message class (imports the message package)."""
+        """Return the Python message class (imports the message package)."""
         import importlib
         pkg, _, typ = self.type_name.split('/')
         return getattr(importlib.import_module(f'{pkg}.msg'), typ)
@@ -168,8 +176,11 @@ OUTPUTS: tuple[str, ...] = tuple(k for k, t in TOPICS.items() if t.direction == 
 
 
 def node_topic(key: str, namespace: str = '/', node_name: str = NODE_NAME) -> str:
-    """Full name of topic ``key`` of a node in ``namespace`` (``~/bands`` ->
-    ``/trb_spectra/bands``; ``speed`` -> ``/speed``), without remapping."""
+    """
+    Return the full name of topic ``key`` of a node in ``namespace``, without remapping.
+
+    ``~/bands`` -> ``/trb_spectra/bands``; ``speed`` -> ``/speed``.
+    """
     key = key if key in TOPICS or key.startswith(('~', '/')) else f'~/{key}'
     ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
     if key.startswith('/'):

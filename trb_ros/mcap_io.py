@@ -1,4 +1,5 @@
-"""MCAP files the way rosbag2 (Jazzy) writes them, and reading them back (no rclpy Node here).
+"""
+MCAP files the way rosbag2 (Jazzy) writes them, and reading them back (no rclpy Node here).
 
 :class:`McapRecorder` is the one class that writes: a background thread takes serialized
 (CDR) messages from a bounded queue and writes single, self-contained ``.mcap`` files:
@@ -89,8 +90,12 @@ def _dependencies(pkg, text):
 
 
 def message_definition(type_name: str) -> str:
-    """Complete ``ros2msg`` definition: the .msg text, then each dependency once (depth first,
-    sorted) after a line of 80 ``=`` and ``MSG: pkg/Type``, as rosbag2 writes it."""
+    """
+    Return the complete ``ros2msg`` definition of a type, as rosbag2 writes it.
+
+    The .msg text, then each dependency once (depth first, sorted) after a line of 80
+    ``=`` and ``MSG: pkg/Type``.
+    """
     seen = set()
 
     def text_of(t):
@@ -120,7 +125,7 @@ def type_hash(type_name: str) -> str:
 
 
 def message_class(type_name: str):
-    """The Python message class of ``pkg/msg/Type``."""
+    """Return the Python message class of ``pkg/msg/Type``."""
     pkg, name = _split(type_name)
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
@@ -128,8 +133,11 @@ def message_class(type_name: str):
 # -- writing -------------------------------------------------------------------------------
 @dataclass
 class RecorderStatus:
-    """What the recorder is doing: ``state`` is 'recording', 'idle' (no file yet), 'error'
-    (with ``reason``) or 'closed'."""
+    """
+    What the recorder is doing.
+
+    ``state`` is 'recording', 'idle' (no file yet), 'error' (with ``reason``) or 'closed'.
+    """
 
     state: str = 'idle'
     reason: str = ''
@@ -147,7 +155,8 @@ class _Channel:
 
 
 class McapRecorder:
-    """Background writer of rosbag2-compatible MCAP files.
+    """
+    Background writer of rosbag2-compatible MCAP files.
 
     Parameters
     ----------
@@ -168,6 +177,7 @@ class McapRecorder:
         caller never blocks.
     opener : callable(path) -> binary file, optional
         How files are opened (tests inject faults here).
+
     """
 
     def __init__(self, directory, *, prefix='trb', max_file_bytes=0, max_file_duration_s=0.0,
@@ -196,8 +206,12 @@ class McapRecorder:
             self._channels[topic] = _Channel(topic, type_name, qos)
 
     def write(self, topic: str, data, log_time_ns: int, publish_time_ns: int | None = None):
-        """Queue one message: CDR ``bytes`` (as received) or a message object (serialized in
-        the writer thread).  Returns False when it had to be dropped."""
+        """
+        Queue one message; return False when it had to be dropped.
+
+        ``data`` is CDR ``bytes`` (as received) or a message object (serialized in the
+        writer thread).
+        """
         try:
             self._q.put_nowait((topic, data, int(log_time_ns),
                                 int(publish_time_ns if publish_time_ns is not None
@@ -376,7 +390,8 @@ class McapRecorder:
 
 def bag_metadata(*, path_name: str, starting_ns: int, duration_ns: int, message_count: int,
                  topics) -> str:
-    """rosbag2's (Jazzy, version 9) ``metadata.yaml`` text of one single-file bag.
+    """
+    rosbag2's (Jazzy, version 9) ``metadata.yaml`` text of one single-file bag.
 
     ``topics``: (name, type, offered_qos_profiles YAML, message count) per topic.  Read back
     with ``yaml.safe_load`` (as rosbag2 and the tests do).
@@ -444,7 +459,8 @@ class Recording:
 
 
 def read_messages(path) -> Recording:
-    """Read a recording; a cut file yields its complete chunks (``truncated`` is True).
+    """
+    Read a recording; a cut file yields its complete chunks (``truncated`` is True).
 
     Raises RecordingError for a missing file or one that is not MCAP.
     """

@@ -1,4 +1,5 @@
-"""``trb_spectra`` node: live CS/FDS spectra and band summaries from speed and fastener inputs.
+"""
+``trb_spectra`` node: live CS/FDS spectra and band summaries from speed and fastener inputs.
 
 A thin rclpy layer that wires small parts together:
 
@@ -48,7 +49,8 @@ class StartupError(ValueError):
 
 
 def _descriptor(spec) -> ParameterDescriptor:
-    """Descriptor with type, description (with unit) and the allowed range.
+    """
+    Descriptor with type, description (with unit) and the allowed range.
 
     The range goes into ``additional_constraints`` as text ("allowed: (0, inf) N/m"):
     FloatingPointRange cannot express open bounds, and rclpy would reject out-of-range
@@ -72,8 +74,12 @@ def _py(value):
 
 
 class InputParameter(Parameter):
-    """A parameter change asked for by an input message: it carries the message's stamp and
-    the input's name, so the callbacks report and stamp it as that input's."""
+    """
+    A parameter change asked for by an input message.
+
+    It carries the message's stamp and the input's name, so the callbacks report and stamp
+    it as that input's.
+    """
 
     def __init__(self, name, value, *, stamp, source):
         super().__init__(name, Parameter.Type.DOUBLE, float(value))
@@ -82,7 +88,8 @@ class InputParameter(Parameter):
 
 
 class TRBSpectraNode(Node):
-    """Publishes ``~/bands``, ``~/band_levels``, ``~/spectra`` and ``/diagnostics``.
+    """
+    Publishes ``~/bands``, ``~/band_levels``, ``~/spectra`` and ``/diagnostics``.
 
     Subscribes to ``speed`` and ``fastener_params`` (:data:`trb_ros.interface.TOPICS`).
     Every parameter of :data:`trb_ros.model.PARAMETER_SPECS` and of
@@ -263,12 +270,12 @@ class TRBSpectraNode(Node):
 
     @property
     def last_result(self):
-        """The SpectraResult last published (None before the first)."""
+        """Give the SpectraResult last published (None before the first)."""
         return self._worker.last_result
 
     @property
     def worker_stats(self):
-        """The worker's :class:`~trb_ros.worker.WorkerStats`."""
+        """Give the worker's :class:`~trb_ros.worker.WorkerStats`."""
         return self._worker.stats
 
     # -- health ----------------------------------------------------------------------------
@@ -301,7 +308,7 @@ class TRBSpectraNode(Node):
 
     @property
     def recorder(self):
-        """The McapRecorder in use (None when recording is disabled)."""
+        """Give the McapRecorder in use (None when recording is disabled)."""
         return self._recording.recorder
 
     def destroy_node(self):

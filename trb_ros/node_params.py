@@ -1,4 +1,5 @@
-"""Parameters of the ROS node beyond the model's, declared once, read back typed (no rclpy).
+"""
+Parameters of the ROS node beyond the model's, declared once, read back typed (no rclpy).
 
 As generate_parameter_library does for C++ nodes: every node-only parameter is declared
 once below, as a field of a keyword-only dataclass with its type, default, range and a
@@ -97,7 +98,8 @@ class RecordSettings(_Group):
 
 @dataclass(frozen=True, kw_only=True)
 class AlarmLimits(_Group):
-    """WARN and ERROR limits of one component's band RMS (low, medium, high); 0 disables.
+    """
+    WARN and ERROR limits of one component's band RMS (low, medium, high); 0 disables.
 
     One subclass per component carries its prefix (``alarm.<component>``).
     """
@@ -138,7 +140,8 @@ Alarms.__doc__ = 'Alarm limits per component (fields in COMPONENTS order).'
 
 @dataclass(frozen=True, kw_only=True)
 class NodeSettings:
-    """Every node-only parameter, typed and validated (the node's typed parameter struct).
+    """
+    Every node-only parameter, typed and validated (the node's typed parameter struct).
 
     Build from dotted names with :meth:`from_flat`; :meth:`to_flat` gives them back.
     """
@@ -159,8 +162,11 @@ class NodeSettings:
     @classmethod
     def from_flat(cls, values: Mapping[str, Any], base: 'NodeSettings | None' = None
                   ) -> 'NodeSettings':
-        """Build from ``{'input.min_speed_mps': 2.0, ...}`` over ``base``; ParameterError
-        for an unknown name or a value out of range."""
+        """
+        Build from ``{'input.min_speed_mps': 2.0, ...}`` over ``base``.
+
+        Raises ParameterError for an unknown name or a value out of range.
+        """
         tree: dict = {}
         for name, value in values.items():
             if name not in NODE_PARAMETER_SPECS:
@@ -176,7 +182,7 @@ class NodeSettings:
         return _replace_tree(base or cls(), tree)
 
     def replace(self, **values) -> 'NodeSettings':
-        """A copy with dotted names changed: ``replace(**{'record.enabled': False})``."""
+        """Return a copy with dotted names changed, e.g. ``**{'record.enabled': False}``."""
         return self.from_flat(values, base=self)
 
     def to_flat(self) -> dict:
@@ -213,8 +219,11 @@ NODE_PARAMETER_SPECS: dict[str, ParamSpec] = _collect(NodeSettings)
 
 
 def validate_node_values(values: Mapping[str, Any]) -> NodeSettings:
-    """Check and coerce node-only values (``{name: value}``) into :class:`NodeSettings`;
-    raise ParameterError naming the first bad one."""
+    """
+    Check and coerce node-only values (``{name: value}``) into :class:`NodeSettings`.
+
+    Raises ParameterError naming the first bad one.
+    """
     return NodeSettings.from_flat(values)
 
 

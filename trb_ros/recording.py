@@ -1,4 +1,5 @@
-"""The node's recording adapter: which topics go to MCAP, and the recorder's status (no rclpy).
+"""
+The node's recording adapter: which topics go to MCAP, and the recorder's status (no rclpy).
 
 :class:`Recording` owns the :class:`~trb_ros.mcap_io.McapRecorder` of the node's current
 ``record.*`` settings; channel types and offered QoS come from :data:`trb_ros.interface.
@@ -16,7 +17,8 @@ __all__ = ['Recording']
 
 
 class Recording:
-    """Records the node's topics per its settings.
+    """
+    Records the node's topics per its settings.
 
     Parameters
     ----------
@@ -24,6 +26,7 @@ class Recording:
         ``{topic key: full topic name}`` of the node's endpoints (after remapping).
     parameters : callable returning dict
         The parameter snapshot written at the start of each file.
+
     """
 
     def __init__(self, names: dict, parameters):
@@ -34,7 +37,7 @@ class Recording:
 
     @property
     def recorder(self) -> McapRecorder | None:
-        """The McapRecorder in use (None when recording is disabled)."""
+        """Give the McapRecorder in use (None when recording is disabled)."""
         return self._recorder
 
     def configure(self, settings):
@@ -57,8 +60,12 @@ class Recording:
         self._recorder = rec
 
     def record(self, key: str, data, info=None):
-        """Queue one message of topic ``key``: CDR bytes with the rmw message info of a
-        received input (receive and source times), or a message the node publishes now."""
+        """
+        Queue one message of topic ``key``.
+
+        CDR bytes with the rmw message info of a received input (receive and source
+        times), or a message the node publishes now.
+        """
         rec = self._recorder
         if rec is None or key not in self._keys:
             return
@@ -70,8 +77,11 @@ class Recording:
         rec.write(self._names[key], data, log_ns, pub_ns)
 
     def status(self, name: str, settings):
-        """The ``<name>`` DiagnosticStatus of the recorder (ERROR while it cannot write), for
-        the node's current ``settings``."""
+        """
+        Render the ``<name>`` DiagnosticStatus of the recorder for the node's ``settings``.
+
+        ERROR while it cannot write.
+        """
         s = settings
         rec = self._recorder
         st = None

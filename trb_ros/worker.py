@@ -1,4 +1,5 @@
-"""The node's recompute worker: one thread, always on the latest inputs (no rclpy here).
+"""
+The node's recompute worker: one thread, always on the latest inputs (no rclpy here).
 
 :class:`RecomputeWorker` takes :class:`Job` objects; a job submitted while another waits
 replaces it (coalescing: nothing queues), so the worker always computes the newest inputs.
@@ -27,7 +28,8 @@ __all__ = ['Job', 'WorkerStats', 'ModelPool', 'RecomputeWorker', 'limit_math_thr
 
 
 def limit_math_threads(n: int):
-    """Size the maths library's thread pools (OpenBLAS, MKL, OpenMP) for this process.
+    """
+    Size the maths library's thread pools (OpenBLAS, MKL, OpenMP) for this process.
 
     ``n`` = 0 leaves the library default (one thread per core).  Returns what threadpoolctl
     reports after the change (a list of dicts), or None when it is not installed.
@@ -43,7 +45,8 @@ def limit_math_threads(n: int):
 
 @dataclass(frozen=True)
 class Job:
-    """One recompute: the model inputs, the node settings, and what caused it.
+    """
+    One recompute: the model inputs, the node settings, and what caused it.
 
     ``stamp`` is the ``builtin_interfaces/Time`` of the causing input (copied to every
     output), ``received`` its arrival (``time.monotonic()``), ``cause`` a word for logs.
@@ -71,7 +74,8 @@ class WorkerStats:
 
 
 class ModelPool:
-    """The models that answer jobs: a sweep model for new geometries, an eigen model when built.
+    """
+    The models that answer jobs: a sweep model for new geometries, an eigen model when built.
 
     Parameters
     ----------
@@ -81,6 +85,7 @@ class ModelPool:
     background : bool
         Build the eigen solution in a background thread (False: in the caller, for tests
         and one-shot use).
+
     """
 
     def __init__(self, on_event: Callable[[str], None] | None = None, background: bool = True):
@@ -98,7 +103,7 @@ class ModelPool:
         self.eigen_state = 'not requested'
 
     def solver_for(self, params: TRBParameters, pad_solver: str) -> str:
-        """The solver that would serve ``params`` now ('sweep' or 'eigen')."""
+        """Tell the solver that would serve ``params`` now ('sweep' or 'eigen')."""
         if pad_solver != 'eigen':
             return 'sweep'
         key = params.stage_keys()['geometry']
@@ -204,7 +209,8 @@ class ModelPool:
 
 
 class RecomputeWorker:
-    """One thread computing the latest :class:`Job` with a :class:`ModelPool`.
+    """
+    One thread computing the latest :class:`Job` with a :class:`ModelPool`.
 
     Parameters
     ----------
@@ -214,6 +220,7 @@ class RecomputeWorker:
     pool : ModelPool
     on_error : callable(str), optional
         Called with the one line of a failed recompute (the node logs it).
+
     """
 
     def __init__(self, publish: Callable, pool: ModelPool,

@@ -1,8 +1,9 @@
-"""The train-rail-bridge (TRB) spectral model: dynamic flexibility method, CS and FDS pads.
+"""
+The train-rail-bridge (TRB) spectral model: dynamic flexibility method, CS and FDS pads.
 
 Public catalogue (everything else is private):
 
-Parameters
+Inputs
     :class:`TRBParameters` (groups :class:`Vehicle`, :class:`Rail`, :class:`Fastener`,
     :class:`Bridge`, :class:`Excitation`, :class:`Analysis`), :data:`PARAMETER_SPECS`,
     :func:`load_parameter_file`, :class:`ParameterError`.

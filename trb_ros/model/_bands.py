@@ -1,4 +1,5 @@
-"""Band-level summaries of acceleration spectra (model-notes §5).
+"""
+Band-level summaries of acceleration spectra (model-notes §5).
 
 The acceleration PSD is S_a(f) = A(f)²/(0.2308 f) (m²/s⁴/Hz), A(f) the spectral
 acceleration amplitude (m/s²) read as the RMS in a base-10 third-octave band of
@@ -23,7 +24,8 @@ A_REF_M_S2 = 1e-6
 
 @dataclass(frozen=True)
 class BandTable:
-    """Band figures, each an array of shape ``lead + (3,)`` with the band axis last.
+    """
+    Band figures, each an array of shape ``lead + (3,)`` with the band axis last.
 
     Attributes
     ----------
@@ -32,6 +34,7 @@ class BandTable:
     peak_hz : frequency of that peak (Hz).
     level_db : 20 lg(rms / 1e-6 m/s²) (dB).
     edges_hz : the 4 band edges (Hz).
+
     """
 
     rms_m_s2: np.ndarray
@@ -42,7 +45,8 @@ class BandTable:
 
 
 def band_summary(frequency_hz, acceleration_m_s2, edges_hz) -> BandTable:
-    """Band RMS, peak and level of spectra ``acceleration_m_s2`` (..., n_freq) on ``frequency_hz``.
+    """
+    Band RMS, peak and level of spectra ``acceleration_m_s2`` (..., n_freq) on ``frequency_hz``.
 
     Raises ValueError when a band holds fewer than two grid points.
     """

@@ -1,4 +1,5 @@
-"""Bridge deck: Euler-Bernoulli beam on two elastic bearings (paper Eqs. 9-12, 14b, 26).
+"""
+Bridge deck: Euler-Bernoulli beam on two elastic bearings (paper Eqs. 9-12, 14b, 26).
 
 The paper's simply supported sine modes (Eq. 10) vanish at the bearings, so its
 bearing term (Eq. 12) would do nothing (model-notes §3).  We expand the deck in the
@@ -39,7 +40,8 @@ def _free_free_roots(n):
 
 
 def _free_free_shape(bl, xi):
-    """Free-free mode shape for root bl at xi = x/L in [0, 1], with ∫₀¹ φ² dξ = 1.
+    """
+    Free-free mode shape for root bl at xi = x/L in [0, 1], with ∫₀¹ φ² dξ = 1.
 
     φ = cosh βx + cos βx - σ (sinh βx + sin βx),  σ = (cosh βL - cos βL)/(sinh βL - sin βL),
     evaluated in a form that does not cancel for large βL.
@@ -55,7 +57,8 @@ def _free_free_shape(bl, xi):
 
 @dataclass(frozen=True)
 class BridgeModes:
-    """Free-free modal basis of the deck, per rail.
+    """
+    Free-free modal basis of the deck, per rail.
 
     Attributes
     ----------
@@ -67,6 +70,7 @@ class BridgeModes:
         k_z(1 + iη_z)/rails, per bearing (N/m), Eq. (14b).
     loss_factor : float
         Deck loss factor η_b.
+
     """
 
     omega_n: np.ndarray
@@ -111,7 +115,8 @@ class BridgeModes:
 
 
 def bridge_modes(bridge: Bridge, f_cut_hz: float, *, rails: int | None = None) -> BridgeModes:
-    """Free-free modal basis with every mode up to ``f_cut_hz`` (Hz), per rail.
+    """
+    Free-free modal basis with every mode up to ``f_cut_hz`` (Hz), per rail.
 
     ``rails`` overrides ``bridge.rails`` (1 = the whole deck as one beam).
     """
@@ -138,7 +143,8 @@ def simply_supported_hz(bridge: Bridge) -> float:
 
 
 def yang_fundamental_hz(bridge: Bridge) -> float:
-    """Fundamental on elastic bearings by Yang et al. (2004), Eq. (26a-c) (Hz).
+    """
+    Fundamental on elastic bearings by Yang et al. (2004), Eq. (26a-c) (Hz).
 
     f₁ = f_ss √((π + 4κ)/(π + 8κ + 2πκ²)),  κ = EI π³/(K_b L³), K_b per bearing.
     """

@@ -7,7 +7,8 @@ __all__ = ['hertz_coefficient', 'contact_stiffness']
 
 
 def hertz_coefficient(wheel_radius_m: float, tread: str) -> float:
-    """Interference coefficient G of Eq. (19) (m/N^(2/3)); R in m.
+    """
+    Interference coefficient G of Eq. (19) (m/N^(2/3)); R in m.
 
     Tapered tread: G = 4.57 R^-0.149 × 10⁻⁸ (Eq. 19a); worn: 3.86 R^-0.115 × 10⁻⁸ (Eq. 19b).
     """
@@ -19,7 +20,8 @@ def hertz_coefficient(wheel_radius_m: float, tread: str) -> float:
 
 
 def contact_stiffness(vehicle: Vehicle) -> float:
-    """Linearised contact stiffness of one wheel, k_c = 3/(2G) p₀^(1/3) (N/m), Eq. (21).
+    """
+    Linearised contact stiffness of one wheel, k_c = 3/(2G) p₀^(1/3) (N/m), Eq. (21).
 
     p₀ is the static load of one wheel: coach weight / 8 (model-notes §4).
     """

@@ -1,4 +1,5 @@
-"""Rail-bridge coupling through discrete pads (paper Eqs. 8, 12-17; model-notes §3, §7).
+"""
+Rail-bridge coupling through discrete pads (paper Eqs. 8, 12-17; model-notes §3, §7).
 
 Unknowns are the pad forces F_n = K_f (z_r(x_n) - z_b(x_n)) (Eq. 13a); the bearing
 reactions (Eq. 13b) are kept inside the deck's modal dynamic stiffness
@@ -75,7 +76,8 @@ def check_pad_solver(pad_solver: str) -> str:
 
 
 def pad_positions_m(params: TRBParameters):
-    """Pad positions (m from the left bearing) and a mask of those on the deck.
+    """
+    Pad positions (m from the left bearing) and a mask of those on the deck.
 
     x_n = a/2 + n·a for every n with -approach ≤ x_n ≤ L + approach.
     """
@@ -92,7 +94,8 @@ def pad_positions_m(params: TRBParameters):
 
 @dataclass(frozen=True)
 class RailBridgeResponse:
-    """Rail-bridge transfer for unit wheel loads, on the frequency grid.
+    """
+    Rail-bridge transfer for unit wheel loads, on the frequency grid.
 
     Attributes
     ----------
@@ -102,6 +105,7 @@ class RailBridgeResponse:
         Rail displacement at the output point per unit load at wheel j (m/N).
     deck_out : (n_freq, 4) complex
         Deck displacement at the output point per unit load at wheel j (m/N).
+
     """
 
     beta_tb: np.ndarray
@@ -110,7 +114,8 @@ class RailBridgeResponse:
 
 
 class RailBridge:
-    """Speed- and pad-independent part of the rail-bridge flexibility on a frequency grid.
+    """
+    Speed- and pad-independent part of the rail-bridge flexibility on a frequency grid.
 
     Parameters
     ----------
@@ -133,6 +138,7 @@ class RailBridge:
     abort : callable returning bool, optional
         Checked between frequency chunks of the 'eigen' set-up; when it returns True the
         set-up stops with :class:`ComputeAborted`.
+
     """
 
     def __init__(self, waves: RailWaves, modes: BridgeModes, pad_x_m, deck_mask, wheel_x_m,
@@ -251,7 +257,8 @@ class RailBridge:
         self._u_m = np.ascontiguousarray(np.swapaxes(U[:, lo:, 5:], 1, 2))      # (B, k, M-lo)
 
     def _setup_eigen(self, M, Wr, Ur):
-        """Eigensolutions of the two half systems of Eq. (16) without s (s-independent).
+        """
+        Eigensolutions of the two half systems of Eq. (16) without s (s-independent).
 
         With the deck folded in, B_± = A_± + ½ F D_q⁻¹ Fᵀ (A_± the rail halves, F the folded
         mode vectors of that parity) = V Λ V⁻¹, and every transfer is
@@ -294,7 +301,8 @@ class RailBridge:
         return True
 
     def _mirror_parity(self):
-        """Mode indices (symmetric, antisymmetric) if pads and deck mirror about mid-span.
+        """
+        Mode indices (symmetric, antisymmetric) if pads and deck mirror about mid-span.
 
         None when the pad layout is not symmetric (span not a multiple of the spacing), the
         pad count is odd, or a deck mode or the modal stiffness does not split.
@@ -318,8 +326,11 @@ class RailBridge:
     # -- structured linear algebra ---------------------------------------------------------
     @staticmethod
     def _kms_inverse_bands(q, n, corner=1.0):
-        """Bands of T̃ = (1 - q²) E⁻¹ for E[n, m] = q^{|n-m|} (n × n): tridiag(-q, 1+q², -q),
-        first corner 1, last corner ``corner`` (1 for E itself)."""
+        """
+        Return the bands of T̃ = (1 - q²) E⁻¹ for E[n, m] = q^{|n-m|} (n × n).
+
+        T̃ = tridiag(-q, 1+q², -q), first corner 1, last corner ``corner`` (1 for E itself).
+        """
         nf = q.size
         t = np.empty((3, nf, n), complex)
         t[0] = -q[:, None]
@@ -333,7 +344,7 @@ class RailBridge:
 
     @staticmethod
     def _tridiag_apply(t, x):
-        """y = T x for T given by bands t (3, nf, N) [super, diag, sub]; x (nf, N, r)."""
+        """Return y = T x for T given by bands t (3, nf, N) [super, diag, sub]; x (nf, N, r)."""
         y = t[1][..., None] * x
         y[:, :-1] += t[0][:, :-1, None] * x[:, 1:]
         y[:, 1:] += t[2][:, 1:, None] * x[:, :-1]
@@ -383,7 +394,8 @@ class RailBridge:
 
     # -- public ---------------------------------------------------------------------------
     def solve_many(self, s):
-        """Rail-bridge transfer for several pad flexibilities at once.
+        """
+        Rail-bridge transfer for several pad flexibilities at once.
 
         Parameters
         ----------
@@ -393,6 +405,7 @@ class RailBridge:
         Returns
         -------
         list of RailBridgeResponse, one per column.
+
         """
         s = np.asarray(s, complex)
         return [self._solve_one(s[:, j]) for j in range(s.shape[1])]
@@ -402,7 +415,7 @@ class RailBridge:
         return self._solve_one(np.asarray(s, complex))
 
     def solve_dense(self, s) -> RailBridgeResponse:
-        """The same, assembling and solving Eq. (16) densely, as the paper does (for checks)."""
+        """Solve the same by assembling Eq. (16) densely, as the paper does (for checks)."""
         s = np.asarray(s, complex)
         Br = self.waves.receptance(self.x_p[:, None] - self.x_p[None, :])      # Eq. (8) terms
         Hb = self.Phi_d[None] @ np.linalg.solve(self.Dq, np.broadcast_to(
@@ -423,7 +436,8 @@ class RailBridge:
 
 
 def _penta_factor(bands):
-    """LU factors of pentadiagonal systems, vectorised over every axis but the first.
+    """
+    LU factors of pentadiagonal systems, vectorised over every axis but the first.
 
     ``bands`` (5, N, ...) holds the diagonals +2, +1, 0, -1, -2 with entry (n, n+d) at n.
     Gaussian elimination without pivoting (checked against dense solves in the tests):
@@ -455,7 +469,8 @@ def _penta_factor(bands):
 
 
 def _penta_substitute(fac, rhs, lo=0):
-    """Rows lo..N-1 of the solution for right-hand sides that vanish on rows < lo.
+    """
+    Rows lo..N-1 of the solution for right-hand sides that vanish on rows < lo.
 
     ``rhs`` (N - lo, ..., r) holds rows lo..N-1; the forward sweep starts at row lo
     (exact: the rows above are zero) and the backward sweep stops there.

@@ -1,4 +1,5 @@
-"""Vertical rail irregularity as third-octave amplitudes (paper Eq. 27, model-notes §5).
+"""
+Vertical rail irregularity as third-octave amplitudes (paper Eq. 27, model-notes §5).
 
 Each spectrum gives, at wavelength λ = V/f, a third-octave band level
 L = 20 lg(r/r₀) with r₀ = 1 µm; the spectral amplitude used as the input at
@@ -23,7 +24,8 @@ _ISO3095_DB = np.array([17.1, 15.0, 13.0, 11.0, 9.0, 7.0, 4.9, 2.9, 0.9, -1.1, -
 
 
 def roughness_level_db(wavelength_m, spectrum: str = 'paper_eq27'):
-    """Third-octave irregularity level L(λ) in dB re 1 µm; λ in m.
+    """
+    Third-octave irregularity level L(λ) in dB re 1 µm; λ in m.
 
     ``paper_eq27``: 18.45 lg λ + 27.20 for λ ≥ 0.01 m, -9.70 below (Eq. 27; extrapolated
     beyond the fit's wavelengths, as the paper does).

@@ -1,4 +1,5 @@
-"""Rail-pad stiffness: constant (CS, Eq. 14a) and frequency-dependent (FDS, Eq. 28).
+"""
+Rail-pad stiffness: constant (CS, Eq. 14a) and frequency-dependent (FDS, Eq. 28).
 
 Only the pad stiffness differs between the two models (model-notes §6).
 """
@@ -15,7 +16,8 @@ MODELS = ('CS', 'FDS')
 
 
 def pad_stiffness(fastener: Fastener, frequency_hz, model: str):
-    """Complex pad stiffness K_f(f) per rail seat (N/m).
+    """
+    Return the complex pad stiffness K_f(f) per rail seat (N/m).
 
     CS:  K_f = K₀ (1 + iη_f)                                              (Eq. 14a)
     FDS: K_f = K₀ (f/f₀)^k (1 + iη_f),  i.e. log K = k(log f - log f₀) + log K₀  (Eq. 28)
@@ -24,9 +26,12 @@ def pad_stiffness(fastener: Fastener, frequency_hz, model: str):
     Parameters
     ----------
     fastener : Fastener
+        Pad parameters (K₀ in N/m, η_f, f₀ in Hz, k).
     frequency_hz : array_like
         Frequencies f (Hz), > 0.
     model : {'CS', 'FDS'}
+        Constant or frequency-dependent stiffness.
+
     """
     f = np.asarray(frequency_hz, float)
     k0 = fastener.stiffness_n_per_m

@@ -16,7 +16,7 @@ class FileFormatError(ValueError):
 
 
 def flatten_parameters(tree: dict, prefix: str = '') -> dict[str, Any]:
-    """``{'a': {'b': 1}}`` -> ``{'a.b': 1}`` (ROS 2 nested parameter names)."""
+    """Flatten ``{'a': {'b': 1}}`` to ``{'a.b': 1}`` (ROS 2 nested parameter names)."""
     out = {}
     for k, v in tree.items():
         name = f'{prefix}.{k}' if prefix else str(k)
@@ -28,7 +28,8 @@ def flatten_parameters(tree: dict, prefix: str = '') -> dict[str, Any]:
 
 
 def read_parameter_file(path, node_name: str | None = None) -> dict[str, Any]:
-    """Flat ``{name: value}`` of one node's ``ros__parameters`` in a ROS 2 parameter file.
+    """
+    Flat ``{name: value}`` of one node's ``ros__parameters`` in a ROS 2 parameter file.
 
     The node is ``node_name`` (also matched by a ``/**`` wildcard entry); without it, the
     file must hold exactly one node.
@@ -76,7 +77,7 @@ def _looks_numeric(s: str) -> bool:
 
 def load_parameter_file(path, node_name: str | None = None, *,
                         ignore: Iterable[str] = ()) -> TRBParameters:
-    """TRBParameters from a ROS 2 parameter file; names in ``ignore`` are skipped."""
+    """Read TRBParameters from a ROS 2 parameter file; names in ``ignore`` are skipped."""
     flat = read_parameter_file(path, node_name)
     skip = set(ignore)
     return TRBParameters.from_flat({k: v for k, v in flat.items() if k not in skip})

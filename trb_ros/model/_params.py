@@ -1,4 +1,5 @@
-"""Model parameters: every parameter declared once, with type, default, range and unit.
+"""
+Model parameters: every parameter declared once, with type, default, range and unit.
 
 The dataclasses below are the single source of truth.  Each field carries its
 specification in ``dataclasses.field(metadata=...)``; :data:`PARAMETER_SPECS`
@@ -32,7 +33,8 @@ ROUGHNESS_SPECTRA = ('paper_eq27', 'iso3095_limit')
 
 
 class ParameterError(ValueError):
-    """A parameter value outside its allowed range, or an unknown name.
+    """
+    A parameter value outside its allowed range, or an unknown name.
 
     The message is one line naming the parameter, the value and what is
     allowed.  Attributes ``name``, ``value`` and ``allowed`` carry the same.
@@ -47,7 +49,8 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """Specification of one parameter.
+    """
+    Specification of one parameter.
 
     Attributes
     ----------
@@ -67,6 +70,7 @@ class ParamSpec:
         Allowed values of a string parameter.
     stage : {'geometry', 'vehicle', 'pad', 'speed'}
         Which cached stage of the model a change invalidates.
+
     """
 
     name: str
@@ -244,7 +248,8 @@ class Vehicle(_Group):
                                  'vehicle.bogie_centre_spacing_m')
 
     def wheel_positions_m(self):
-        """Wheelset positions x_1..x_4 from the left bearing, leading wheelset first (m).
+        """
+        Wheelset positions x_1..x_4 from the left bearing, leading wheelset first (m).
 
         The coach runs towards +x: wheel 1 leads, so t_j = (x_1 - x_j)/V (Eqs. 23-24).
         """
@@ -254,7 +259,7 @@ class Vehicle(_Group):
         return (x + lc + lt, x + lc - lt, x - lc + lt, x - lc - lt)
 
     def static_wheel_load_n(self, g: float = 9.81) -> float:
-        """Static load of one wheel p_0 = coach weight / 8 (N), Eq. (21)."""
+        """Return the static load of one wheel p_0 = coach weight / 8 (N), Eq. (21)."""
         total = self.car_body_mass_kg + 2 * self.bogie_mass_kg + 4 * self.wheelset_mass_kg
         return total * g / 8.0
 
@@ -367,7 +372,7 @@ class Analysis(_Group):
                                  f'{self.f_max_hz:g}] Hz')
 
     def frequencies_hz(self):
-        """The grid f_min_hz:df_hz:f_max_hz (Hz), end point included when on the grid."""
+        """Return the grid f_min_hz:df_hz:f_max_hz (Hz), end point included when on it."""
         import numpy as np
         n = int(math.floor((self.f_max_hz - self.f_min_hz) / self.df_hz + 1e-9)) + 1
         return self.f_min_hz + self.df_hz * np.arange(n)
@@ -379,7 +384,8 @@ _GROUPS = {'vehicle': Vehicle, 'rail': Rail, 'fastener': Fastener, 'bridge': Bri
 
 @dataclass(frozen=True, kw_only=True)
 class TRBParameters:
-    """All parameters of one train-rail-bridge case (defaults: the paper's case).
+    """
+    All parameters of one train-rail-bridge case (defaults: the paper's case).
 
     Build from dotted names with :meth:`from_flat` or a ROS 2 parameter file with
     :func:`trb_ros.model.load_parameter_file`; change with :meth:`replace`.
@@ -424,12 +430,14 @@ class TRBParameters:
     @classmethod
     def from_flat(cls, values: Mapping[str, Any], base: 'TRBParameters | None' = None
                   ) -> 'TRBParameters':
-        """Build from ``{'speed_mps': 20.0, 'fastener.slope': 0.1, ...}`` over ``base``.
+        """
+        Build from ``{'speed_mps': 20.0, 'fastener.slope': 0.1, ...}`` over ``base``.
 
         Raises
         ------
         ParameterError
             For an unknown name (with a did-you-mean) or a value out of range.
+
         """
         base = base or cls()
         groups: dict[str, dict[str, Any]] = {g: {} for g in _GROUPS}

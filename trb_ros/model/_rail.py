@@ -1,4 +1,5 @@
-"""Infinite Timoshenko rail: point receptance (paper Eqs. 4-7, corrected in model-notes §2).
+"""
+Infinite Timoshenko rail: point receptance (paper Eqs. 4-7, corrected in model-notes §2).
 
 Time dependence e^{+iωt}, displacement positive downward.  With E* = E(1+iη_r),
 G* = κG(1+iη_r), a unit harmonic force at x₂ gives at x₁
@@ -21,7 +22,8 @@ __all__ = ['RailWaves', 'rail_waves', 'rail_receptance']
 
 @dataclass(frozen=True)
 class RailWaves:
-    """Wavenumbers (rad/m) and wave amplitudes (m/N) of Eq. (4) on a frequency grid.
+    """
+    Wavenumbers (rad/m) and wave amplitudes (m/N) of Eq. (4) on a frequency grid.
 
     Attributes
     ----------
@@ -29,6 +31,7 @@ class RailWaves:
         Wavenumbers with Im k ≤ 0 (Eq. 5, corrected).
     u1, u2 : ndarray, complex, shape (n_freq,)
         Amplitudes of Eqs. (6)-(7), corrected.
+
     """
 
     k1: np.ndarray
@@ -51,7 +54,8 @@ def _decaying_sqrt(z):
 
 
 def rail_waves(rail: Rail, omega, *, stiffness_scale: float = 1.0) -> RailWaves:
-    """Wavenumbers and amplitudes of the infinite Timoshenko rail (Eqs. 5-7, model-notes §2).
+    """
+    Wavenumbers and amplitudes of the infinite Timoshenko rail (Eqs. 5-7, model-notes §2).
 
     Parameters
     ----------
@@ -61,6 +65,7 @@ def rail_waves(rail: Rail, omega, *, stiffness_scale: float = 1.0) -> RailWaves:
         Circular frequencies (rad/s), > 0.
     stiffness_scale : float
         Multiplies A and I (used to lump several identical rails into one beam).
+
     """
     w = np.asarray(omega, float)
     eta = rail.loss_factor
@@ -82,7 +87,8 @@ def rail_waves(rail: Rail, omega, *, stiffness_scale: float = 1.0) -> RailWaves:
 
 
 def rail_receptance(rail: Rail, omega, distance_m):
-    """Point/transfer receptance β_r (m/N) of the free infinite rail, Eq. (4).
+    """
+    Point/transfer receptance β_r (m/N) of the free infinite rail, Eq. (4).
 
     Returns an array of shape ``(len(omega),) + np.shape(distance_m)``.
     """

@@ -1,4 +1,5 @@
-"""Wheel-rail coupling and the responses of the coupled system (paper Eqs. 23-25).
+"""
+Wheel-rail coupling and the responses of the coupled system (paper Eqs. 23-25).
 
 The contact forces follow from displacement compatibility at the four contact points:
 
@@ -38,7 +39,8 @@ MODE_CUTOFF_FACTOR = 5.0
 
 @dataclass(frozen=True)
 class SpectraResult:
-    """CS and FDS spectra and band summaries of one case.
+    """
+    CS and FDS spectra and band summaries of one case.
 
     Axis order of every array: model (``MODELS`` = CS, FDS) × component
     (``COMPONENTS`` = car_body, bogie, wheelset, rail, bridge) × frequency or band.
@@ -61,6 +63,7 @@ class SpectraResult:
         Undamped natural frequencies of the deck on its bearings up to f_max (Hz).
     parameters : TRBParameters
         The inputs.
+
     """
 
     frequency_hz: np.ndarray
@@ -108,7 +111,8 @@ class _Stages:
 
 
 class TRBModel:
-    """The dynamic flexibility model with stage caching.
+    """
+    The dynamic flexibility model with stage caching.
 
     Parameters
     ----------
@@ -133,6 +137,7 @@ class TRBModel:
     >>> model = TRBModel()
     >>> result = model.compute(TRBParameters())
     >>> faster = model.compute(TRBParameters().replace(speed_mps=25.0))  # reuses the flexibility
+
     """
 
     def __init__(self, *, lumped: bool = False, pad_solver: str = 'sweep', abort=None):
@@ -143,7 +148,7 @@ class TRBModel:
 
     @property
     def pad_solver_in_use(self):
-        """The pad solver of the current geometry ('sweep' or 'eigen'), None before a compute."""
+        """Give the pad solver of the current geometry ('sweep', 'eigen'; None before one)."""
         return None if self._s.geometry is None else self._s.geometry[2].pad_solver
 
     # -- stages ----------------------------------------------------------------------------

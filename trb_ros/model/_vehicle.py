@@ -1,4 +1,5 @@
-"""Planar 10-DOF metro coach and its wheelset flexibility (paper Eqs. 1-3).
+"""
+Planar 10-DOF metro coach and its wheelset flexibility (paper Eqs. 1-3).
 
 Degrees of freedom, in this order (:data:`DOF_NAMES`), displacements positive
 downward (m), pitch angles in rad:
@@ -24,7 +25,8 @@ WHEELSET_DOFS = (6, 7, 8, 9)
 
 
 def vehicle_matrices(vehicle: Vehicle, share: float = 0.5):
-    """Mass, damping and stiffness matrices of Eq. (1), for a share of the coach.
+    """
+    Mass, damping and stiffness matrices of Eq. (1), for a share of the coach.
 
     Parameters
     ----------
@@ -38,6 +40,7 @@ def vehicle_matrices(vehicle: Vehicle, share: float = 0.5):
     -------
     M, C, K : ndarray, shape (10, 10)
         In kg (kg·m² for pitch), N·s/m and N/m (consistent rotational units).
+
     """
     v = vehicle
     lc = v.bogie_centre_spacing_m / 2.0
@@ -75,7 +78,8 @@ def vehicle_matrices(vehicle: Vehicle, share: float = 0.5):
 
 
 def vehicle_receptance(M, C, K, omega):
-    """Displacement of every DOF per unit downward force at each wheelset (m/N).
+    """
+    Displacement of every DOF per unit downward force at each wheelset (m/N).
 
     Solves (K - ω²M + iωC) Z = F (Eq. 2) for unit forces at the four wheelsets.
 
@@ -83,6 +87,7 @@ def vehicle_receptance(M, C, K, omega):
     -------
     H : ndarray, complex, shape (n_freq, 10, 4)
         ``H[f, dof, j]``; its rows 6-9 are β^V of Eq. (3) (``beta_v = H[:, 6:, :]``).
+
     """
     omega = np.asarray(omega, float)
     D = (K[None] - omega[:, None, None] ** 2 * M[None]

@@ -1,4 +1,5 @@
-"""Independent reference: direct finite-element harmonic analysis of the TRB system.
+"""
+Independent reference: direct finite-element harmonic analysis of the TRB system.
 
 Not a copy of the flexibility code: the same physical system, built from elements
 and solved as one sparse linear system per frequency,
@@ -54,7 +55,8 @@ def _node_index(nodes, x):
 
 
 def timoshenko_element(length_m, EI, kGA, rhoA, rhoI):
-    """Stiffness and mass (4×4, DOFs w₁, ψ₁, w₂, ψ₂) of one Timoshenko element.
+    """
+    Stiffness and mass (4×4, DOFs w₁, ψ₁, w₂, ψ₂) of one Timoshenko element.
 
     Interdependent interpolation (Friedman & Kosmatka 1993) with φ = 12EI/(κGA L²);
     both matrices integrated by 6-point Gauss quadrature of the shape functions
@@ -100,7 +102,8 @@ def euler_bernoulli_element(L, EI, m):
 
 
 def semi_infinite_stiffness(omega, EI, kGA, rhoA, rhoI, side):
-    """Dynamic stiffness (2×2 on w, ψ) of a free semi-infinite Timoshenko beam end.
+    """
+    Dynamic stiffness (2×2 on w, ψ) of a free semi-infinite Timoshenko beam end.
 
     Solves the Timoshenko equations κGA(w'' - ψ') + ρAω² w = 0,
     EIψ'' + κGA(w' - ψ) + ρIω² ψ = 0 for the two waves that decay away from the end,
@@ -133,7 +136,8 @@ def semi_infinite_stiffness(omega, EI, kGA, rhoA, rhoI, side):
 
 
 class FEModel:
-    """Assembled finite-element model of one case (per modelled rail).
+    """
+    Assembled finite-element model of one case (per modelled rail).
 
     Parameters
     ----------
@@ -142,6 +146,7 @@ class FEModel:
         Largest element lengths of rail and deck (m).
     lumped : bool
         Whole coach on all rails lumped into one beam (see :class:`trb_ros.model.TRBModel`).
+
     """
 
     def __init__(self, params: TRBParameters, *, h_rail_m=0.1, h_deck_m=0.3, lumped=False):

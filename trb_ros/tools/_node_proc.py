@@ -20,7 +20,8 @@ def node_command(params_file=None, extra=()):
 
 
 def start_node(params_file=None, extra=(), **popen):
-    """Start the node; this process and the node keep discovery on this machine.
+    """
+    Start the node; this process and the node keep discovery on this machine.
 
     Call before ``rclpy.init`` so that both use the same discovery range.
     """

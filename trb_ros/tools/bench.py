@@ -1,4 +1,5 @@
-"""``trb-bench``: how fast the flexibility model answers, against the FE reference, same run.
+"""
+``trb-bench``: how fast the flexibility model answers, against the FE reference, same run.
 
 Default case, both models (CS and FDS) and the band summaries, 1-200 Hz at 0.25 Hz
 (``--df`` to change).  Medians of repeated runs, in seconds:

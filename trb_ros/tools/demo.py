@@ -1,4 +1,5 @@
-"""``trb-demo``: the node on the default case with a scripted monitoring feed.
+"""
+``trb-demo``: the node on the default case with a scripted monitoring feed.
 
 Starts ``trb_spectra_node`` (default case), then plays what track-monitoring software
 would send: a speed ramp from 8 to 25 m/s, a softer-pad update (30 kN/mm) and a measured

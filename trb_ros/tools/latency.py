@@ -1,4 +1,5 @@
-"""``trb-latency``: end-to-end latency of the node, measured from another process.
+"""
+``trb-latency``: end-to-end latency of the node, measured from another process.
 
 Starts ``trb_spectra_node`` on the default case, publishes speed messages with distinct
 speeds (one at a time, each waits for its answer), and measures the time from publishing

@@ -1,4 +1,5 @@
-"""``trb-replay``: republish a recording with its recorded timing and QoS.
+"""
+``trb-replay``: republish a recording with its recorded timing and QoS.
 
     trb-replay FILE.mcap [--rate R] [--topics T [T ...]] [--remap FROM:=TO ...]
                [--wait SECONDS] [--linger SECONDS]
@@ -23,7 +24,7 @@ from ..mcap_io import message_class, read_messages, RecordingError
 
 
 def qos_from_metadata(text: str):
-    """rclpy QoSProfile from an ``offered_qos_profiles`` YAML list (first profile)."""
+    """Return the QoSProfile of an ``offered_qos_profiles`` YAML list (first profile)."""
     return QoS.from_metadata(text).profile()
 
 

@@ -1,4 +1,5 @@
-"""``trb-review``: what a recording saw and computed, offline (no ROS graph needed).
+"""
+``trb-review``: what a recording saw and computed, offline (no ROS graph needed).
 
     trb-review FILE.mcap [FILE.mcap ...] [--csv OUT.csv] [--plot OUT.png] [--at SECONDS]
                [--recompute]

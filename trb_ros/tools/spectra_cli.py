@@ -1,4 +1,5 @@
-"""``trb-spectra``: CS and FDS spectra and band summaries of one case, offline.
+"""
+``trb-spectra``: CS and FDS spectra and band summaries of one case, offline.
 
     trb-spectra --params FILE.yaml [--node NAME] [--set name=value ...]
                 [--json OUT.json] [--plot DIR]
@@ -41,8 +42,12 @@ def _parser():
 
 
 def parameter_table(specs, markdown=True) -> str:
-    """The declarations of ``specs`` ({name: ParamSpec}) as a table: name, default, unit,
-    allowed range, description (README's parameter tables are this output)."""
+    """
+    Render the declarations of ``specs`` ({name: ParamSpec}) as a table.
+
+    Columns: name, default, unit, allowed range, description (README's parameter tables
+    are this output).
+    """
     def default(s):
         v = s.default
         return str(list(v)) if isinstance(v, tuple) else str(v)
@@ -63,7 +68,7 @@ def parameter_tables(markdown=True) -> str:
 
 
 def load_case(params_file, node, sets) -> TRBParameters:
-    """The case of a parameter file (or the defaults) with ``--set`` overrides applied."""
+    """Load the case of a parameter file (or the defaults) with ``--set`` overrides."""
     base = (load_parameter_file(params_file, node, ignore=NODE_ONLY_PARAMETERS)
             if params_file else TRBParameters())
     return base.replace(**parse_set(sets))

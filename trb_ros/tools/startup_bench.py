@@ -1,4 +1,5 @@
-"""``trb-startup-bench``: how long the node takes to answer, measured from another process.
+"""
+``trb-startup-bench``: how long the node takes to answer, measured from another process.
 
     trb-startup-bench [--runs N] [--load K] [--json]
 
