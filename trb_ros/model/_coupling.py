@@ -37,6 +37,12 @@ depend on the pads, so its eigensolutions B = V Λ V⁻¹ are computed once per 
 pad update is (B + sI)⁻¹ = V (Λ + sI)⁻¹ V⁻¹: a diagonal scaling and one small product
 per frequency.  The set-up costs an eigensolution per frequency (a slower cold start).
 
+Code layout: :class:`PadBlocks` holds the one or two pad systems of a layout (columns
+named by :data:`WHEELS`, :data:`RAIL_OUT`, :data:`MODES`); :class:`SweepPadSolver` and
+:class:`EigenPadSolver` answer ``transfer(s)`` over them; :class:`RailBridge` builds the
+blocks, picks the solver and assembles Eqs. (8), (12), (17).  The banded helpers are in
+:mod:`._banded`.
+
 :meth:`RailBridge.solve_dense` solves Eq. (16) densely, as the paper writes it, for
 checking; the tests hold both solvers to it.
 """
@@ -46,12 +52,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._banded import (kms_inverse_bands, penta_factor, penta_substitute, tridiag_apply,
+                      tridiag_product_bands, tridiag_transpose)
 from ._bridge import BridgeModes
 from ._params import TRBParameters
 from ._rail import RailWaves
 
 __all__ = ['PAD_SOLVERS', 'pad_positions_m', 'RailBridge', 'RailBridgeResponse',
-           'ComputeAborted']
+           'ComputeAborted', 'PadBlocks', 'SweepPadSolver', 'EigenPadSolver',
+           'EigenIllConditioned']
 
 #: How a pad update is solved: 'sweep' (banded solves, fast set-up) or 'eigen'
 #: (eigensolutions of the half systems at set-up, faster pad updates; mirror-symmetric
@@ -111,6 +120,188 @@ class RailBridgeResponse:
     beta_tb: np.ndarray
     rail_out: np.ndarray
     deck_out: np.ndarray
+
+
+# Column layout of the pad-system vectors U, W of every block (and rows of a transfer):
+WHEELS = slice(0, 4)        # G_pw: rail at the pads per unit load at each of the 4 wheels
+RAIL_OUT = 4                # G_op: rail at the pads per unit load at the output point
+GREEN = slice(0, 5)         # the free-rail columns: wheels and rail output
+N_GREEN = 5
+MODES = slice(5, None)      # the block's deck mode vectors (folded Φ_d)
+DECK_OUT = 5                # row of the deck output in a transfer (after wheels, rail)
+
+
+class EigenIllConditioned(Exception):
+    """The eigenvector matrices are too ill-conditioned for the 'eigen' pad solver."""
+
+    def __init__(self, condition):
+        super().__init__(f'eigenvector condition {condition:.3g} > {EIGEN_MAX_CONDITION:g}')
+        self.condition = condition
+
+
+@dataclass(frozen=True)
+class PadBlocks:
+    """
+    The pad systems of a layout, stacked along the batch axis b = block · n_freq + f.
+
+    One block (every pad) or two mirror halves (symmetric, antisymmetric) of M pads each.
+
+    Attributes
+    ----------
+    n_blocks, M, nf, k : int
+        Blocks, pads per block, frequencies, deck modes per block (padded).
+    q : (q₁, q₂), each (nf,) complex
+        KMS ratios e^{-ik a} of the two rail waves.
+    corners : list of (c₁, c₂)
+        Last corner of T̃₁ and T̃₂ per block (1 for an unsplit layout).
+    U, W : (B, M, 5 + k) complex
+        Vectors [wheels | rail output | modes] (columns :data:`WHEELS`, :data:`RAIL_OUT`,
+        :data:`MODES`); W = U, halved on the halves.
+    Dq : (B, k, k) complex
+        Modal dynamic stiffness of each block's modes (unit on padded columns).
+    phi_o : (B, 1, k) float
+        Mode shapes at the output point.
+
+    """
+
+    n_blocks: int
+    M: int
+    nf: int
+    k: int
+    q: tuple
+    corners: list
+    U: np.ndarray
+    W: np.ndarray
+    Dq: np.ndarray
+    phi_o: np.ndarray
+
+    def sum_blocks(self, R):
+        """Sum a per-block array (B, ...) over the blocks: (nf, ...)."""
+        return R.reshape((self.n_blocks, self.nf) + R.shape[1:]).sum(axis=0)
+
+
+class SweepPadSolver:
+    """
+    'sweep': one banded solve per frequency for each new pad flexibility, O(N).
+
+    (B_r + sI)⁻¹ = T̃₂ P⁻¹ T̃₁ with P = c₂u₁ T̃₂ + c₁u₂ T̃₁ + s T̃₁T̃₂ pentadiagonal (Eq. 16
+    transformed); the deck's modes enter by the Woodbury identity.
+    """
+
+    name = 'sweep'
+
+    def __init__(self, blocks: PadBlocks, waves: RailWaves):
+        bl = blocks
+        self.blocks = bl
+        q, M = bl.q, bl.M
+        t1, t2, W, U = [], [], [], []
+        for b in range(bl.n_blocks):
+            rows = slice(b * bl.nf, (b + 1) * bl.nf)
+            t1b = kms_inverse_bands(q[0], M, bl.corners[b][0])      # (3, nf, M)
+            t2b = kms_inverse_bands(q[1], M, bl.corners[b][1])
+            t1.append(t1b)
+            t2.append(t2b)
+            W.append(tridiag_apply(t1b, bl.W[rows]))                 # W̃ = T̃₁W
+            U.append(tridiag_apply(tridiag_transpose(t2b), bl.U[rows]))   # Ũ = T̃₂ᵀU
+        t1, t2 = np.concatenate(t1, axis=1), np.concatenate(t2, axis=1)   # (3, B, M)
+        c2u1 = np.tile(waves.u1 * (1 - q[0] ** 2), bl.n_blocks)
+        c1u2 = np.tile(waves.u2 * (1 - q[1] ** 2), bl.n_blocks)
+        # P = T̃₁(B_r + sI)T̃₂ = c2u1 T̃₂ + c1u2 T̃₁ + s T̃₁T̃₂, (B_r + sI)⁻¹ = T̃₂ P⁻¹ T̃₁;
+        # store the s-independent bands (5, M, B)
+        p0 = np.zeros((5,) + t1.shape[1:], complex)
+        p0[1:4] = c2u1[None, :, None] * t2 + c1u2[None, :, None] * t1
+        self._p0t = np.ascontiguousarray(p0.transpose(0, 2, 1))
+        self._p1t = np.ascontiguousarray(tridiag_product_bands(t1, t2).transpose(0, 2, 1))
+        # The mode vectors vanish on the pads off the deck, and only their products with
+        # the mode vectors are needed (the wheel-mode block follows by symmetry), so the
+        # mode right-hand sides are solved on the deck rows only (``_rows``).
+        W, U = np.concatenate(W), np.concatenate(U)           # (B, M, 5 + k)
+        nz = np.flatnonzero(np.any(U[:, :, MODES] != 0, axis=(0, 2)))
+        lo = int(nz[0]) if nz.size else M - 1
+        self._rows = slice(lo, M)
+        self._w_g = np.ascontiguousarray(W[:, :, GREEN].transpose(1, 0, 2))      # (M, B, 5)
+        self._w_m = np.ascontiguousarray(W[:, lo:, MODES].transpose(1, 0, 2))    # (M-lo, B, k)
+        self._u_g = np.ascontiguousarray(np.swapaxes(U[:, :, GREEN], 1, 2))      # (B, 5, M)
+        self._u_m = np.ascontiguousarray(np.swapaxes(U[:, lo:, MODES], 1, 2))    # (B, k, M-lo)
+
+    def transfer(self, sb):
+        """
+        Return [G_wp; G_op] F (nf, 5, 4) and the deck output (nf, 4) of Eq. (16).
+
+        ``sb`` (B,) is the pad flexibility s = 1/K_f per batch entry.
+        """
+        bl = self.blocks
+        # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal): bands (5, M, B).
+        # S = Uᵀ (A + sI)⁻¹ W per block, rows and columns [wheels(4) | rail output(1) |
+        # modes(k)]; (B_r + sI)⁻¹ and A_± are symmetric, so the wheel-mode block is the
+        # transpose of the mode-wheel one
+        fac = penta_factor(self._p0t + sb[None, None, :] * self._p1t)
+        yg = penta_substitute(fac, self._w_g, 0).transpose(1, 0, 2)        # (B, M, 5)
+        ym = penta_substitute(fac, self._w_m, self._rows.start).transpose(1, 0, 2)
+        Sgg = self._u_g @ yg[:, :, WHEELS]                       # (B, 5, 4)
+        Smg = self._u_m @ yg[:, self._rows]                      # (B, k, 5)
+        Smm = self._u_m @ ym                                     # (B, k, k)
+        X = np.linalg.solve(bl.Dq + Smm, Smg[:, :, WHEELS])      # modal amplitudes (Woodbury)
+        R = bl.sum_blocks(np.concatenate([np.swapaxes(Smg, 1, 2), bl.phi_o], axis=1) @ X)
+        # [G_wp; G_op] F with F of Eq. (16); deck displacement Φ_oᵀ q of Eq. (12)
+        return bl.sum_blocks(Sgg) - R[:, GREEN], R[:, DECK_OUT]
+
+
+class EigenPadSolver:
+    """
+    'eigen': eigensolutions of the two half systems of Eq. (16) without s, once.
+
+    With the deck folded in, B_± = A_± + ½ F D_q⁻¹ Fᵀ (A_± the rail halves, F the folded
+    mode vectors of that parity) = V Λ V⁻¹, and every transfer is
+    uᵀ(B_± + sI)⁻¹w = (Vᵀu)ᵀ (Λ + sI)⁻¹ (V⁻¹w): a pad update is a diagonal scaling and one
+    6 × M × 4 product per frequency, no Woodbury step.  Raises :class:`EigenIllConditioned`
+    where the eigenvector matrices are too ill-conditioned (:data:`EIGEN_MAX_CONDITION`),
+    and :class:`ComputeAborted` when ``abort()`` turns true between frequency chunks.
+    """
+
+    name = 'eigen'
+
+    def __init__(self, blocks: PadBlocks, waves: RailWaves, spacing_m: float, abort=None):
+        bl = self.blocks = blocks
+        abort = abort or (lambda: False)
+        M = bl.M
+        # A_±[n, m] = β_r((n-m)a) ± β_r((2M-1-n-m)a): B11 ± B12 J (Eq. 8 terms, Toeplitz)
+        g = waves.receptance(spacing_m * np.arange(2 * M))                          # (nf, 2M)
+        n = np.arange(M)
+        lag, mirror = np.abs(n[:, None] - n[None, :]), 2 * M - 1 - n[:, None] - n[None, :]
+        A = np.concatenate([g[:, lag] + sg * g[:, mirror] for sg in (1.0, -1.0)])  # (B, M, M)
+        F = bl.U[:, :, MODES]                                                       # (B, M, k)
+        # deck flexibility at the pads (Eq. 12 terms) and its output row Φ_d D_q⁻¹ Φ_o
+        DiF = np.linalg.solve(bl.Dq, np.concatenate(
+            [np.swapaxes(F, 1, 2), np.swapaxes(bl.phi_o, 1, 2)], axis=2))           # (B, k, M+1)
+        A += 0.5 * F @ DiF[:, :, :M]                                                # Eq. (16)
+        lam = np.empty(A.shape[:2], complex)
+        V = np.empty(A.shape, complex)
+        Vi = np.empty(A.shape, complex)
+        for c in range(0, A.shape[0], EIGEN_CHUNK):         # chunks: a set-up can be aborted
+            if abort():
+                raise ComputeAborted('eigen set-up aborted')
+            sl = slice(c, c + EIGEN_CHUNK)
+            lam[sl], V[sl] = np.linalg.eig(A[sl])
+            Vi[sl] = np.linalg.inv(V[sl])
+
+        # the error of V(Λ + sI)⁻¹V⁻¹ grows with the condition of V: use it only when small
+        def norm1(X):                                   # matrix 1-norm per frequency
+            return np.abs(X).sum(axis=1).max(axis=1)
+        self.condition = float(np.max(norm1(V) * norm1(Vi)))
+        if not self.condition <= EIGEN_MAX_CONDITION:
+            raise EigenIllConditioned(self.condition)
+        self._lam = lam                                                             # (B, M)
+        self._w_hat = Vi @ bl.W[:, :, WHEELS]                                       # (B, M, 4)
+        rows = np.concatenate([bl.U[:, :, GREEN], F @ DiF[:, :, M:]], axis=2)       # (B, M, 6)
+        self._u_hat = np.ascontiguousarray(np.swapaxes(np.swapaxes(V, 1, 2) @ rows, 1, 2))
+
+    def transfer(self, sb):
+        """Return [G_wp; G_op] F (nf, 5, 4) and the deck output (nf, 4) of Eq. (16)."""
+        # [G_wp; G_op; Φ_oᵀD_q⁻¹Φ_dᵀ] (B + sI)⁻¹ G_pw, Eq. (16), by blocks
+        R = self._u_hat @ (self._w_hat * (1.0 / (self._lam + sb[:, None]))[:, :, None])
+        R = self.blocks.sum_blocks(R)
+        return R[:, GREEN], R[:, DECK_OUT]
 
 
 class RailBridge:
@@ -212,93 +403,28 @@ class RailBridge:
             Db[np.ix_(np.arange(nf), ok, ok)] = self.Dq[np.ix_(np.arange(nf), idx[ok], idx[ok])]
             Dq.append(Db)
             Po.append(np.where(ok, np.append(self.Phi_o, 0.0)[idx], 0.0))
-        self._Dq_b = np.concatenate(Dq)                                          # (B, k, k)
-        self._phi_o_b = np.repeat(np.stack(Po), nf, axis=0)[:, None, :]          # (B, 1, k)
+        self.blocks = PadBlocks(n_blocks=len(folds), M=M, nf=nf, k=k, q=q, corners=corners,
+                                U=np.concatenate(Ur), W=np.concatenate(Wr),
+                                Dq=np.concatenate(Dq),
+                                phi_o=np.repeat(np.stack(Po), nf, axis=0)[:, None, :])
         # 'eigen' needs the halves of a mirror-symmetric layout (a full-size eigensolution
         # would cost more than the finite-element reference)
         self.eigen_condition = None
-        self.pad_solver = pad_solver if self.mirror_split else 'sweep'
-        if self.pad_solver == 'eigen' and not self._setup_eigen(M, Wr, Ur):
-            self.pad_solver = 'sweep'           # eigenvectors too ill-conditioned somewhere
-        if self.pad_solver == 'sweep':
-            self._setup_sweep(q, M, corners, Wr, Ur)
+        self.solver = None
+        if pad_solver == 'eigen' and self.mirror_split:
+            try:
+                self.solver = EigenPadSolver(self.blocks, waves, self.spacing, self._abort)
+            except EigenIllConditioned as e:    # eigenvectors too ill-conditioned somewhere
+                self.eigen_condition = e.condition
+            else:
+                self.eigen_condition = self.solver.condition
+        if self.solver is None:
+            self.solver = SweepPadSolver(self.blocks, waves)
 
-    def _setup_sweep(self, q, M, corners, Wr, Ur):
-        """Banded data of the KMS transform: s-independent bands, T̃₁W and T̃₂ᵀU."""
-        t1, t2, W, U = [], [], [], []
-        for b in range(self.n_blocks):
-            t1b = self._kms_inverse_bands(q[0], M, corners[b][0])      # (3, nf, M)
-            t2b = self._kms_inverse_bands(q[1], M, corners[b][1])
-            t1.append(t1b)
-            t2.append(t2b)
-            W.append(self._tridiag_apply(t1b, Wr[b]))                  # W̃ = T̃₁W
-            t2T = np.stack([np.roll(t2b[2], -1, axis=1), t2b[1],
-                            np.roll(t2b[0], 1, axis=1)])              # bands of T̃₂ᵀ
-            U.append(self._tridiag_apply(t2T, Ur[b]))                  # Ũ = T̃₂ᵀU
-        t1, t2 = np.concatenate(t1, axis=1), np.concatenate(t2, axis=1)   # (3, B, M)
-        c2u1 = np.tile(self.waves.u1 * (1 - q[0] ** 2), self.n_blocks)
-        c1u2 = np.tile(self.waves.u2 * (1 - q[1] ** 2), self.n_blocks)
-        # P = T̃₁(B_r + sI)T̃₂ = c2u1 T̃₂ + c1u2 T̃₁ + s T̃₁T̃₂, (B_r + sI)⁻¹ = T̃₂ P⁻¹ T̃₁;
-        # store the s-independent bands (5, M, B)
-        p0 = np.zeros((5,) + t1.shape[1:], complex)
-        p0[1:4] = c2u1[None, :, None] * t2 + c1u2[None, :, None] * t1
-        self._p0t = np.ascontiguousarray(p0.transpose(0, 2, 1))
-        self._p1t = np.ascontiguousarray(self._tridiag_product_bands(t1, t2).transpose(0, 2, 1))
-        # The mode vectors vanish on the pads off the deck, and only their products with
-        # the mode vectors are needed (the wheel-mode block follows by symmetry), so the
-        # mode right-hand sides are solved on the deck rows only (``_rows``).
-        W, U = np.concatenate(W), np.concatenate(U)           # (B, M, 5 + k)
-        nz = np.flatnonzero(np.any(U[:, :, 5:] != 0, axis=(0, 2)))
-        lo = int(nz[0]) if nz.size else M - 1
-        self._rows = slice(lo, M)
-        self._w_g = np.ascontiguousarray(W[:, :, :5].transpose(1, 0, 2))        # (M, B, 5)
-        self._w_m = np.ascontiguousarray(W[:, lo:, 5:].transpose(1, 0, 2))      # (M-lo, B, k)
-        self._u_g = np.ascontiguousarray(np.swapaxes(U[:, :, :5], 1, 2))        # (B, 5, M)
-        self._u_m = np.ascontiguousarray(np.swapaxes(U[:, lo:, 5:], 1, 2))      # (B, k, M-lo)
-
-    def _setup_eigen(self, M, Wr, Ur):
-        """
-        Eigensolutions of the two half systems of Eq. (16) without s (s-independent).
-
-        With the deck folded in, B_± = A_± + ½ F D_q⁻¹ Fᵀ (A_± the rail halves, F the folded
-        mode vectors of that parity) = V Λ V⁻¹, and every transfer is
-        uᵀ(B_± + sI)⁻¹w = (Vᵀu)ᵀ (Λ + sI)⁻¹ (V⁻¹w): a pad update is a diagonal scaling and
-        one 6 × M × 4 product per frequency, no Woodbury step.  Returns False, keeping
-        nothing, where the eigenvector matrices are too ill-conditioned
-        (:data:`EIGEN_MAX_CONDITION`); the caller then sets up the sweep.
-        """
-        # A_±[n, m] = β_r((n-m)a) ± β_r((2M-1-n-m)a): B11 ± B12 J (Eq. 8 terms, Toeplitz)
-        g = self.waves.receptance(self.spacing * np.arange(2 * M))                 # (nf, 2M)
-        n = np.arange(M)
-        lag, mirror = np.abs(n[:, None] - n[None, :]), 2 * M - 1 - n[:, None] - n[None, :]
-        A = np.concatenate([g[:, lag] + sg * g[:, mirror] for sg in (1.0, -1.0)])  # (B, M, M)
-        U, W = np.concatenate(Ur), np.concatenate(Wr)                               # (B, M, 5+k)
-        F = U[:, :, 5:]                                                             # (B, M, k)
-        # deck flexibility at the pads (Eq. 12 terms) and its output row Φ_d D_q⁻¹ Φ_o
-        DiF = np.linalg.solve(self._Dq_b, np.concatenate(
-            [np.swapaxes(F, 1, 2), np.swapaxes(self._phi_o_b, 1, 2)], axis=2))      # (B, k, M+1)
-        A += 0.5 * F @ DiF[:, :, :M]                                                # Eq. (16)
-        lam = np.empty(A.shape[:2], complex)
-        V = np.empty(A.shape, complex)
-        Vi = np.empty(A.shape, complex)
-        for c in range(0, A.shape[0], EIGEN_CHUNK):         # chunks: a set-up can be aborted
-            if self._abort():
-                raise ComputeAborted('eigen set-up aborted')
-            sl = slice(c, c + EIGEN_CHUNK)
-            lam[sl], V[sl] = np.linalg.eig(A[sl])
-            Vi[sl] = np.linalg.inv(V[sl])
-        # the error of V(Λ + sI)⁻¹V⁻¹ grows with the condition of V: use it only when small
-
-        def norm1(X):                                   # matrix 1-norm per frequency
-            return np.abs(X).sum(axis=1).max(axis=1)
-        self.eigen_condition = float(np.max(norm1(V) * norm1(Vi)))
-        if not self.eigen_condition <= EIGEN_MAX_CONDITION:
-            return False
-        self._lam = lam                                                             # (B, M)
-        self._w_hat = Vi @ W[:, :, :4]                                              # (B, M, 4)
-        rows = np.concatenate([U[:, :, :5], F @ DiF[:, :, M:]], axis=2)             # (B, M, 6)
-        self._u_hat = np.ascontiguousarray(np.swapaxes(np.swapaxes(V, 1, 2) @ rows, 1, 2))
-        return True
+    @property
+    def pad_solver(self) -> str:
+        """Tell the pad solver in use ('sweep' or 'eigen')."""
+        return self.solver.name
 
     def _mirror_parity(self):
         """
@@ -323,74 +449,10 @@ class RailBridge:
             return None
         return i_s, i_a
 
-    # -- structured linear algebra ---------------------------------------------------------
-    @staticmethod
-    def _kms_inverse_bands(q, n, corner=1.0):
-        """
-        Return the bands of T̃ = (1 - q²) E⁻¹ for E[n, m] = q^{|n-m|} (n × n).
-
-        T̃ = tridiag(-q, 1+q², -q), first corner 1, last corner ``corner`` (1 for E itself).
-        """
-        nf = q.size
-        t = np.empty((3, nf, n), complex)
-        t[0] = -q[:, None]
-        t[2] = -q[:, None]
-        t[1] = (1 + q ** 2)[:, None]
-        t[1][:, 0] = 1.0
-        t[1][:, -1] = corner
-        t[0][:, -1] = 0.0      # super-diagonal entry (n, n+1) stored at n; none for n = N-1
-        t[2][:, 0] = 0.0       # sub-diagonal entry (n, n-1) stored at n; none for n = 0
-        return t
-
-    @staticmethod
-    def _tridiag_apply(t, x):
-        """Return y = T x for T given by bands t (3, nf, N) [super, diag, sub]; x (nf, N, r)."""
-        y = t[1][..., None] * x
-        y[:, :-1] += t[0][:, :-1, None] * x[:, 1:]
-        y[:, 1:] += t[2][:, 1:, None] * x[:, :-1]
-        return y
-
-    @staticmethod
-    def _tridiag_product_bands(a, b):
-        """Bands (5, nf, N) [+2, +1, 0, -1, -2; entry (n, n+d) stored at n] of A·B."""
-        au, ad, al = a
-        bu, bd, bl = b
-        nf, N = ad.shape
-        p = np.zeros((5, nf, N), complex)
-        p[2] = ad * bd
-        p[2][:, :-1] += au[:, :-1] * bl[:, 1:]
-        p[2][:, 1:] += al[:, 1:] * bu[:, :-1]
-        p[1][:, :-1] = ad[:, :-1] * bu[:, :-1] + au[:, :-1] * bd[:, 1:]
-        p[3][:, 1:] = al[:, 1:] * bd[:, :-1] + ad[:, 1:] * bl[:, 1:]
-        p[0][:, :-2] = au[:, :-2] * bu[:, 1:-1]
-        p[4][:, 2:] = al[:, 2:] * bl[:, 1:-1]
-        return p
-
     def _solve_one(self, s) -> RailBridgeResponse:
         """Rail-bridge transfer for one pad flexibility s = 1/K_f(ω), shape (n_freq,)."""
-        sb = np.tile(s, self.n_blocks)
-        nb, nf = self.n_blocks, self.omega.size
-        if self.pad_solver == 'eigen':
-            # [G_wp; G_op; Φ_oᵀD_q⁻¹Φ_dᵀ] (B + sI)⁻¹ G_pw, Eq. (16), by blocks
-            R = self._u_hat @ (self._w_hat * (1.0 / (self._lam + sb[:, None]))[:, :, None])
-            R = R.reshape(nb, nf, 6, 4).sum(axis=0)
-            return self._outputs(R[:, :5], deck_out=R[:, 5])
-        # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal): bands (5, M, B).
-        # S = Uᵀ (A + sI)⁻¹ W per block, rows and columns [wheels(4) | rail output(1) |
-        # modes(k)]; (B_r + sI)⁻¹ and A_± are symmetric, so the wheel-mode block is the
-        # transpose of the mode-wheel one
-        fac = _penta_factor(self._p0t + sb[None, None, :] * self._p1t)
-        yg = _penta_substitute(fac, self._w_g, 0).transpose(1, 0, 2)       # (B, M, 5)
-        ym = _penta_substitute(fac, self._w_m, self._rows.start).transpose(1, 0, 2)
-        Sgg = self._u_g @ yg[:, :, :4]                           # (B, 5, 4)
-        Smg = self._u_m @ yg[:, self._rows]                      # (B, k, 5)
-        Smm = self._u_m @ ym                                     # (B, k, k)
-        X = np.linalg.solve(self._Dq_b + Smm, Smg[:, :, :4])     # modal amplitudes (Woodbury)
-        R = np.concatenate([np.swapaxes(Smg, 1, 2), self._phi_o_b], axis=1) @ X   # (B, 6, 4)
-        R = R.reshape(nb, nf, 6, 4).sum(axis=0)
-        Sgg = Sgg.reshape(nb, nf, 5, 4).sum(axis=0)
-        # [G_wp; G_op] F with F of Eq. (16); deck displacement Φ_oᵀ q of Eq. (12)
-        return self._outputs(Sgg - R[:, :5], deck_out=R[:, 5])
+        CF, deck_out = self.solver.transfer(np.tile(s, self.n_blocks))
+        return self._outputs(CF, deck_out=deck_out)
 
     # -- public ---------------------------------------------------------------------------
     def solve_many(self, s):
@@ -433,67 +495,3 @@ class RailBridge:
         return RailBridgeResponse(beta_tb=self.G_ww - CF[:, :4],                 # Eq. (17)
                                   rail_out=self.G_ow - CF[:, 4],                 # Eq. (8)
                                   deck_out=deck_out)
-
-
-def _penta_factor(bands):
-    """
-    LU factors of pentadiagonal systems, vectorised over every axis but the first.
-
-    ``bands`` (5, N, ...) holds the diagonals +2, +1, 0, -1, -2 with entry (n, n+d) at n.
-    Gaussian elimination without pivoting (checked against dense solves in the tests):
-    row n becomes x_n + alpha_n x_{n+1} + beta_n x_{n+2} = z_n.  Returns the arrays
-    (e2, cc, inv, alpha, beta), each (N, ...), for :func:`_penta_substitute`.
-    """
-    b2, b1, d0, c1, e2 = bands
-    N = d0.shape[0]
-    batch = d0.shape[1:]
-    alpha = np.zeros((N,) + batch, complex)
-    beta = np.zeros((N,) + batch, complex)
-    inv = np.empty((N,) + batch, complex)
-    cc = np.zeros((N,) + batch, complex)      # the sub-diagonal after elimination
-    for n in range(N):
-        c = c1[n].copy()
-        d = d0[n].copy()
-        a = b1[n].copy()
-        if n >= 2:
-            c -= e2[n] * alpha[n - 2]
-            d -= e2[n] * beta[n - 2]
-        if n >= 1:
-            d -= c * alpha[n - 1]
-            a -= c * beta[n - 1]
-        inv[n] = 1.0 / d
-        alpha[n] = a * inv[n]
-        beta[n] = b2[n] * inv[n]
-        cc[n] = c
-    return tuple(v[..., None] for v in (e2, cc, inv, alpha, beta))
-
-
-def _penta_substitute(fac, rhs, lo=0):
-    """
-    Rows lo..N-1 of the solution for right-hand sides that vanish on rows < lo.
-
-    ``rhs`` (N - lo, ..., r) holds rows lo..N-1; the forward sweep starts at row lo
-    (exact: the rows above are zero) and the backward sweep stops there.
-    """
-    e2, cc, inv, alpha, beta = (v[lo:] for v in fac)
-    n_rows = rhs.shape[0]
-    z = np.empty(rhs.shape, complex)
-    tmp = np.empty(rhs.shape[1:], complex)
-    for n in range(n_rows):
-        zn = z[n]
-        if n >= 2:
-            np.multiply(e2[n], z[n - 2], out=zn)
-            np.subtract(rhs[n], zn, out=zn)
-        else:
-            zn[...] = rhs[n]
-        if n >= 1:
-            np.multiply(cc[n], z[n - 1], out=tmp)
-            zn -= tmp
-        zn *= inv[n]
-    for n in range(n_rows - 2, -1, -1):
-        np.multiply(alpha[n], z[n + 1], out=tmp)
-        z[n] -= tmp
-        if n + 2 < n_rows:
-            np.multiply(beta[n], z[n + 2], out=tmp)
-            z[n] -= tmp
-    return z

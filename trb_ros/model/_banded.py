@@ -1,0 +1,134 @@
+"""
+Banded linear algebra of the pad solver, vectorised over frequencies (model-notes §7).
+
+Band storage: a tridiagonal matrix is ``t`` (3, ..., N) = [super, diag, sub] with entry
+(n, n+1) of the super-diagonal stored at n and (n, n-1) of the sub-diagonal at n; a
+pentadiagonal one is (5, ..., N) = diagonals +2, +1, 0, -1, -2, entry (n, n+d) at n.
+
+- :func:`kms_inverse_bands`: T̃ = (1 - q²) E⁻¹ of the Kac-Murdock-Szegő matrix
+  E[n, m] = q^{|n-m|}, which is tridiagonal (with a free last corner for the mirror halves);
+- :func:`tridiag_apply`, :func:`tridiag_transpose`, :func:`tridiag_product_bands`;
+- :func:`penta_factor` / :func:`penta_substitute`: pentadiagonal solves without pivoting.
+
+Every function is checked against dense numpy in ``test/test_banded.py``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ['kms_inverse_bands', 'tridiag_apply', 'tridiag_transpose', 'tridiag_product_bands',
+           'penta_factor', 'penta_substitute']
+
+
+def kms_inverse_bands(q, n, corner=1.0):
+    """
+    Return the bands (3, nf, n) of T̃ = (1 - q²) E⁻¹ for E[n, m] = q^{|n-m|} (n × n).
+
+    T̃ = tridiag(-q, 1+q², -q) with first corner 1 and last corner ``corner`` (1 for E
+    itself; the mirror halves use 1 ∓ q(1 ∓ q)).  ``q`` has shape (nf,).
+    """
+    q = np.asarray(q)
+    nf = q.size
+    t = np.empty((3, nf, n), complex)
+    t[0] = -q[:, None]
+    t[2] = -q[:, None]
+    t[1] = (1 + q ** 2)[:, None]
+    t[1][:, 0] = 1.0
+    t[1][:, -1] = corner
+    t[0][:, -1] = 0.0      # super-diagonal entry (n, n+1) stored at n; none for n = N-1
+    t[2][:, 0] = 0.0       # sub-diagonal entry (n, n-1) stored at n; none for n = 0
+    return t
+
+
+def tridiag_apply(t, x):
+    """Return y = T x for T given by bands t (3, nf, N) [super, diag, sub]; x (nf, N, r)."""
+    y = t[1][..., None] * x
+    y[:, :-1] += t[0][:, :-1, None] * x[:, 1:]
+    y[:, 1:] += t[2][:, 1:, None] * x[:, :-1]
+    return y
+
+
+def tridiag_transpose(t):
+    """Return the bands of Tᵀ for T given by bands t (3, nf, N)."""
+    return np.stack([np.roll(t[2], -1, axis=1), t[1], np.roll(t[0], 1, axis=1)])
+
+
+def tridiag_product_bands(a, b):
+    """Return the bands (5, nf, N) [+2, +1, 0, -1, -2; entry (n, n+d) at n] of A·B."""
+    au, ad, al = a
+    bu, bd, bl = b
+    nf, N = ad.shape
+    p = np.zeros((5, nf, N), complex)
+    p[2] = ad * bd
+    p[2][:, :-1] += au[:, :-1] * bl[:, 1:]
+    p[2][:, 1:] += al[:, 1:] * bu[:, :-1]
+    p[1][:, :-1] = ad[:, :-1] * bu[:, :-1] + au[:, :-1] * bd[:, 1:]
+    p[3][:, 1:] = al[:, 1:] * bd[:, :-1] + ad[:, 1:] * bl[:, 1:]
+    p[0][:, :-2] = au[:, :-2] * bu[:, 1:-1]
+    p[4][:, 2:] = al[:, 2:] * bl[:, 1:-1]
+    return p
+
+
+def penta_factor(bands):
+    """
+    Factor pentadiagonal systems (LU), vectorised over every axis but the first.
+
+    ``bands`` (5, N, ...) holds the diagonals +2, +1, 0, -1, -2 with entry (n, n+d) at n.
+    Gaussian elimination without pivoting: row n becomes
+    x_n + alpha_n x_{n+1} + beta_n x_{n+2} = z_n.  Returns the arrays
+    (e2, cc, inv, alpha, beta), each (N, ..., 1), for :func:`penta_substitute`.
+    """
+    b2, b1, d0, c1, e2 = bands
+    N = d0.shape[0]
+    batch = d0.shape[1:]
+    alpha = np.zeros((N,) + batch, complex)
+    beta = np.zeros((N,) + batch, complex)
+    inv = np.empty((N,) + batch, complex)
+    cc = np.zeros((N,) + batch, complex)      # the sub-diagonal after elimination
+    for n in range(N):
+        c = c1[n].copy()
+        d = d0[n].copy()
+        a = b1[n].copy()
+        if n >= 2:
+            c -= e2[n] * alpha[n - 2]
+            d -= e2[n] * beta[n - 2]
+        if n >= 1:
+            d -= c * alpha[n - 1]
+            a -= c * beta[n - 1]
+        inv[n] = 1.0 / d
+        alpha[n] = a * inv[n]
+        beta[n] = b2[n] * inv[n]
+        cc[n] = c
+    return tuple(v[..., None] for v in (e2, cc, inv, alpha, beta))
+
+
+def penta_substitute(fac, rhs, lo=0):
+    """
+    Solve with the factors of :func:`penta_factor`: rows lo..N-1 of the solution.
+
+    ``rhs`` (N - lo, ..., r) holds rows lo..N-1 of right-hand sides that vanish on the
+    rows above lo; the forward sweep starts at row lo (exact: the rows above are zero) and
+    the backward sweep stops there.
+    """
+    e2, cc, inv, alpha, beta = (v[lo:] for v in fac)
+    n_rows = rhs.shape[0]
+    z = np.empty(rhs.shape, complex)
+    tmp = np.empty(rhs.shape[1:], complex)
+    for n in range(n_rows):
+        zn = z[n]
+        if n >= 2:
+            np.multiply(e2[n], z[n - 2], out=zn)
+            np.subtract(rhs[n], zn, out=zn)
+        else:
+            zn[...] = rhs[n]
+        if n >= 1:
+            np.multiply(cc[n], z[n - 1], out=tmp)
+            zn -= tmp
+        zn *= inv[n]
+    for n in range(n_rows - 2, -1, -1):
+        np.multiply(alpha[n], z[n + 1], out=tmp)
+        z[n] -= tmp
+        if n + 2 < n_rows:
+            np.multiply(beta[n], z[n + 2], out=tmp)
+            z[n] -= tmp
+    return z
