@@ -1,7 +1,9 @@
 """Test session set-up: ROS isolation variables before anything imports rclpy."""
 import os
 from pathlib import Path
+import signal
 import sys
+import threading
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
@@ -9,6 +11,37 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 sys.path.insert(0, str(Path(__file__).parent))
 
 import pytest  # noqa: E402
+
+
+def _children():
+    """Return the pids of this process's live child processes (from /proc)."""
+    me, out = os.getpid(), set()
+    for d in Path('/proc').iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / 'stat').read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(')') + 2:].split()
+        if int(fields[1]) == me and fields[0] != 'Z':
+            out.add(int(d.name))
+    return out
+
+
+@pytest.fixture(autouse=True)
+def no_process_left_behind():
+    """Fail a test that leaves a child process running (and end that process)."""
+    before = _children()
+    yield
+    left = _children() - before
+    for pid in left:
+        try:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        except (OSError, ChildProcessError):
+            pass
+    assert not left, f'the test left processes running: {sorted(left)} (killed)'
 
 
 @pytest.fixture
@@ -20,3 +53,22 @@ def ros():
         yield h
     finally:
         h.close()
+
+
+_EXIT = {}
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _EXIT['status'] = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    # the test process must end with the run: a thread that a failed test left running
+    # (a stuck executor or writer) must not keep it alive
+    stuck = [t.name for t in threading.enumerate()
+             if t is not threading.main_thread() and t.is_alive() and not t.daemon]
+    if stuck and 'status' in _EXIT:
+        print(f'\nconftest: threads still running at the end: {stuck}; exiting anyway',
+              file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(_EXIT['status'])

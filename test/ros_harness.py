@@ -1,9 +1,15 @@
 """Launch-free helpers for node tests: one rclpy Context per test, a spin_until helper."""
+import os
 import time
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+
+
+#: Every wait on a condition gets this many times its deadline (the machines are shared:
+#: a deadline is how long a test gives up after, never how long it takes).
+TIMEOUT_SCALE = float(os.environ.get('TRB_TEST_TIMEOUT_SCALE', '3'))
 
 
 class RosHarness:
@@ -25,7 +31,7 @@ class RosHarness:
 
     def spin_until(self, predicate, timeout=10.0, step=0.02):
         """Spin until ``predicate()`` is true; return its value (falsy on time-out)."""
-        end = time.monotonic() + timeout
+        end = time.monotonic() + timeout * TIMEOUT_SCALE
         while True:
             value = predicate()
             if value or time.monotonic() > end:

@@ -19,15 +19,16 @@ def node_command(params_file=None, extra=()):
     return cmd + list(extra)
 
 
-def start_node(params_file=None, extra=(), **popen):
+def start_node(params_file=None, extra=(), env=None, **popen):
     """
     Start the node; this process and the node keep discovery on this machine.
 
-    Call before ``rclpy.init`` so that both use the same discovery range.
+    Call before ``rclpy.init`` so that both use the same discovery range.  ``env`` adds
+    variables to the node's environment (e.g. ``PYTHONPATH`` of another checkout).
     """
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    return subprocess.Popen(node_command(params_file, extra), env=os.environ.copy(), text=True,
-                            **popen)
+    env = dict(os.environ, **(env or {}))
+    return subprocess.Popen(node_command(params_file, extra), env=env, text=True, **popen)
 
 
 def stop_node(proc, timeout=20.0) -> int:

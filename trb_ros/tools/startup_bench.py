@@ -49,7 +49,7 @@ def _peak_rss_mb(pid):
     return float('nan')
 
 
-def _one_run(timeout_s=300.0):
+def _one_run(timeout_s=300.0, node_env=None):
     """One node process: (start-up s, peak MB, geometry change s, speed during it s)."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -63,7 +63,7 @@ def _one_run(timeout_s=300.0):
     rec = tempfile.mkdtemp(prefix='trb_startup_')
     t_start = time.monotonic()
     proc = start_node(extra=['-p', 'record.enabled:=false', '-p', f'record.directory:={rec}'],
-                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                      env=node_env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node('trb_startup_probe', context=ctx)
@@ -125,19 +125,22 @@ def _one_run(timeout_s=300.0):
         shutil.rmtree(rec, ignore_errors=True)
 
 
-def _import_s():
+def _import_s(node_env=None):
     """Seconds a fresh interpreter takes to import the node module (before it can start)."""
+    import os
     t0 = time.monotonic()
-    subprocess.run([sys.executable, '-c', 'import trb_ros.node'], check=True)
+    subprocess.run([sys.executable, '-c', 'import trb_ros.node'], check=True,
+                   env=dict(os.environ, **(node_env or {})))
     return time.monotonic() - t0
 
 
-def measure(runs=5, load=0):
+def measure(runs=5, load=0, node_pythonpath=None):
     loops = [multiprocessing.Process(target=_busy, daemon=True) for _ in range(load)]
     for p in loops:
         p.start()
     try:
-        rows = [_one_run() + (_import_s(),) for _ in range(runs)]
+        env = {'PYTHONPATH': node_pythonpath} if node_pythonpath else None
+        rows = [_one_run(node_env=env) + (_import_s(env),) for _ in range(runs)]
     finally:
         for p in loops:
             p.terminate()
@@ -159,8 +162,11 @@ def _main(argv):
     ap.add_argument('--runs', type=int, default=5)
     ap.add_argument('--load', type=int, default=0, help='CPU-bound busy loops beside the node')
     ap.add_argument('--json', action='store_true')
+    ap.add_argument('--node-pythonpath', metavar='DIR',
+                    help='run the node from another checkout (PYTHONPATH=DIR for the node '
+                         'only), e.g. main before a change, to compare in the same session')
     args = ap.parse_args(argv)
-    r = measure(args.runs, args.load)
+    r = measure(args.runs, args.load, args.node_pythonpath)
     print(f'trb-startup-bench: {r["runs"]} runs, default case, {r["load"]} busy loops beside')
     for key, label, unit in (('startup_s', 'process start -> first ~/bands', 's'),
                              ('import_s', 'process start -> imports done (python -c)', 's'),
