@@ -123,3 +123,18 @@ def test_irregularity_iso3095():
     assert roughness_level_db(0.04, 'iso3095_limit') == pytest.approx(-3.2)
     between = roughness_level_db(np.sqrt(0.1 * 0.08), 'iso3095_limit')
     assert between == pytest.approx((4.9 + 2.9) / 2)
+
+
+def test_stored_free_free_roots_are_brentqs():
+    # the roots of cos(x) cosh(x) = 1 (Euler-Bernoulli free-free beam; e.g. Blevins,
+    # Formulas for natural frequency and mode shape, Table 8-1: 4.73004, 7.85320, 10.9956,
+    # 14.1372, 17.2788, 20.4204), found as the model found them before they were stored
+    from scipy.optimize import brentq
+
+    from trb_ros.model._bridge import FREE_FREE_ROOTS
+    for j, stored in enumerate(FREE_FREE_ROOTS, start=1):
+        guess = (j + 0.5) * np.pi
+        assert stored == brentq(lambda x: np.cos(x) - 1 / np.cosh(x), guess - 0.4, guess + 0.4)
+        assert abs(np.cos(stored) * np.cosh(stored) - 1) < 1e-6 * np.cosh(stored)
+    np.testing.assert_allclose(FREE_FREE_ROOTS, [4.73004, 7.85320, 10.9956, 14.1372, 17.2788,
+                                                 20.4204], atol=6e-5)

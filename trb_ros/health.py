@@ -66,7 +66,8 @@ class Health:
             self.last_rejection_time = time.monotonic()
 
     def status(self, *, name: str, section_id: str, stats, speed_mps: float,
-               pad_solver: str, eigen_state: str, now: float | None = None):
+               pad_solver: str, eigen_state: str, now: float | None = None,
+               ready: tuple | None = None):
         """
         Render the ``<name>`` DiagnosticStatus.
 
@@ -98,6 +99,9 @@ class Health:
             'pad_solver': pad_solver,
             'eigen_solver_state': eigen_state,
         }
+        if ready is not None and stats.first_result_at is not None:
+            values.update(startup_first_result_s=ready[0] + stats.first_result_at - ready[1],
+                          ready_first_result_s=stats.first_result_at - ready[1])
         f = self.last_fit
         if f is not None:
             values.update(fit_stiffness_n_per_m=f.stiffness_n_per_m, fit_slope=f.slope,

@@ -31,7 +31,7 @@ from .interface import NODE_NAME, TOPICS
 from .model import PARAMETER_SPECS, ParameterError, TRBParameters
 from .node_params import NODE_PARAMETER_SPECS, NodeSettings, thresholds
 from .recording import Recording
-from .worker import Job, limit_math_threads, ModelPool, RecomputeWorker
+from .worker import Job, limit_math_threads, ModelPool, process_age_s, RecomputeWorker
 
 __all__ = ['TRBSpectraNode', 'StartupError', 'main']
 
@@ -97,6 +97,7 @@ class TRBSpectraNode(Node):
     """
 
     def __init__(self, **kwargs):
+        self._ready = (process_age_s(), time.monotonic())     # for the start-up figures
         super().__init__(NODE_NAME, **kwargs)
         for name, spec in ALL_SPECS.items():
             default = list(spec.default) if spec.kind.endswith('_list') else spec.default
@@ -293,7 +294,7 @@ class TRBSpectraNode(Node):
                                section_id=settings.section_id, stats=self._worker.stats,
                                speed_mps=self._speed,
                                pad_solver=pool.solver_for(params, settings.model.pad_solver),
-                               eigen_state=pool.eigen_state),
+                               eigen_state=pool.eigen_state, ready=self._ready),
             self._recording.status(f'{self.get_name()}: recorder', settings)]
         self._pubs['/diagnostics'].publish(arr)
         self._recording.record('/diagnostics', arr)

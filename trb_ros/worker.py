@@ -24,7 +24,21 @@ from typing import Callable
 from .model import TRBModel, TRBParameters
 from .model._coupling import ComputeAborted
 
-__all__ = ['Job', 'WorkerStats', 'ModelPool', 'RecomputeWorker', 'limit_math_threads']
+__all__ = ['Job', 'WorkerStats', 'ModelPool', 'RecomputeWorker', 'limit_math_threads',
+           'process_age_s']
+
+
+def process_age_s() -> float:
+    """Return the seconds since this process started (Linux ``/proc``; nan elsewhere)."""
+    import os
+    try:
+        with open('/proc/self/stat') as fh:
+            start_ticks = int(fh.read().rsplit(')', 1)[1].split()[19])   # field 22
+        with open('/proc/uptime') as fh:
+            uptime = float(fh.read().split()[0])
+        return uptime - start_ticks / os.sysconf('SC_CLK_TCK')
+    except (OSError, ValueError, IndexError):
+        return math.nan
 
 
 def limit_math_threads(n: int):
@@ -71,6 +85,7 @@ class WorkerStats:
     last_pad_solver: str = ''           # the solver that served the last published result
     error: str = ''
     computing_since: float | None = None
+    first_result_at: float | None = None  # time.monotonic() of the first published result
 
 
 class ModelPool:
@@ -118,6 +133,7 @@ class ModelPool:
                 eigen = self._eigen if self._eigen_key == key else None
             if eigen is not None:
                 return eigen.compute(params), 'eigen'
+            self._drop_stale(key)                   # a build for another geometry stops
             result = self._sweep.compute(params)
             self._request_eigen(key, params)        # after the sweep: it has both cores first
             return result, 'sweep'
@@ -141,6 +157,11 @@ class ModelPool:
                 self._builder.start()
         if not self._background:
             self._build_one()
+
+    def _drop_stale(self, key):
+        with self._cond:
+            if self._wanted is not None and self._wanted[0] != key:
+                self._wanted = None                 # its builder aborts at the next chunk
 
     def _cancel_eigen(self):
         with self._cond:
@@ -274,6 +295,8 @@ class RecomputeWorker:
             st.last_stamp = f'{job.stamp.sec}.{job.stamp.nanosec:09d}'
             st.last_cause, st.last_pad_solver, st.error = job.cause, solver, ''
             st.computing_since = None
+            if st.first_result_at is None:
+                st.first_result_at = t1
 
     def close(self, timeout: float = 10.0):
         """Stop after the compute under way (if any); stop the pool's builder too."""

@@ -19,23 +19,28 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ._params import Bridge
 
 __all__ = ['BridgeModes', 'bridge_modes', 'yang_fundamental_hz', 'simply_supported_hz']
 
 
+#: The first six roots βL of cos(βL) cosh(βL) = 1 (elastic free-free beam modes), as
+#: ``scipy.optimize.brentq`` finds them on cos(x) - 1/cosh(x) = 0 in ((j + 0.5)π ± 0.4);
+#: stored so that the node does not import scipy.optimize (0.4 s of its start-up).  A test
+#: recomputes them with brentq and checks them bit for bit.
+FREE_FREE_ROOTS = (4.7300407448627055, 7.853204624095679, 10.995607838001671,
+                   14.137165491257464, 17.27875965739948, 20.42035224562606)
+
+
 def _free_free_roots(n):
-    """First n roots βL of cos(βL) cosh(βL) = 1, βL > 0 (elastic free-free modes)."""
+    """Return the first n roots βL of cos(βL) cosh(βL) = 1, βL > 0 (elastic free-free modes)."""
     roots = []
     for j in range(1, n + 1):
-        guess = (j + 0.5) * np.pi
-        if j <= 6:
-            # use cos(x) - 1/cosh(x) = 0, well conditioned
-            roots.append(brentq(lambda x: np.cos(x) - 1 / np.cosh(x), guess - 0.4, guess + 0.4))
+        if j <= len(FREE_FREE_ROOTS):
+            roots.append(FREE_FREE_ROOTS[j - 1])   # cos(x) - 1/cosh(x) = 0, well conditioned
         else:
-            roots.append(guess)   # |error| < 2 e^{-βL} < 1e-9
+            roots.append((j + 0.5) * np.pi)        # |error| < 2 e^{-βL} < 1e-9
     return np.array(roots)
 
 

@@ -63,3 +63,19 @@ def run_cli(prog: str, body, argv=None, extra_errors=()) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+
+
+def run_measurement(prog: str, body, argv=None) -> int:
+    """
+    Run a benchmark's ``body(argv)``: Ctrl-C is exit 130, a failed measurement one line, 1.
+
+    ``body`` raises RuntimeError when the measurement cannot be made (the node did not
+    start, an answer never came).
+    """
+    try:
+        return body(argv) or 0
+    except KeyboardInterrupt:
+        return 130
+    except RuntimeError as e:
+        print(f'{prog}: error: {e}', file=sys.stderr)
+        return 1

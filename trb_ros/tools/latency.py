@@ -19,6 +19,7 @@ import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from ._common import run_measurement
 from ._node_proc import start_node, stop_node
 from .. import conversions as conv
 from ..interface import node_topic, TOPICS
@@ -102,13 +103,7 @@ def _main(argv):
 
 def main(argv=None) -> int:
     """Console entry point."""
-    try:
-        return _main(argv)
-    except KeyboardInterrupt:
-        return 130
-    except RuntimeError as e:
-        print(f'trb-latency: error: {e}', file=sys.stderr)
-        return 1
+    return run_measurement('trb-latency', _main, argv)
 
 
 if __name__ == '__main__':

@@ -9,7 +9,9 @@ and measures
 - process start -> the first ``~/bands`` message received (s), and the node's peak
   resident memory (``VmHWM``) at that moment (MB); the time a fresh interpreter takes to
   import the node (measured apart, ``python -c 'import trb_ros.node'``) and the rest,
-  from the process being ready to its first results;
+  from the process being ready to its first results; and the node's own figures from
+  ``/diagnostics`` (process start, and node start, to its first result published: what
+  the probe sees later than that is discovery and delivery);
 - a geometry change (``bridge.mass_per_length_kg_m``, a new deck modal basis and a new
   rail-bridge solve) -> the first ``~/bands`` computed on the new geometry (s);
 - and, while that geometry change is being computed, a speed message -> its ``~/bands``
@@ -30,6 +32,8 @@ import tempfile
 import time
 
 import numpy as np
+
+from ._common import run_measurement
 
 
 def _busy():                                    # pragma: no cover - runs in a child process
@@ -69,7 +73,17 @@ def _one_run(timeout_s=300.0, node_env=None):
     node = rclpy.create_node('trb_startup_probe', context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    bands = []
+    bands, reported = [], {}
+
+    def on_diag(m):               # the node's own start-up figures (nan from older nodes)
+        for st in m.status:
+            if st.name.endswith(': health'):
+                v = conv.status_values(st)
+                for k in ('startup_first_result_s', 'ready_first_result_s'):
+                    if k in v:
+                        reported.setdefault(k, float(v[k]))
+    node.create_subscription(TOPICS['/diagnostics'].message_class(), '/diagnostics', on_diag,
+                             TOPICS['/diagnostics'].qos.profile())
     node.create_subscription(TOPICS['~/bands'].message_class(), node_topic('~/bands'),
                              lambda m: bands.append((time.monotonic(), m)),
                              TOPICS['~/bands'].qos.profile())
@@ -115,7 +129,11 @@ def _one_run(timeout_s=300.0, node_env=None):
         spin_until(lambda: any(speed_of(b) == 17.0 and bridge_low(b) != ref
                                for _, b in bands[n0:]), 'bands of the new geometry')
         t_geo = next(t for t, b in bands[n0:] if speed_of(b) == 17.0) - t0
-        return t_first, peak, t_geo, t_sp
+        end = time.monotonic() + 5.0            # one more health report, if it carries them
+        while len(reported) < 2 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        return (t_first, peak, t_geo, t_sp, reported.get('startup_first_result_s', np.nan),
+                reported.get('ready_first_result_s', np.nan))
     finally:
         stop_node(proc)
         ex.shutdown()
@@ -148,11 +166,16 @@ def measure(runs=5, load=0, node_pythonpath=None):
     a = np.array(rows)
 
     def stat(col):
-        return {'p50': float(np.median(a[:, col])), 'max': float(np.max(a[:, col])),
-                'all': [float(x) for x in a[:, col]]}
-    a = np.column_stack([a, a[:, 0] - a[:, 4]])
-    return {'runs': runs, 'load': load, 'startup_s': stat(0), 'import_s': stat(4),
-            'ready_to_first_bands_s': stat(5), 'startup_peak_rss_mb': stat(1),
+        x = a[:, col]
+        if np.all(np.isnan(x)):
+            return {'p50': None, 'max': None, 'all': [None] * len(x)}
+        return {'p50': float(np.nanmedian(x)), 'max': float(np.nanmax(x)),
+                'all': [None if np.isnan(v) else float(v) for v in x]}
+    a = np.column_stack([a, a[:, 0] - a[:, 6]])
+    return {'runs': runs, 'load': load, 'startup_s': stat(0), 'import_s': stat(6),
+            'ready_to_first_bands_s': stat(7),
+            'node_startup_first_result_s': stat(4), 'node_ready_first_result_s': stat(5),
+            'startup_peak_rss_mb': stat(1),
             'geometry_change_s': stat(2), 'speed_during_geometry_change_s': stat(3)}
 
 
@@ -171,11 +194,18 @@ def _main(argv):
     for key, label, unit in (('startup_s', 'process start -> first ~/bands', 's'),
                              ('import_s', 'process start -> imports done (python -c)', 's'),
                              ('ready_to_first_bands_s', 'imports done -> first ~/bands', 's'),
+                             ('node_startup_first_result_s',
+                              'the node: process start -> first result published', 's'),
+                             ('node_ready_first_result_s',
+                              'the node: node start -> first result published', 's'),
                              ('startup_peak_rss_mb', 'peak resident memory at first ~/bands',
                               'MB'),
                              ('geometry_change_s', 'geometry change -> first new ~/bands', 's'),
                              ('speed_during_geometry_change_s',
                               'speed during a geometry change -> its ~/bands', 's')):
+        if r[key]['p50'] is None:
+            print(f'  {label}: not reported')
+            continue
         print(f'  {label}: p50 {r[key]["p50"]:.3g} {unit}, max {r[key]["max"]:.3g} {unit}')
     if args.json:
         print(json.dumps(r))
@@ -184,13 +214,7 @@ def _main(argv):
 
 def main(argv=None) -> int:
     """Console entry point."""
-    try:
-        return _main(argv)
-    except KeyboardInterrupt:
-        return 130
-    except RuntimeError as e:
-        print(f'trb-startup-bench: error: {e}', file=sys.stderr)
-        return 1
+    return run_measurement('trb-startup-bench', _main, argv)
 
 
 if __name__ == '__main__':
