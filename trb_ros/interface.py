@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import yaml
 
 __all__ = ['NODE_NAME', 'QoS', 'Topic', 'TOPICS', 'RECORDABLE_TOPICS', 'INPUTS', 'OUTPUTS',
-           'LATCHED', 'SENSOR_DATA', 'node_topic', 'BAND_STATUS_PREFIX']
+           'LATCHED', 'SENSOR_DATA', 'node_topic', 'BAND_STATUS_PREFIX', 'message_class',
+           'split_type_name']
 
 #: The node's name (``ros2 node list`` shows ``/<namespace>/trb_spectra``).
 NODE_NAME = 'trb_spectra'
@@ -144,9 +145,24 @@ class Topic:
 
     def message_class(self):
         """Return the Python message class (imports the message package)."""
-        import importlib
-        pkg, _, typ = self.type_name.split('/')
-        return getattr(importlib.import_module(f'{pkg}.msg'), typ)
+        return message_class(self.type_name)
+
+
+def split_type_name(type_name: str):
+    """Return (package, type) of ``pkg/msg/Type`` (or ``pkg/Type``); ValueError otherwise."""
+    parts = type_name.split('/')
+    if len(parts) == 3:
+        return parts[0], parts[2]
+    if len(parts) == 2:
+        return parts[0], parts[1]
+    raise ValueError(f'type name {type_name!r}: expected pkg/msg/Type')
+
+
+def message_class(type_name: str):
+    """Return the Python message class of ``pkg/msg/Type`` (imports its package)."""
+    import importlib
+    pkg, name = split_type_name(type_name)
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
 _TOPICS = (

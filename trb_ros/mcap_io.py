@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import datetime as _dt
 import errno
-import importlib
 import json
 import os
 from pathlib import Path
@@ -31,6 +30,8 @@ import threading
 import time
 
 import yaml
+
+from .interface import message_class, split_type_name
 
 __all__ = ['message_definition', 'type_hash', 'McapRecorder', 'RecorderStatus',
            'RecordingError', 'read_messages', 'message_class', 'bag_metadata', 'ROS_DISTRO']
@@ -63,15 +64,6 @@ def _msg_file(pkg, name, ext):
                             ', '.join(str(d) for d in _share_dirs()))
 
 
-def _split(type_name):
-    parts = type_name.split('/')
-    if len(parts) == 3:
-        return parts[0], parts[2]
-    if len(parts) == 2:
-        return parts[0], parts[1]
-    raise ValueError(f'type name {type_name!r}: expected pkg/msg/Type')
-
-
 def _dependencies(pkg, text):
     deps = set()
     for line in text.splitlines():
@@ -99,7 +91,7 @@ def message_definition(type_name: str) -> str:
     seen = set()
 
     def text_of(t):
-        pkg, name = _split(t)
+        pkg, name = split_type_name(t)
         return pkg, _msg_file(pkg, name, 'msg').read_text()
 
     def rec(t):
@@ -115,19 +107,13 @@ def message_definition(type_name: str) -> str:
 
 def type_hash(type_name: str) -> str:
     """``RIHS01_...`` type description hash from ``share/<pkg>/msg/<Type>.json``."""
-    pkg, name = _split(type_name)
+    pkg, name = split_type_name(type_name)
     data = json.loads(_msg_file(pkg, name, 'json').read_text())
     full = f'{pkg}/msg/{name}'
     for h in data.get('type_hashes', []):
         if h.get('type_name') == full:
             return h['hash_string']
     raise KeyError(f'no type hash for {full}')
-
-
-def message_class(type_name: str):
-    """Return the Python message class of ``pkg/msg/Type``."""
-    pkg, name = _split(type_name)
-    return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
 # -- writing -------------------------------------------------------------------------------

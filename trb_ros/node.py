@@ -262,12 +262,11 @@ class TRBSpectraNode(Node):
                                               warn=warn, error=err),
                 '~/band_levels': conv.band_levels_message(result),
                 '~/spectra': conv.spectra_message(result)}
-        if self._worker.stopping:
-            return
         for key, msg in msgs.items():
+            if self._worker.stopping:
+                return
             self._pubs[key].publish(msg)
-        for key, msg in msgs.items():
-            self._recording.record(key, msg)
+            self._recording.record(key, msg)      # each as soon as it is out
 
     @property
     def last_result(self):
