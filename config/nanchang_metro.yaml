@@ -61,6 +61,7 @@ trb_spectra:
       min_r_squared: 0.5  # A measured-stiffness fit (Eq. 28 in log-log) with a lower R^2 is rejected
     model:
       pad_solver: eigen  # How new pad parameters are solved: 'eigen' (built in the background after a first 'sweep' result; fastest pad updates; needs pads mirror-symmetric about mid-span, else 'sweep') or 'sweep'
+      max_memory_bytes: 1073741824  # Estimated peak memory above which a parameter set is rejected before any work [B]
       math_threads: 1  # Threads of the maths library (OpenBLAS) in the node; 0 = one per core
     diagnostics:
       period_s: 1.0  # Period of the /diagnostics health report [s]

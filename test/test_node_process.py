@@ -220,3 +220,49 @@ def test_colcon_build_symlink_install(tmp_path):
     assert proc.poll() is None
     code, _, err = stop(proc)
     assert code == 0 and 'Traceback' not in err
+
+
+def test_sigterm_during_a_long_compute_stops_within_2_s(tmp_path):
+    # a start-up compute of several seconds (16 000 frequencies, sweep), signalled while it
+    # runs: the node ends within 2 s, exit 0, its recording finished
+    from test_recording import _finished
+    rec = tmp_path / 'rec'
+    proc = start_node('-p', 'analysis.df_hz:=0.0125', '-p', 'model.pad_solver:=sweep',
+                      '-p', 'model.max_memory_bytes:=8000000000', '-p',
+                      'diagnostics.period_s:=0.1', record_dir=str(rec))
+    try:
+        end = time.monotonic() + 60 * 3
+        while not list(rec.glob('*.mcap')) and time.monotonic() < end:
+            time.sleep(0.05)                    # the first /diagnostics opened the file
+        assert list(rec.glob('*.mcap')), 'no recording started'
+        time.sleep(0.5)                         # well inside the compute (seconds)
+        assert proc.poll() is None
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGTERM)
+        code = proc.wait(30)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    proc.out.seek(0)
+    log = proc.out.read()
+    assert code == 0, log[-2000:]
+    assert took < 2.0, f'took {took:.2f} s to stop'
+    assert 'abandoned' in log                  # it was mid-compute
+    (f,) = list(rec.glob('*.mcap'))
+    assert _finished(f)
+
+
+@pytest.mark.parametrize('text', ['trb_spectra:\n  ros__parameters:\n    x: [1, 2\n',
+                                  'trb_spectra: {ros__parameters: {a: *b}}\n',
+                                  '\x00\x01garbage'])
+def test_syntactically_bad_parameter_file_is_one_line(tmp_path, text):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(text)
+    r = subprocess.run([str(NODE_EXE), '--ros-args', '--params-file', str(bad)],
+                       capture_output=True, text=True, timeout=60)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert len(lines) == 1 and lines[0].startswith('trb_spectra_node: error: '), r.stderr
+    assert 'Traceback' not in r.stderr

@@ -86,8 +86,9 @@ def test_non_finite_negative_zero_rejected(name, value):
 
 def test_non_finite_message_names_value_and_range():
     _, msg = _err(**{'fastener.stiffness_n_per_m': math.nan})
+    # the range is the physical bound of issue 9 (0.1 kN/mm to 100 MN/mm), no longer (0, inf)
     assert msg == 'fastener.stiffness_n_per_m = nan is not allowed; allowed: a finite number in ' \
-                  '(0, inf) N/m'
+                  '[100000, 1e+11] N/m'
 
 
 @pytest.mark.parametrize('name', ['rail.loss_factor', 'fastener.loss_factor',

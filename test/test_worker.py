@@ -3,7 +3,6 @@ import threading
 import time
 
 import numpy as np
-
 from trb_ros.health import Health, REJECTION_WARN_S
 from trb_ros.model import TRBModel, TRBParameters
 from trb_ros.node_params import NodeSettings

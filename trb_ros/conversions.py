@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
+import re
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
@@ -124,13 +125,29 @@ class FastenerUpdate:
     fit: FitResult | None = None
 
 
+#: A plain ASCII decimal number (no digit separators, no other scripts' digits).
+_ASCII_NUMBER = re.compile(r'[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?', re.ASCII)
+#: Longest number text accepted (a double has 17 significant digits).
+_MAX_NUMBER_CHARS = 40
+
+
+def _short(text, limit=60):
+    text = str(text)
+    return text if len(text) <= limit else text[:limit] + '...'
+
+
 def _number(key, text):
-    try:
-        v = float(text)
-    except (TypeError, ValueError):
-        raise InputError(f'fastener_params: {key} = {text!r} is not a number') from None
+    t = str(text).strip()
+    if t.lower().lstrip('+-') in ('nan', 'inf', 'infinity'):
+        raise InputError(f'fastener_params: {_short(key)} = {_short(text)!r} is not a finite '
+                         'number')
+    if len(t) > _MAX_NUMBER_CHARS or not _ASCII_NUMBER.fullmatch(t):
+        raise InputError(f'fastener_params: {_short(key)} = {_short(text)!r} is not a number '
+                         '(allowed: a plain decimal number in ASCII digits, e.g. 4.0e+7)')
+    v = float(t)
     if not math.isfinite(v):
-        raise InputError(f'fastener_params: {key} = {text!r} is not a finite number')
+        raise InputError(f'fastener_params: {_short(key)} = {_short(text)!r} is not a finite '
+                         'number')
     return v
 
 
@@ -151,15 +168,20 @@ def fastener_update_from_diagnostics(msg, current_reference_frequency_hz: float
     """
     changes: dict = {}
     curve: dict = {}
+    seen: set = set()
     for st in msg.status:
         for kv in st.values:
             key = kv.key.strip()
+            if key in seen:
+                raise InputError(f"fastener_params: key '{_short(key)}' given twice; each key "
+                                 'once per message')
+            seen.add(key)
             if key in _FASTENER_KEYS:
                 changes[f'fastener.{key}'] = _number(key, kv.value)
             elif key in _CURVE_KEYS:
                 curve[key] = _numbers(key, kv.value)
             else:
-                raise InputError(f"fastener_params: unknown key '{key}'; allowed: "
+                raise InputError(f"fastener_params: unknown key '{_short(key)}'; allowed: "
                                  + ', '.join(_FASTENER_KEYS + _CURVE_KEYS))
     fit = None
     if curve:

@@ -15,10 +15,21 @@ import time
 
 from . import conversions as conv
 
-__all__ = ['Rate', 'Health', 'REJECTION_WARN_S']
+__all__ = ['Rate', 'Health', 'REJECTION_WARN_S', 'truncate']
 
 #: A rejection keeps the health at WARN this long (s).
 REJECTION_WARN_S = 10.0
+#: At most one log line per this many seconds about malformed input messages.
+MALFORMED_LOG_PERIOD_S = 1.0
+#: Reasons and echoed values are cut to this many characters.
+MAX_REASON_CHARS = 200
+
+
+def truncate(text: str, limit: int = MAX_REASON_CHARS) -> str:
+    """Return ``text`` on one line, cut to ``limit`` characters (with a mark when cut)."""
+    text = ' '.join(str(text).split())
+    mark = ' ...(truncated)'
+    return text if len(text) <= limit else text[:limit - len(mark)] + mark
 
 
 class Rate:
@@ -56,18 +67,46 @@ class Health:
     last_rejection_time: float = -math.inf
     holding: str = ''
     last_fit: object = None
+    malformed_messages: int = 0
+    last_malformed: str = ''
+    last_malformed_time: float = -math.inf
+    _malformed_logged_at: float = -math.inf
+    _malformed_since_log: int = 0
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
-    def reject(self, reason: str):
-        """Count one rejection (``reason`` is the one line that was logged)."""
+    def reject(self, reason: str) -> str:
+        """Count one rejection; return ``reason`` truncated (the line to log)."""
+        reason = truncate(reason)
         with self._lock:
             self.rejected += 1
             self.last_rejection = reason
             self.last_rejection_time = time.monotonic()
+        return reason
+
+    def malformed(self, topic: str, size: int, error: str) -> str:
+        """
+        Count one input message that does not deserialize.
+
+        Return the line to log, or '' within :data:`MALFORMED_LOG_PERIOD_S` of the last
+        one (those are counted into the next line).
+        """
+        now = time.monotonic()
+        with self._lock:
+            self.malformed_messages += 1
+            self._malformed_since_log += 1
+            self.last_malformed = truncate(f'{topic}: a {size}-byte message that does not '
+                                           f'deserialize was dropped ({error})')
+            self.last_malformed_time = now
+            if now - self._malformed_logged_at < MALFORMED_LOG_PERIOD_S:
+                return ''
+            n, self._malformed_since_log = self._malformed_since_log, 0
+            self._malformed_logged_at = now
+        return truncate(f'{self.last_malformed}; {n} since the last report, '
+                        f'{self.malformed_messages} in all', 2 * MAX_REASON_CHARS)
 
     def status(self, *, name: str, section_id: str, stats, speed_mps: float,
                pad_solver: str, eigen_state: str, now: float | None = None,
-               ready: tuple | None = None):
+               ready: tuple | None = None, stale_after_s: float = 1.0):
         """
         Render the ``<name>`` DiagnosticStatus.
 
@@ -76,13 +115,21 @@ class Health:
         """
         now = time.monotonic() if now is None else now
         level, msg = 0, 'ok'
+        since = stats.computing_since
+        computing = 0.0 if since is None else max(0.0, now - since)
         if stats.error:
             level, msg = 2, stats.error
         elif self.holding:
             level, msg = 1, self.holding
         elif now - self.last_rejection_time < REJECTION_WARN_S:
             level, msg = 1, self.last_rejection
+        elif now - self.last_malformed_time < REJECTION_WARN_S:
+            level, msg = 1, self.last_malformed
+        if computing > stale_after_s and level == 0:
+            msg = (f'computing for {computing:.1f} s: the published results are stale until '
+                   'it ends')
         values = {
+            'computing_s': computing,
             'recomputes': stats.recomputes,
             'last_recompute_stamp': stats.last_stamp,
             'last_recompute_latency_s': stats.last_latency_s,
@@ -95,6 +142,8 @@ class Health:
             'fastener_messages': self.fastener.count,
             'rejected': self.rejected,
             'last_rejection': self.last_rejection,
+            'malformed_messages': self.malformed_messages,
+            'last_malformed': self.last_malformed,
             'holding': self.holding,
             'pad_solver': pad_solver,
             'eigen_solver_state': eigen_state,

@@ -14,6 +14,7 @@ A thin rclpy layer that wires small parts together:
 from __future__ import annotations
 
 import dataclasses
+import os
 import sys
 import threading
 import time
@@ -26,9 +27,9 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
 from . import conversions as conv
-from .health import Health
+from .health import Health, truncate
 from .interface import NODE_NAME, TOPICS
-from .model import PARAMETER_SPECS, ParameterError, TRBParameters
+from .model import check_cost, PARAMETER_SPECS, ParameterError, TRBParameters
 from .node_params import NODE_PARAMETER_SPECS, NodeSettings, thresholds
 from .recording import Recording
 from .worker import Job, limit_math_threads, ModelPool, process_age_s, RecomputeWorker
@@ -36,6 +37,8 @@ from .worker import Job, limit_math_threads, ModelPool, process_age_s, Recompute
 __all__ = ['TRBSpectraNode', 'StartupError', 'main']
 
 ALL_SPECS = {**PARAMETER_SPECS, **NODE_PARAMETER_SPECS}
+#: How long a stopping node waits for a compute under way before it abandons it (s).
+STOP_TIMEOUT_S = 1.0
 _PARAMETER_TYPES = {'float': ParameterType.PARAMETER_DOUBLE,
                     'int': ParameterType.PARAMETER_INTEGER,
                     'float_list': ParameterType.PARAMETER_DOUBLE_ARRAY,
@@ -111,8 +114,9 @@ class TRBSpectraNode(Node):
                 {n: v for n, v in values.items() if n in PARAMETER_SPECS})
             self._settings = NodeSettings.from_flat(
                 {n: v for n, v in values.items() if n in NODE_PARAMETER_SPECS})
+            check_cost(self._core, self._settings.model.max_memory_bytes)
         except ParameterError as e:
-            raise StartupError(str(e)) from None
+            raise StartupError(truncate(str(e))) from None
         limit_math_threads(self._settings.model.math_threads)
         self._speed = self._core.speed_mps
         self._last_submitted_speed = None
@@ -150,7 +154,9 @@ class TRBSpectraNode(Node):
         for p in params:
             (core if p.name in PARAMETER_SPECS else node)[p.name] = _py(p.value)
         new_core = TRBParameters.from_flat(core, base=self._core) if core else self._core
-        return new_core, self._settings.from_flat(node, base=self._settings), core
+        new_settings = self._settings.from_flat(node, base=self._settings)
+        check_cost(new_core, new_settings.model.max_memory_bytes)    # the sweep must fit
+        return new_core, new_settings, core
 
     def _validate_parameters(self, params) -> SetParametersResult:
         try:
@@ -158,7 +164,7 @@ class TRBSpectraNode(Node):
         except ParameterError as e:
             source = getattr(params[0], 'source', 'parameter') if params else 'parameter'
             self._reject(f'{source} rejected: {e}')
-            return SetParametersResult(successful=False, reason=str(e))
+            return SetParametersResult(successful=False, reason=truncate(str(e)))
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params):
@@ -182,17 +188,30 @@ class TRBSpectraNode(Node):
         self._submit(stamp or self.get_clock().now().to_msg(), 'parameters')
 
     def _reject(self, reason: str):
-        self.health.reject(reason)
-        self.get_logger().warning(reason)
+        self.get_logger().warning(self.health.reject(reason))
 
     # -- inputs ----------------------------------------------------------------------------
+    def _decode(self, key, data):
+        """Deserialize an input; a message that does not is counted, reported, not recorded."""
+        try:
+            return deserialize_message(data, TOPICS[key].message_class())
+        except Exception as e:          # noqa: BLE001 - any malformed CDR, never fatal
+            line = self.health.malformed(key, len(data), f'{type(e).__name__}: {e}')
+            if line:
+                self.get_logger().warning(line)
+            return None
+
     def _on_speed_raw(self, data, info):
-        self._recording.record('speed', data, info)
-        self._on_speed(deserialize_message(data, TOPICS['speed'].message_class()))
+        msg = self._decode('speed', data)
+        if msg is not None:
+            self._recording.record('speed', data, info)
+            self._on_speed(msg)
 
     def _on_fastener_raw(self, data, info):
-        self._recording.record('fastener_params', data, info)
-        self._on_fastener(deserialize_message(data, TOPICS['fastener_params'].message_class()))
+        msg = self._decode('fastener_params', data)
+        if msg is not None:
+            self._recording.record('fastener_params', data, info)
+            self._on_fastener(msg)
 
     def _on_parameter_event_raw(self, data, info):
         self._recording.record('/parameter_events', data, info)
@@ -293,7 +312,8 @@ class TRBSpectraNode(Node):
                                section_id=settings.section_id, stats=self._worker.stats,
                                speed_mps=self._speed,
                                pad_solver=pool.solver_for(params, settings.model.pad_solver),
-                               eigen_state=pool.eigen_state, ready=self._ready),
+                               eigen_state=pool.eigen_state, ready=self._ready,
+                               stale_after_s=settings.diagnostics.period_s),
             self._recording.status(f'{self.get_name()}: recorder', settings)]
         self._pubs['/diagnostics'].publish(arr)
         self._recording.record('/diagnostics', arr)
@@ -311,15 +331,63 @@ class TRBSpectraNode(Node):
         """Give the McapRecorder in use (None when recording is disabled)."""
         return self._recording.recorder
 
-    def destroy_node(self):
-        self._worker.close()
+    def destroy_node(self, timeout: float = 10.0):
+        """
+        Stop the worker (waiting up to ``timeout`` s), finish the recording, destroy.
+
+        A compute still running after ``timeout`` is abandoned (``compute_abandoned``); its
+        thread never publishes again, and the node's endpoints are left to the process's
+        end rather than destroyed under it.
+        """
+        self._worker.close(timeout)
         self._recording.close()         # finish the current file (summary, index)
+        if self.compute_abandoned:
+            self.get_logger().warning('stopping with a compute under way: abandoned')
+            return None
         return super().destroy_node()
+
+    @property
+    def compute_abandoned(self) -> bool:
+        """Tell whether a compute was still running when the node was stopped."""
+        return self._worker.alive
+
+
+def _check_params_files(argv) -> str:
+    """
+    Read every ``--params-file`` of ``argv`` the way rcl will; return the problem, or ''.
+
+    rcl prints its own lines for a file it cannot parse; checked first, the user gets one.
+    """
+    from .model import FileFormatError
+    from .model._paramfile import safe_load_bounded
+    argv = list(argv)
+    for i, a in enumerate(argv[:-1]):
+        if a == '--params-file':
+            path = argv[i + 1]
+            try:
+                with open(path, 'rb') as fh:
+                    text = fh.read(1 << 21).decode('utf-8')
+                safe_load_bounded(text, path)
+            except FileFormatError as e:
+                return truncate(str(e), 300)
+            except (OSError, UnicodeDecodeError) as e:
+                return truncate(f'{path}: cannot read: {e}', 300)
+    return ''
 
 
 def main(args=None) -> int:
     """Console entry point ``trb_spectra_node`` (``ros2 run trb_ros trb_spectra_node``)."""
-    rclpy.init(args=args)
+    problem = _check_params_files(sys.argv if args is None else args)
+    if problem:
+        print(f'trb_spectra_node: error: {problem}', file=sys.stderr)
+        return 2
+    try:
+        rclpy.init(args=args)
+    except Exception as e:              # noqa: BLE001 - e.g. rcl cannot parse --params-file
+        text = ' '.join(str(e).split()) or type(e).__name__
+        print(f'trb_spectra_node: error: cannot start ROS (bad --ros-args or parameter file?): '
+              f'{truncate(text, 300)}', file=sys.stderr)
+        return 2
     try:
         node = TRBSpectraNode()
     except StartupError as e:
@@ -336,7 +404,12 @@ def main(args=None) -> int:
         if node.context.ok():
             raise
     finally:
-        node.destroy_node()
+        # stop means stop: within 2 s at any moment, the recording finished, exit 0
+        node.destroy_node(timeout=STOP_TIMEOUT_S)
+        if node.compute_abandoned:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0)                 # a compute thread in C code must not hold us up
         rclpy.try_shutdown()
     return 0
 

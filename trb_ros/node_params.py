@@ -62,6 +62,11 @@ class ModelSettings(_Group):
         "result; fastest pad updates), 'sweep' re-solves banded systems (fast start, slower "
         "pad updates); 'eigen' needs pads mirror-symmetric about mid-span, else 'sweep' is "
         'used', kind='str', choices=PAD_SOLVERS)
+    max_memory_bytes: int = _n(1 << 30, 'B', 'A parameter set whose estimated peak memory '
+                               '(trb_ros.model.estimate_cost) exceeds this is rejected before any '
+                               "work, naming the parameter that drives it; 'eigen' is built only "
+                               'where the sweep and the eigen solution fit together',
+                               kind='int', low=1 << 26, high=1 << 40)
     math_threads: int = _n(1, '', 'Threads of the maths library (OpenBLAS) in the node; 1 '
                            'keeps several nodes on a shared machine from fighting for the '
                            'cores, 0 = the library default (one per core)', kind='int',

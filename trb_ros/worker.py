@@ -21,7 +21,7 @@ import threading
 import time
 from typing import Callable
 
-from .model import TRBModel, TRBParameters
+from .model import estimate_cost, TRBModel, TRBParameters
 from .model._coupling import ComputeAborted
 
 __all__ = ['Job', 'WorkerStats', 'ModelPool', 'RecomputeWorker', 'limit_math_threads',
@@ -125,9 +125,23 @@ class ModelPool:
         with self._lock:
             return 'eigen' if self._eigen is not None and self._eigen_key == key else 'sweep'
 
-    def compute(self, params: TRBParameters, pad_solver: str):
-        """(SpectraResult, solver that served it) of ``params``."""
+    def compute(self, params: TRBParameters, pad_solver: str,
+                max_memory_bytes: int | None = None):
+        """
+        Return (SpectraResult, solver that served it) of ``params``.
+
+        The eigen solution is built only where the sweep's and its arrays fit together in
+        ``max_memory_bytes`` (:func:`trb_ros.model.estimate_cost`); else the sweep serves.
+        """
         key = params.stage_keys()['geometry']
+        if pad_solver == 'eigen' and max_memory_bytes is not None and \
+                estimate_cost(params).bytes_for('eigen') > max_memory_bytes:
+            with self._cond:
+                self._wanted = None
+                self._eigen = self._eigen_key = None
+                self.eigen_state = ('unavailable: the sweep and the eigen solution would '
+                                    'not fit in model.max_memory_bytes (sweep in use)')
+            return self._sweep.compute(params), 'sweep'
         if pad_solver == 'eigen':
             with self._lock:
                 eigen = self._eigen if self._eigen_key == key else None
@@ -265,7 +279,13 @@ class RecomputeWorker:
 
     @property
     def stopping(self) -> bool:
+        """Tell whether :meth:`close` was called."""
         return self._stop
+
+    @property
+    def alive(self) -> bool:
+        """Tell whether the worker thread still runs (a compute it could not leave)."""
+        return self._thread.is_alive()
 
     def _run(self):
         while True:
@@ -278,7 +298,9 @@ class RecomputeWorker:
             t0 = time.monotonic()
             self.stats.computing_since = t0
             try:
-                result, solver = self.pool.compute(job.params, job.settings.model.pad_solver)
+                result, solver = self.pool.compute(job.params, job.settings.model.pad_solver,
+                                                   job.settings.model.max_memory_bytes)
+                result.check_finite()              # never publish NaN or inf
                 if self._stop:
                     return
                 self._publish(job, result, solver)
@@ -305,4 +327,4 @@ class RecomputeWorker:
             self._cond.notify()
         if self._thread.is_alive():
             self._thread.join(timeout)
-        self.pool.close(timeout)
+        self.pool.close(0.0 if self._thread.is_alive() else timeout)

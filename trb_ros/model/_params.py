@@ -166,13 +166,32 @@ def _fmt_value(v):
 
 def _as_float(spec: ParamSpec, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(spec.name, value, 'a number in ' + spec.allowed())
-    return float(value)
+        raise ParameterError(spec.name, _shown(value), 'a number in ' + spec.allowed())
+    try:
+        return float(value)
+    except OverflowError:                       # an integer beyond double range
+        digits = int(abs(value).bit_length() * 0.30103) + 1
+        raise ParameterError(spec.name, f'an integer of about {digits} digits',
+                             'a number in ' + spec.allowed(),
+                             f'{spec.name} = an integer of about {digits} digits is beyond '
+                             f'double range; allowed: {spec.allowed()}') from None
+
+
+def _shown(value: Any) -> Any:
+    """Return ``value``, or a short stand-in when its text is long."""
+    text = repr(value)
+    return value if len(text) <= 80 else f'{text[:60]}... ({len(text)} characters)'
 
 
 def _p(default, unit, description, *, kind='float', low=None, high=None, low_open=False,
-       high_open=False, choices=None, stage='geometry'):
-    """Declare a parameter field (its spec lives in the field's metadata)."""
+       high_open=False, choices=None, stage='geometry', why=None):
+    """
+    Declare a parameter field (its spec lives in the field's metadata).
+
+    ``why`` gives the reason of the bounds; it is appended to the description.
+    """
+    if why:
+        description = f'{description}; bounds: {why}'
     spec = {'kind': kind, 'default': default, 'unit': unit, 'description': description,
             'low': low, 'high': high, 'low_open': low_open, 'high_open': high_open,
             'choices': choices, 'stage': stage}
@@ -208,35 +227,41 @@ class Vehicle(_Group):
     """Metro coach A, whole coach (paper Table 1). Masses in kg, inertias in kg·m²."""
 
     _prefix = 'vehicle'
-    car_body_mass_kg: float = _p(46.0e+3, 'kg', 'Car-body mass (paper Table 1)', **_POS,
-                                 stage='vehicle')
+    car_body_mass_kg: float = _p(
+        46.0e+3, 'kg', 'Car-body mass (paper Table 1)', low=1000.0, high=1.0e+6, stage='vehicle',
+        why='a light car body to a loaded heavy-haul wagon')
     car_body_pitch_inertia_kg_m2: float = _p(
-        1.959e+6, 'kg*m^2', 'Car-body pitch moment of inertia (paper Table 1)', **_POS,
-        stage='vehicle')
-    bogie_mass_kg: float = _p(4.36e+3, 'kg', 'Mass of one bogie frame (paper Table 1)', **_POS,
-                              stage='vehicle')
+        1.959e+6, 'kg*m^2', 'Car-body pitch moment of inertia (paper Table 1)', low=1.0e+4,
+        high=1.0e+9, stage='vehicle', why='those masses over 3-60 m')
+    bogie_mass_kg: float = _p(
+        4.36e+3, 'kg', 'Mass of one bogie frame (paper Table 1)', low=100.0, high=1.0e+5,
+        stage='vehicle', why='tram bogie to locomotive bogie')
     bogie_pitch_inertia_kg_m2: float = _p(
-        1.47e+3, 'kg*m^2', 'Pitch moment of inertia of one bogie (paper Table 1)', **_POS,
-        stage='vehicle')
-    wheelset_mass_kg: float = _p(1.77e+3, 'kg', 'Mass of one wheelset (paper Table 1)', **_POS,
-                                 stage='vehicle')
+        1.47e+3, 'kg*m^2', 'Pitch moment of inertia of one bogie (paper Table 1)', low=1.0,
+        high=1.0e+6, stage='vehicle', why='those masses over 1-8 m')
+    wheelset_mass_kg: float = _p(
+        1.77e+3, 'kg', 'Mass of one wheelset (paper Table 1)', low=100.0, high=1.0e+5,
+        stage='vehicle', why='tram to locomotive wheelsets')
     primary_stiffness_n_per_m: float = _p(
         2.976e+6, 'N/m', 'Primary suspension stiffness per wheelset, both sides (Table 1)',
-        **_POS, stage='vehicle')
+        low=1.0e+4, high=1.0e+10, stage='vehicle', why='soft rubber springs to nearly rigid')
     primary_damping_n_s_per_m: float = _p(
-        15.0e+3, 'N*s/m', 'Primary suspension damping per wheelset, both sides (Table 1)',
-        low=0.0, stage='vehicle')
+        15.0e+3, 'N*s/m', 'Primary suspension damping per wheelset, both sides (Table 1)', low=0.0,
+        high=1.0e+8, stage='vehicle', why='none to far above any damper')
     secondary_stiffness_n_per_m: float = _p(
         1.06e+6, 'N/m', 'Secondary suspension stiffness per bogie, both sides (Table 1)',
-        **_POS, stage='vehicle')
+        low=1.0e+4, high=1.0e+10, stage='vehicle', why='air springs to nearly rigid')
     secondary_damping_n_s_per_m: float = _p(
-        30.0e+3, 'N*s/m', 'Secondary suspension damping per bogie, both sides (Table 1)',
-        low=0.0, stage='vehicle')
+        30.0e+3, 'N*s/m', 'Secondary suspension damping per bogie, both sides (Table 1)', low=0.0,
+        high=1.0e+8, stage='vehicle', why='none to far above any damper')
     bogie_centre_spacing_m: float = _p(
-        15.625, 'm', 'Distance between bogie centres, 2*l_c (Table 1)', **_POS)
-    wheelbase_m: float = _p(2.5, 'm', 'Bogie wheelbase, 2*l_t (Table 1)', **_POS)
-    wheel_radius_m: float = _p(0.42, 'm', 'Wheel rolling radius R of Eq. (19)', **_POS,
-                               stage='vehicle')
+        15.625, 'm', 'Distance between bogie centres, 2*l_c (Table 1)', low=1.0, high=50.0,
+        why='short trams to the longest cars')
+    wheelbase_m: float = _p(
+        2.5, 'm', 'Bogie wheelbase, 2*l_t (Table 1)', low=0.5, high=10.0, why='any bogie')
+    wheel_radius_m: float = _p(
+        0.42, 'm', 'Wheel rolling radius R of Eq. (19)', low=0.1, high=1.5, stage='vehicle',
+        why='small tram wheels to locomotive wheels')
     tread: str = _p('tapered', '', 'Wheel tread type: Eq. (19a) tapered or (19b) worn',
                     kind='str', choices=TREADS, stage='vehicle')
     position_m: float = _p(15.0, 'm', 'Coach centre measured from the left bearing')
@@ -269,12 +294,21 @@ class Rail(_Group):
     """CHN60 rail, per rail (Timoshenko beam of Eqs. 4-7)."""
 
     _prefix = 'rail'
-    youngs_modulus_pa: float = _p(2.1e+11, 'Pa', "Young's modulus E_r", **_POS)
-    shear_modulus_pa: float = _p(8.1e+10, 'Pa', 'Shear modulus G_r = E/(2(1+nu)), nu = 0.3',
-                                 **_POS)
-    area_m2: float = _p(7.745e-3, 'm^2', 'Cross-section area A_r (CHN60)', **_POS)
-    second_moment_m4: float = _p(3.217e-5, 'm^4', 'Second moment of area I_r (CHN60)', **_POS)
-    density_kg_m3: float = _p(7850.0, 'kg/m^3', 'Density rho_r', **_POS)
+    youngs_modulus_pa: float = _p(
+        2.1e+11, 'Pa', "Young's modulus E_r", low=1.0e+9, high=1.0e+13,
+        why='polymers to beyond any metal')
+    shear_modulus_pa: float = _p(
+        8.1e+10, 'Pa', 'Shear modulus G_r = E/(2(1+nu)), nu = 0.3', low=1.0e+8, high=1.0e+24,
+        why='polymers to shear-rigid (the Euler-Bernoulli limit, G -> inf, is reached by '
+        '1e+22)')
+    area_m2: float = _p(
+        7.745e-3, 'm^2', 'Cross-section area A_r (CHN60)', low=1.0e-4, high=1.0,
+        why='a light rail to a solid block')
+    second_moment_m4: float = _p(
+        3.217e-5, 'm^4', 'Second moment of area I_r (CHN60)', low=1.0e-7, high=0.1,
+        why='a light rail to a solid block')
+    density_kg_m3: float = _p(
+        7850.0, 'kg/m^3', 'Density rho_r', low=100.0, high=1.0e+5, why='foams to beyond any metal')
     shear_coefficient: float = _p(0.4, '', 'Timoshenko shear coefficient kappa', low=0.0,
                                   high=1.0, low_open=True)
     loss_factor: float = _p(0.01, '', 'Rail loss factor eta_r (E and G both complex)', **_LOSS)
@@ -285,13 +319,19 @@ class Fastener(_Group):
     """Rail pad / fastener, per rail seat (Eqs. 14a and 28)."""
 
     _prefix = 'fastener'
-    spacing_m: float = _p(0.6, 'm', 'Fastener spacing a; pads at x = a/2 + n*a', **_POS)
-    stiffness_n_per_m: float = _p(4.0e+7, 'N/m', 'Pad stiffness K_0 (CS value; FDS value at f_0)',
-                                  **_POS, stage='pad')
+    spacing_m: float = _p(
+        0.6, 'm', 'Fastener spacing a; pads at x = a/2 + n*a', low=0.1, high=5.0,
+        why='fasteners sit 0.5-0.75 m apart; the work grows as 1/spacing')
+    stiffness_n_per_m: float = _p(
+        4.0e+7, 'N/m', 'Pad stiffness K_0 (CS value; FDS value at f_0)', low=1.0e+5, high=1.0e+11,
+        stage='pad',
+        why='a very soft pad (0.1 kN/mm) to a rigid seat (100 MN/mm); far below, the '
+        'coupled system loses double precision')
     loss_factor: float = _p(0.25, '', 'Pad loss factor eta_f of Eq. (14a)', **_LOSS,
                             stage='pad')
-    reference_frequency_hz: float = _p(4.0, 'Hz', 'Reference frequency f_0 of Eq. (28)', **_POS,
-                                       stage='pad')
+    reference_frequency_hz: float = _p(
+        4.0, 'Hz', 'Reference frequency f_0 of Eq. (28)', low=0.01, high=1000.0, stage='pad',
+        why='quasi-static to acoustic')
     slope: float = _p(0.1306, '', 'Log-log slope k of Eq. (28) (Maes et al. 2006)', low=0.0,
                       high=1.0, stage='pad')
     hold_below_reference: bool = _p(
@@ -304,18 +344,25 @@ class Bridge(_Group):
     """Simply supported deck on elastic bearings (Eqs. 9-12, 26), whole deck."""
 
     _prefix = 'bridge'
-    span_m: float = _p(30.0, 'm', 'Span L_b between bearings', **_POS)
-    bending_stiffness_n_m2: float = _p(2.22e+11, 'N*m^2', 'Deck bending stiffness E_b*I_b',
-                                       **_POS)
-    mass_per_length_kg_m: float = _p(14.0e+3, 'kg/m', 'Deck mass per length m_b', **_POS)
+    span_m: float = _p(
+        30.0, 'm', 'Span L_b between bearings', low=1.0, high=500.0,
+        why='a culvert to the longest girder spans')
+    bending_stiffness_n_m2: float = _p(
+        2.22e+11, 'N*m^2', 'Deck bending stiffness E_b*I_b', low=1.0e+6, high=1.0e+14,
+        why='a footbridge plank to the stiffest box girders')
+    mass_per_length_kg_m: float = _p(
+        14.0e+3, 'kg/m', 'Deck mass per length m_b', low=10.0, high=1.0e+6,
+        why='a footbridge to the heaviest decks')
     loss_factor: float = _p(0.05, '', 'Deck loss factor eta_b', **_LOSS)
-    bearing_stiffness_n_per_m: float = _p(3.0e+9, 'N/m', 'Bearing stiffness k_z, per end',
-                                          **_POS)
+    bearing_stiffness_n_per_m: float = _p(
+        3.0e+9, 'N/m', 'Bearing stiffness k_z, per end', low=1.0e+5, high=1.0e+13,
+        why='elastomeric pads to rigid supports')
     bearing_loss_factor: float = _p(0.25, '', 'Bearing loss factor eta_z of Eq. (14b)', **_LOSS)
     rails: int = _p(2, '', 'Rails carried by the deck (each rail sees 1/rails of the deck)',
                     kind='int', low=1, high=16)
     approach_length_m: float = _p(
-        10.0, 'm', 'Rail on pads over rigid ground beyond each bearing', low=0.0)
+        10.0, 'm', 'Rail on pads over rigid ground beyond each bearing', low=0.0, high=500.0,
+        why='none to far beyond where the rail forgets the bridge')
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -29,12 +29,16 @@ from ._params import TRBParameters
 from ._rail import rail_waves
 from ._vehicle import vehicle_matrices, vehicle_receptance
 
-__all__ = ['COMPONENTS', 'SpectraResult', 'TRBModel', 'compute_spectra']
+__all__ = ['COMPONENTS', 'SpectraResult', 'TRBModel', 'compute_spectra', 'NonFiniteResult']
 
 #: Response components, in the order used on every component axis.
 COMPONENTS = ('car_body', 'bogie', 'wheelset', 'rail', 'bridge')
 #: How far above f_max the deck's modal basis reaches (model-notes §3: at least 5×).
 MODE_CUTOFF_FACTOR = 5.0
+
+
+class NonFiniteResult(ValueError):
+    """A result with NaN or infinite values (the message says where and for which inputs)."""
 
 
 @dataclass(frozen=True)
@@ -76,6 +80,22 @@ class SpectraResult:
     models: tuple = MODELS
     components: tuple = COMPONENTS
     band_names: tuple = BANDS
+
+    def check_finite(self) -> 'SpectraResult':
+        """Return self, or raise NonFiniteResult when a spectrum or band figure is not finite."""
+        arrays = {'spectra': self.acceleration_m_s2, 'band RMS': self.bands.rms_m_s2,
+                  'band peaks': self.bands.peak_m_s2, 'band levels': self.bands.level_db}
+        for what, a in arrays.items():
+            bad = ~np.isfinite(a)
+            if bad.any():
+                i, j = (int(x[0]) for x in np.nonzero(bad)[:2])
+                p = self.parameters
+                raise NonFiniteResult(
+                    f'non-finite {what} ({np.count_nonzero(bad)} values, first in '
+                    f'{self.models[i]}/{self.components[j]}) for pad stiffness '
+                    f'{p.fastener.stiffness_n_per_m:g} N/m at speed {p.speed_mps:g} m/s; '
+                    'the inputs are outside what double precision resolves')
+        return self
 
     def spectrum(self, model: str, component: str) -> np.ndarray:
         """A(f) in m/s² of one model and component."""

@@ -6,9 +6,8 @@ from pathlib import Path
 import sys
 import tempfile
 
-import yaml
-
-from ..model import FileFormatError, ParameterError
+from ..model import FileFormatError, NonFiniteResult, ParameterError
+from ..model._paramfile import safe_load_bounded
 
 
 class UsageError(ValueError):
@@ -23,8 +22,10 @@ def parse_set(items) -> dict:
             raise UsageError(f'--set {item!r}: expected name=value')
         name, text = item.split('=', 1)
         try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError:
+            value = safe_load_bounded(text, f'--set {name.strip()}')
+        except FileFormatError as e:
+            if 'not valid YAML' not in str(e):
+                raise                         # too deep, too many aliases, too long
             value = text
         if isinstance(value, str):
             try:
@@ -54,12 +55,19 @@ def run_cli(prog: str, body, argv=None, extra_errors=()) -> int:
     """Run ``body(argv)``; user errors become one line on stderr and exit status 2."""
     try:
         return body(argv) or 0
-    except (ParameterError, FileFormatError, UsageError, *extra_errors) as e:
+    except (ParameterError, FileFormatError, UsageError, NonFiniteResult, *extra_errors) as e:
         print(f'{prog}: error: {e}', file=sys.stderr)
         return 2
     except OSError as e:
         print(f'{prog}: error: {e.strerror or e}: {e.filename or ""}'.rstrip(': '),
               file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f'{prog}: error: out of memory (the case is larger than this machine allows; '
+              'see --max-memory-bytes)', file=sys.stderr)
+        return 2
+    except RecursionError:
+        print(f'{prog}: error: input nested too deeply', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130

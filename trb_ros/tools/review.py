@@ -182,6 +182,14 @@ def write_csv(s: Session, path):
     atomic_write(path, buf.getvalue())
 
 
+def _rel(recorded, new, scale=None) -> float:
+    """Return the largest relative difference; inf where either side is not finite."""
+    if not (np.all(np.isfinite(recorded)) and np.all(np.isfinite(new))):
+        return float('inf')                 # NaN never agrees
+    d = np.abs(recorded - new) / (np.abs(new) if scale is None else scale)
+    return float(np.max(d)) if np.all(np.isfinite(d)) else float('inf')
+
+
 def recompute(s: Session) -> dict:
     """Recompute every recorded bands (and spectra) message; largest relative differences."""
     core_names = set(TRBParameters().to_flat())
@@ -206,7 +214,7 @@ def recompute(s: Session) -> dict:
             for j, c in enumerate(COMPONENTS):
                 rec = np.array([b.values[(m, c)][f'{x}_rms_m_s2'] for x in BANDS])
                 new = res.bands.rms_m_s2[i, j]
-                worst_b = max(worst_b, float(np.max(np.abs(rec - new) / np.abs(new))))
+                worst_b = max(worst_b, _rel(rec, new))
         # the spectra message published right after this bands message
         while spectra and spectra[0][0] < b.log_time_ns:
             spectra.pop(0)
@@ -215,7 +223,7 @@ def recompute(s: Session) -> dict:
             ref = np.concatenate([res.frequency_hz[None], res.acceleration_m_s2.reshape(
                 -1, res.frequency_hz.size)])
             if data.shape == ref.shape:
-                worst_s = max(worst_s, float(np.max(np.abs(data - ref)) / np.max(np.abs(ref))))
+                worst_s = max(worst_s, _rel(data, ref, scale=np.max(np.abs(ref))))
                 n_s += 1
     return {'bands_messages': len(s.bands), 'spectra_messages': n_s,
             'max_rel_diff_band_rms': worst_b, 'max_rel_diff_spectra': worst_s}

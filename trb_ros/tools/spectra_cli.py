@@ -15,7 +15,7 @@ import json
 import sys
 
 from ._common import atomic_write, parse_set, run_cli
-from ..model import load_parameter_file, TRBModel, TRBParameters
+from ..model import check_cost, load_parameter_file, TRBModel, TRBParameters
 from ..model._bridge import yang_fundamental_hz
 from ..node_params import NODE_PARAMETER_SPECS
 
@@ -34,6 +34,10 @@ def _parser():
     ap.add_argument('--json', metavar='OUT.json', help="write spectra and bands as JSON ('-' "
                     'for standard output)')
     ap.add_argument('--plot', metavar='DIR', help='write one PNG per component and a band chart')
+    ap.add_argument('--max-memory-bytes', type=int, metavar='B',
+                    default=NODE_PARAMETER_SPECS['model.max_memory_bytes'].default,
+                    help='reject a case whose estimated peak memory exceeds this (default: '
+                         "the node's model.max_memory_bytes, 1 GiB)")
     ap.add_argument('--list-parameters', action='store_true',
                     help="print every parameter's declaration (model, then node-only) and exit")
     ap.add_argument('--markdown', action='store_true',
@@ -102,9 +106,10 @@ def _main(argv):
         print(parameter_tables(markdown=args.markdown))
         return 0
     params = load_case(args.params, args.node, args.set)
-    result = TRBModel().compute(params)
+    check_cost(params, args.max_memory_bytes, bound_name='--max-memory-bytes')
+    result = TRBModel().compute(params).check_finite()
     if args.json:
-        text = json.dumps(result.to_dict())
+        text = json.dumps(result.to_dict(), allow_nan=False)
         if args.json == '-':
             sys.stdout.write(text + '\n')
         else:
