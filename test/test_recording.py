@@ -640,3 +640,109 @@ def test_node_rotates_files_by_duration(ros, tmp_path):
         r = read_messages(f)
         span = (r.messages[-1].log_time_ns - r.messages[0].log_time_ns) / 1e9
         assert span < 1.0 and 'trb_parameters' in r.metadata
+
+
+def test_corrupted_recordings_in_review_and_replay(recorded, tmp_path):
+    # seeded bit flips and truncations of a node recording: trb-review and trb-replay give a
+    # warning (exit 0) or one line (exit 2), never a traceback, and every flip is detected
+    files, _, _ = recorded
+    good = files[0].read_bytes()
+    rng = np.random.default_rng(9)
+    cases = []
+    for k in range(10):
+        b = bytearray(good)
+        j = int(rng.integers(8, len(b) - 8))
+        b[j] ^= 1 << int(rng.integers(0, 8))
+        cases.append((f'flip{k}', bytes(b), True))
+    for frac in (0.1, 0.5, 0.9, 0.999):
+        cases.append((f'cut{frac}', good[:int(len(good) * frac)], False))
+    for name, data, flipped in cases:
+        f = tmp_path / f'{name}.mcap'
+        f.write_bytes(data)
+        r = _run('review', f)
+        assert 'Traceback' not in r.stderr + r.stdout, (name, r.stderr[-2000:])
+        assert r.returncode in (0, 2), (name, r.returncode, r.stderr[-1000:])
+        if r.returncode == 2:
+            lines = r.stderr.strip().splitlines()
+            assert len(lines) == 1 and lines[0].startswith('trb-review: error: '), r.stderr
+        elif flipped:
+            assert 'warning:' in r.stdout, (name, r.stdout[:2000])     # detected, not silent
+    # several files, one of them bad: each reported, the good one read
+    bad = tmp_path / 'garbage.mcap'
+    bad.write_bytes(b'\x89MCAP0\r\n' + bytes(200))
+    r = _run('review', bad, files[0])
+    assert r.returncode == 0, r.stderr
+    assert f'warning: skipped: {bad}' in r.stdout and 'band RMS over time' in r.stdout
+    # replay of a damaged file: warnings and a clean exit, or one line
+    for name, data, _ in cases[:3] + cases[-2:]:
+        f = tmp_path / f'{name}.mcap'
+        r = _run('replay', f, '--topics', '/speed', '--wait', '0', '--linger', '0',
+                 '--rate', '100')
+        assert 'Traceback' not in r.stderr, (name, r.stderr[-2000:])
+        assert r.returncode in (0, 2), (name, r.returncode, r.stderr[-1000:])
+
+
+def test_a_full_disk_leaves_no_empty_files(tmp_path):
+    # every retry (once a second) opens a file that cannot take even its header: none stays
+    full, opened = _FullDisk(limit=0), []
+
+    def opener(path):
+        opened.append(path)
+        return full(path)
+    rec = McapRecorder(tmp_path, flush_period_s=0.1, opener=opener)
+    rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', QoS().to_metadata())
+    end = time.monotonic() + 3.5
+    i = 0
+    while time.monotonic() < end:
+        rec.write('/x/levels', Float64MultiArray(data=[float(i)]), time.time_ns())
+        i += 1
+        time.sleep(0.05)
+    st = rec.status()
+    assert st.state == 'error' and 'No space left on device' in st.reason
+    assert len(opened) >= 3 and st.dropped > 0        # it retried, and counted the loss
+    assert list(tmp_path.glob('*.mcap')) == []        # and left nothing behind
+    full.healed = True
+    deadline = time.monotonic() + 10
+    while rec.status().state != 'recording' and time.monotonic() < deadline:
+        rec.write('/x/levels', Float64MultiArray(data=[1.0]), time.time_ns())
+        time.sleep(0.05)
+    rec.close()
+    files = list(tmp_path.glob('*.mcap'))
+    assert len(files) == 1 and _finished(files[0])
+
+
+def test_only_the_nodes_own_parameter_events_are_recorded(ros, tmp_path):
+    from rcl_interfaces.msg import ParameterEvent
+    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter('record.directory', value=str(tmp_path / 'rec'))]))
+    other = ros.node('other_node')
+    other.declare_parameter('gain', 1.0)
+    spoof = other.create_publisher(ParameterEvent, '/parameter_events', 10)
+    raw = other.create_publisher(TwistStamped, '/parameter_events_raw_dummy', 10)
+    assert ros.spin_until(lambda: node.last_result is not None and
+                          spoof.get_subscription_count() > 0, 30)
+    other.set_parameters([Parameter('gain', value=2.0)])          # a foreign event
+    spoof.publish(ParameterEvent(node='/somewhere/else'))          # a spoofed one
+    spoof.publish(b'\x00\x01\x00\x00' + bytes(40))                  # 44 garbage bytes
+    r = node.set_parameters([Parameter('fastener.slope', value=0.2)])[0]
+    assert r.successful
+    ros.spin_for(1.0)
+    del raw
+    ros.executor.remove_node(node)
+    ros.nodes.remove(node)
+    node.destroy_node()
+    (f,) = list((tmp_path / 'rec').glob('*.mcap'))
+    from rclpy.serialization import deserialize_message
+    events = [deserialize_message(m.data, ParameterEvent)
+              for m in read_messages(f).messages if m.topic == '/parameter_events']
+    assert events and {e.node for e in events} == {'/trb_spectra'}
+    assert any(p.name == 'fastener.slope' for e in events for p in e.changed_parameters)
+
+
+def test_record_directory_is_read_only_after_start_up(ros, tmp_path):
+    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter('record.directory', value=str(tmp_path / 'rec'))]))
+    r = node.set_parameters([Parameter('record.directory', value='/etc')])[0]
+    assert not r.successful and 'record.directory is read-only after start-up' in r.reason
+    assert node.get_parameter('record.directory').value == str(tmp_path / 'rec')
+    assert node.health.rejected == 1

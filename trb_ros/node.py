@@ -159,10 +159,17 @@ class TRBSpectraNode(Node):
         return new_core, new_settings, core
 
     def _validate_parameters(self, params) -> SetParametersResult:
+        source = getattr(params[0], 'source', 'parameter') if params else 'parameter'
+        for p in params:                # the security boundary: where the node may write
+            if p.name == 'record.directory' and _py(p.value) != self._settings.record.directory:
+                reason = (f'record.directory is read-only after start-up (it is '
+                          f'{self._settings.record.directory!r}); set it in the parameter '
+                          'file or with -p at start-up')
+                self._reject(f'{source} rejected: {reason}')
+                return SetParametersResult(successful=False, reason=truncate(reason))
         try:
             self._candidate(params)
         except ParameterError as e:
-            source = getattr(params[0], 'source', 'parameter') if params else 'parameter'
             self._reject(f'{source} rejected: {e}')
             return SetParametersResult(successful=False, reason=truncate(str(e)))
         return SetParametersResult(successful=True)
@@ -214,7 +221,9 @@ class TRBSpectraNode(Node):
             self._on_fastener(msg)
 
     def _on_parameter_event_raw(self, data, info):
-        self._recording.record('/parameter_events', data, info)
+        ev = self._decode('/parameter_events', data)
+        if ev is not None and ev.node == self.get_fully_qualified_name():
+            self._recording.record('/parameter_events', data, info)   # only the node's own
 
     def _on_speed(self, msg):
         self.health.speed.tick(time.monotonic())

@@ -65,7 +65,23 @@ def _main(argv):
         chosen = list(args.topics)
     else:
         chosen = [t for t in topics if t != '/parameter_events']
-    msgs = [m for m in rec.messages if m.topic in chosen]
+    for c in rec.corrupt:
+        print(f'trb-replay: warning: {args.file}: damaged {c}; its messages are left out',
+              file=sys.stderr)
+    from rclpy.serialization import deserialize_message
+    msgs, skipped = [], {}
+    for m in rec.messages:                  # never send what a subscriber could not decode
+        if m.topic not in chosen:
+            continue
+        try:
+            deserialize_message(m.data, message_class(topics[m.topic][0]))
+        except Exception:                   # noqa: BLE001 - malformed CDR in the file
+            skipped[m.topic] = skipped.get(m.topic, 0) + 1
+            continue
+        msgs.append(m)
+    for t, n in sorted(skipped.items()):
+        print(f'trb-replay: warning: {n} message(s) on {t} do not decode; skipped',
+              file=sys.stderr)
     if not msgs:
         raise RecordingError(f'{args.file}: no messages to replay')
     import rclpy

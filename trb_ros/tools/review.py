@@ -58,12 +58,25 @@ class Session:
     parameter_snapshot: dict
     parameter_changes: list     # (log_time_ns, {name: value})
     truncated: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)   # damaged files, chunks and messages
 
 
 def load_session(paths) -> Session:
     """Decode the recordings (in time order) into one Session; RecordingError if unusable."""
     from rclpy.serialization import deserialize_message
-    recs = [read_messages(p) for p in paths]
+    recs, warnings = [], []
+    for p in paths:                         # a bad file is reported and the others read
+        try:
+            recs.append(read_messages(p))
+        except RecordingError as e:
+            if len(paths) == 1:
+                raise
+            warnings.append(f'skipped: {e}')
+    if not recs:
+        raise RecordingError('no readable recording: ' + '; '.join(warnings))
+    for r in recs:
+        warnings += [f'{r.path}: damaged {c}; its messages are left out' for c in r.corrupt]
+    paths = [str(r.path) for r in recs]
     msgs = sorted((m for r in recs for m in r.messages), key=lambda m: m.log_time_ns)
     bands_topics = [t for r in recs for t, (ty, _) in r.topics().items()
                     if t.endswith('/bands') and ty == TOPICS['~/bands'].type_name]
@@ -79,39 +92,54 @@ def load_session(paths) -> Session:
             snapshot = json.loads(r.metadata['trb_parameters']['json'])
             break
     counts, bands, spectra, speeds, changes, fast = {}, [], [], [], [], 0
-    cls_cache = {}
+    cls_cache, undecodable = {}, {}
     for m in msgs:
         counts[m.topic] = counts.get(m.topic, 0) + 1
         if m.type_name not in cls_cache:
             cls_cache[m.type_name] = message_class(m.type_name)
         cls = cls_cache[m.type_name]
-        if m.topic == bands_topic:
-            b = conv.bands_from_message(deserialize_message(m.data, cls))
-            bands.append(BandsRecord(m.log_time_ns, b.stamp, b.values, b.levels))
-        elif m.topic == f'{node_ns}/spectra':
-            sp = conv.spectra_from_message(deserialize_message(m.data, cls))
-            spectra.append((m.log_time_ns, sp.rows()))
-        elif m.type_name == TOPICS['speed'].type_name:
-            try:
-                speeds.append(conv.speed_from_twist(deserialize_message(m.data, cls)))
-            except conv.InputError:
-                pass                        # a rejected (non-finite) speed input
-        elif m.topic.endswith('fastener_params'):
+        try:
+            _decode_into(m, cls, bands_topic, node_ns, bands, spectra, speeds, changes,
+                         deserialize_message)
+        except Exception:                   # noqa: BLE001 - a record that does not decode
+            undecodable[m.topic] = undecodable.get(m.topic, 0) + 1
+            continue
+        if m.topic.endswith('fastener_params'):
             fast += 1
-        elif m.type_name == TOPICS['/parameter_events'].type_name:
-            ev = deserialize_message(m.data, cls)
-            if ev.node == node_ns:
-                ch = {p.name: conv.parameter_value(p.value) for p in
-                      list(ev.new_parameters) + list(ev.changed_parameters)}
-                if ch:
-                    changes.append((m.log_time_ns, ch))
+    warnings += [f'{n} message(s) on {t} do not decode; skipped' for t, n in
+                 sorted(undecodable.items())]
     if not msgs:
         raise RecordingError(f'{paths[0]}: the recording holds no messages')
     return Session(files=[str(p) for p in paths], t0_ns=msgs[0].log_time_ns,
                    t1_ns=msgs[-1].log_time_ns, counts=counts, bands=bands, spectra=spectra,
                    speeds=speeds, fastener_inputs=fast, parameter_snapshot=snapshot,
                    parameter_changes=changes,
-                   truncated=[(str(r.path), r.problem) for r in recs if r.truncated])
+                   truncated=[(str(r.path), r.problem) for r in recs if r.truncated],
+                   warnings=warnings)
+
+
+def _decode_into(m, cls, bands_topic, node_ns, bands, spectra, speeds, changes, deserialize):
+    """Decode one recorded message into the session lists it belongs to."""
+    if m.topic == bands_topic:
+        b = conv.bands_from_message(deserialize(m.data, cls))
+        bands.append(BandsRecord(m.log_time_ns, b.stamp, b.values, b.levels))
+    elif m.topic == f'{node_ns}/spectra':
+        sp = conv.spectra_from_message(deserialize(m.data, cls))
+        spectra.append((m.log_time_ns, sp.rows()))
+    elif m.type_name == TOPICS['speed'].type_name:
+        try:
+            speeds.append(conv.speed_from_twist(deserialize(m.data, cls)))
+        except conv.InputError:
+            pass                        # a rejected (non-finite) speed input
+    elif m.topic.endswith('fastener_params'):
+        deserialize(m.data, cls)
+    elif m.type_name == TOPICS['/parameter_events'].type_name:
+        ev = deserialize(m.data, cls)
+        if ev.node == node_ns:
+            ch = {p.name: conv.parameter_value(p.value) for p in
+                  list(ev.new_parameters) + list(ev.changed_parameters)}
+            if ch:
+                changes.append((m.log_time_ns, ch))
 
 
 def summary_text(s: Session) -> str:
@@ -119,8 +147,10 @@ def summary_text(s: Session) -> str:
     span = (s.t1_ns - s.t0_ns) / 1e9
     print(f'recording: {", ".join(s.files)}', file=out)
     for path, problem in s.truncated:
-        print(f'  warning: {path} was not finished (cut); read its complete chunks'
-              + (f' ({problem})' if problem else ''), file=out)
+        print(f'  warning: {path} was not finished (cut) or its summary is damaged; read its '
+              'complete chunks' + (f' ({problem})' if problem else ''), file=out)
+    for w in s.warnings:
+        print(f'  warning: {w}', file=out)
     print(f'time span: {span:.3f} s, {sum(s.counts.values())} messages', file=out)
     for t, n in sorted(s.counts.items()):
         print(f'  {t:<32} {n:8d}', file=out)
