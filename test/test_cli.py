@@ -131,3 +131,24 @@ def test_latency_benchmark_runs():
     d = json.loads(r.stdout.strip().splitlines()[-1])
     assert d['n'] == 20 and d['lost'] == 0
     assert 0 < d['end_to_end_p50_s'] <= d['end_to_end_p99_s']
+
+
+def test_a_non_finite_result_never_reaches_the_json(tmp_path, monkeypatch, capsys):
+    # a fault injected into the model: NaN in one spectrum; the tool says so in one line,
+    # exit 2, and writes no JSON (which could not hold NaN anyway: allow_nan=False)
+    import math
+
+    from trb_ros.model import TRBModel
+    from trb_ros.tools import spectra_cli
+    real = TRBModel.compute
+
+    def poisoned(self, params):
+        r = real(self, params)
+        r.acceleration_m_s2[0, 2, 7] = math.nan
+        return r
+    monkeypatch.setattr(TRBModel, 'compute', poisoned)
+    out = tmp_path / 'out.json'
+    assert spectra_cli.main(['--json', str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('trb-spectra: error: non-finite spectra')
+    assert 'CS/wheelset' in err[0] and not out.exists()

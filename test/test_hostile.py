@@ -166,3 +166,21 @@ def test_fastener_spacing_from_a_message(ros, tmp_path):
     assert ros.spin_until(lambda: probe.bands_with_stamp(52) or probe.bands_with_stamp(53), 10)
     assert ros.spin_until(lambda: 'not fit' in _health(probe)[1].get('eigen_solver_state', ''),
                           10)
+
+
+def test_wrong_types_and_bad_stamps_are_counted_and_said(ros, tmp_path):
+    from builtin_interfaces.msg import Time
+    node = make_node(ros, tmp_path)
+    probe = Probe(ros)
+    probe.wait_connected()
+    assert ros.spin_until(lambda: probe.bands, 20)
+    r = probe.set(**{'bridge.rails': 'two'})            # an integer parameter given text
+    assert not r.successful
+    assert ros.spin_until(lambda: node.health.rejected >= 1, 10)
+    assert 'bridge.rails given as string' in node.health.last_rejection
+    m = conv.twist_message(17.0, Time(sec=5, nanosec=4_000_000_000))
+    probe.speed_pub.publish(m)
+    assert ros.spin_until(lambda: node.health.rejected >= 2, 10)
+    assert 'header.stamp.nanosec = 4000000000' in node.health.last_rejection
+    ros.spin_for(0.5)
+    assert not any(b.header.stamp.nanosec >= 1_000_000_000 for b in probe.bands)

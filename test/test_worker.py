@@ -115,3 +115,12 @@ def test_health_levels():
     err = h.status(name='n', section_id='s', stats=st, speed_mps=1.0, pad_solver='sweep',
                    eigen_state='')
     assert err.level == b'\x02' and err.message == 'recompute failed: boom'
+
+
+def test_health_says_computing_when_a_compute_runs_long():
+    h = Health()
+    st = WorkerStats(computing_since=time.monotonic() - 5.0)
+    s = h.status(name='n', section_id='s', stats=st, speed_mps=1.0, pad_solver='sweep',
+                 eigen_state='', stale_after_s=1.0)
+    assert s.message.startswith('computing for 5.') and 'stale' in s.message
+    assert float({kv.key: kv.value for kv in s.values}['computing_s']) >= 5.0

@@ -35,7 +35,7 @@ __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 
            'bands_message', 'bands_from_message', 'BandsMessage', 'band_levels_message',
            'band_levels_from_message', 'spectra_message', 'spectra_from_message',
            'SpectraMessage', 'health_status', 'status_values', 'parameter_value',
-           'stamp_text', 'BAND_STATUS_PREFIX']
+           'stamp_text', 'check_stamp', 'BAND_STATUS_PREFIX']
 _FASTENER_KEYS = ('stiffness_n_per_m', 'loss_factor', 'reference_frequency_hz', 'slope',
                   'spacing_m')
 _CURVE_KEYS = ('measured_frequency_hz', 'measured_stiffness_n_per_m')
@@ -66,6 +66,13 @@ def twist_message(speed_mps: float, stamp=None):
         m.header.stamp = stamp
     m.twist.linear.x = float(speed_mps)
     return m
+
+
+def check_stamp(stamp, topic: str):
+    """Raise InputError for a ``header.stamp`` whose nanosec is not in [0, 1e9)."""
+    if not 0 <= stamp.nanosec < 1_000_000_000:
+        raise InputError(f'{topic}: header.stamp.nanosec = {stamp.nanosec} is not a time; '
+                         'allowed: [0, 1000000000)')
 
 
 def stamp_text(stamp) -> str:

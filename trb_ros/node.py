@@ -123,6 +123,7 @@ class TRBSpectraNode(Node):
         self._lock = threading.Lock()
         self.health = Health()
 
+        self.add_pre_set_parameters_callback(self._report_wrong_types)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -157,6 +158,18 @@ class TRBSpectraNode(Node):
         new_settings = self._settings.from_flat(node, base=self._settings)
         check_cost(new_core, new_settings.model.max_memory_bytes)    # the sweep must fit
         return new_core, new_settings, core
+
+    def _report_wrong_types(self, params):
+        """Count and log a set whose type rclpy will refuse before the on-set callback."""
+        for p in params:
+            spec = ALL_SPECS.get(p.name)
+            if spec is None or p.type_ == Parameter.Type.NOT_SET or \
+                    spec.kind in ('float', 'float_list'):
+                continue                # doubles are dynamically typed: the on-set checks
+            if p.type_.value != _PARAMETER_TYPES[spec.kind]:
+                self._reject(f'parameter rejected: {p.name} given as {p.type_.name.lower()}; '
+                             f'allowed: {spec.allowed()}')
+        return params
 
     def _validate_parameters(self, params) -> SetParametersResult:
         source = getattr(params[0], 'source', 'parameter') if params else 'parameter'
@@ -228,6 +241,7 @@ class TRBSpectraNode(Node):
     def _on_speed(self, msg):
         self.health.speed.tick(time.monotonic())
         try:
+            conv.check_stamp(msg.header.stamp, 'speed')
             v = conv.speed_from_twist(msg)
             if v > 0:
                 PARAMETER_SPECS['speed_mps'].check(v)
@@ -250,6 +264,7 @@ class TRBSpectraNode(Node):
     def _on_fastener(self, msg):
         self.health.fastener.tick(time.monotonic())
         try:
+            conv.check_stamp(msg.header.stamp, 'fastener_params')
             upd = conv.fastener_update_from_diagnostics(
                 msg, self._core.fastener.reference_frequency_hz)
         except conv.InputError as e:
