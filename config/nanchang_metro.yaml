@@ -67,7 +67,7 @@ trb_spectra:
       period_s: 1.0  # Period of the /diagnostics health report [s]
     record:
       enabled: true  # Record inputs, outputs and parameter changes to MCAP
-      directory: trb_recordings  # Directory of the .mcap files (created if missing)
+      directory: trb_recordings  # Directory of the .mcap files (created if missing); read-only after start-up
       max_file_bytes: 104857600  # Start a new file when one reaches this size; 0 = no limit [B]
       max_file_duration_s: 3600.0  # Start a new file when one spans this long; 0 = no limit [s]
       flush_period_s: 1.0  # Close the open chunk and fsync this often: the most a crash loses [s]

@@ -90,7 +90,8 @@ class RecordSettings(_Group):
     enabled: bool = _n(True, '', 'Record inputs, outputs and parameter changes to MCAP',
                        kind='bool')
     directory: str = _n('trb_recordings', '', 'Directory of the .mcap files (created if '
-                        'missing)', kind='str')
+                        'missing); read-only after start-up (the security boundary: where '
+                        'the node writes)', kind='str')
     max_file_bytes: int = _n(100 * 1024 * 1024, 'B', 'Start a new file when one reaches this '
                              'size; 0 = no limit', kind='int', low=0, high=2 ** 62)
     max_file_duration_s: float = _n(3600.0, 's', 'Start a new file when one spans this long; '
