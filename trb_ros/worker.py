@@ -303,14 +303,19 @@ class RecomputeWorker:
                 result.check_finite()              # never publish NaN or inf
                 if self._stop:
                     return
-                self._publish(job, result, solver)
+                # last_result first: whoever receives the messages may look at it at once
+                previous, self.last_result = self.last_result, result
+                try:
+                    self._publish(job, result, solver)
+                except Exception:
+                    self.last_result = previous
+                    raise
             except Exception as e:          # noqa: BLE001 - keep the last good results
                 self.stats.error = f'recompute failed: {e}'
                 self.stats.computing_since = None
                 self._on_error(self.stats.error)
                 continue
             t1 = time.monotonic()
-            self.last_result = result
             st = self.stats
             st.recomputes += 1
             st.last_compute_s, st.last_latency_s = t1 - t0, t1 - job.received
