@@ -34,7 +34,7 @@ __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 
            'fit_fds_law', 'fastener_update_from_diagnostics', 'fastener_message',
            'bands_message', 'bands_from_message', 'BandsMessage', 'band_levels_message',
            'band_levels_from_message', 'spectra_message', 'spectra_from_message',
-           'SpectraMessage', 'health_status', 'status_values', 'parameter_value',
+           'SpectraMessage', 'spectra_rows', 'health_status', 'status_values', 'parameter_value',
            'stamp_text', 'check_stamp', 'BAND_STATUS_PREFIX']
 _FASTENER_KEYS = ('stiffness_n_per_m', 'loss_factor', 'reference_frequency_hz', 'slope',
                   'spacing_m')
@@ -389,6 +389,12 @@ def band_levels_from_message(msg):
             np.asarray(msg.data, float)[msg.layout.data_offset:].reshape(sizes))
 
 
+def spectra_rows(frequency_hz, acceleration_m_s2) -> np.ndarray:
+    """Return the 2-D data of ``~/spectra``: the frequency row, then one per model x component."""
+    f = np.asarray(frequency_hz)
+    return np.concatenate([f[None, :], np.asarray(acceleration_m_s2).reshape(-1, f.size)])
+
+
 def spectra_message(result) -> Float64MultiArray:
     """
     Build ``~/spectra``: 2-D, row 0 the frequency axis (Hz), then A(f) per row.
@@ -400,8 +406,7 @@ def spectra_message(result) -> Float64MultiArray:
     """
     rows = ['frequency_hz'] + [f'{m}/{c}_m_s2' for m in result.models
                                for c in result.components]
-    data = np.concatenate([result.frequency_hz[None, :],
-                           result.acceleration_m_s2.reshape(-1, result.frequency_hz.size)])
+    data = spectra_rows(result.frequency_hz, result.acceleration_m_s2)
     msg = Float64MultiArray()
     msg.layout = _layout([('row:' + ','.join(rows), data.shape[0]),
                           ('frequency', data.shape[1])])
@@ -425,8 +430,7 @@ class SpectraMessage:
 
     def rows(self) -> np.ndarray:
         """Return the message's 2-D data: the frequency row, then one per model x component."""
-        return np.concatenate([self.frequency_hz[None], self.acceleration_m_s2.reshape(
-            -1, self.frequency_hz.size)])
+        return spectra_rows(self.frequency_hz, self.acceleration_m_s2)
 
 
 def spectra_from_message(msg) -> SpectraMessage:

@@ -13,6 +13,7 @@ global (``/diagnostics``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 
 import yaml
 
@@ -158,8 +159,9 @@ def split_type_name(type_name: str):
     raise ValueError(f'type name {type_name!r}: expected pkg/msg/Type')
 
 
+@functools.lru_cache(maxsize=None)
 def message_class(type_name: str):
-    """Return the Python message class of ``pkg/msg/Type`` (imports its package)."""
+    """Return the Python message class of ``pkg/msg/Type`` (imports its package; cached)."""
     import importlib
     pkg, name = split_type_name(type_name)
     return getattr(importlib.import_module(f'{pkg}.msg'), name)

@@ -326,8 +326,7 @@ class TRBSpectraNode(Node):
         if not self.context.ok():
             return
         with self._lock:
-            params = dataclasses.replace(self._core, speed_mps=self._speed)
-            settings = self._settings
+            core, settings = self._core, self._settings
         pool = self._worker.pool
         arr = TOPICS['/diagnostics'].message_class()()
         arr.header.stamp = self.get_clock().now().to_msg()
@@ -335,7 +334,7 @@ class TRBSpectraNode(Node):
             self.health.status(name=f'{self.get_name()}: health',
                                section_id=settings.section_id, stats=self._worker.stats,
                                speed_mps=self._speed,
-                               pad_solver=pool.solver_for(params, settings.model.pad_solver),
+                               pad_solver=pool.solver_for(core, settings.model.pad_solver),
                                eigen_state=pool.eigen_state, ready=self._ready,
                                stale_after_s=settings.diagnostics.period_s),
             self._recording.status(f'{self.get_name()}: recorder', settings)]

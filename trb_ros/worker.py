@@ -21,6 +21,7 @@ import threading
 import time
 from typing import Callable
 
+from .conversions import stamp_text
 from .model import estimate_cost, TRBModel, TRBParameters
 from .model._coupling import ComputeAborted
 
@@ -106,13 +107,12 @@ class ModelPool:
     def __init__(self, on_event: Callable[[str], None] | None = None, background: bool = True):
         self._on_event = on_event or (lambda text: None)
         self._background = background
-        self._lock = threading.Lock()
         self._sweep = TRBModel(pad_solver='sweep')
         self._eigen: TRBModel | None = None
         self._eigen_key = None
         self._wanted = None                 # (geometry key, params) to build 'eigen' for
         self._unavailable = set()           # geometry keys where 'eigen' falls back
-        self._cond = threading.Condition(self._lock)
+        self._cond = threading.Condition()  # guards the fields above and eigen_state
         self._stop = False
         self._builder = None
         self.eigen_state = 'not requested'
@@ -122,7 +122,7 @@ class ModelPool:
         if pad_solver != 'eigen':
             return 'sweep'
         key = params.stage_keys()['geometry']
-        with self._lock:
+        with self._cond:
             return 'eigen' if self._eigen is not None and self._eigen_key == key else 'sweep'
 
     def compute(self, params: TRBParameters, pad_solver: str,
@@ -136,14 +136,11 @@ class ModelPool:
         key = params.stage_keys()['geometry']
         if pad_solver == 'eigen' and max_memory_bytes is not None and \
                 estimate_cost(params).bytes_for('eigen') > max_memory_bytes:
-            with self._cond:
-                self._wanted = None
-                self._eigen = self._eigen_key = None
-                self.eigen_state = ('unavailable: the sweep and the eigen solution would '
-                                    'not fit in model.max_memory_bytes (sweep in use)')
+            self._cancel_eigen('unavailable: the sweep and the eigen solution would not fit '
+                               'in model.max_memory_bytes (sweep in use)')
             return self._sweep.compute(params), 'sweep'
         if pad_solver == 'eigen':
-            with self._lock:
+            with self._cond:
                 eigen = self._eigen if self._eigen_key == key else None
             if eigen is not None:
                 return eigen.compute(params), 'eigen'
@@ -160,7 +157,7 @@ class ModelPool:
             if key in self._unavailable:
                 self.eigen_state = 'unavailable for this geometry (sweep in use)'
                 return
-            if self._wanted is not None and self._wanted[0] == key:
+            if self._wants(key):
                 return
             self._wanted = (key, params)
             self.eigen_state = 'building'
@@ -172,16 +169,20 @@ class ModelPool:
         if not self._background:
             self._build_one()
 
+    def _wants(self, key) -> bool:
+        """Tell whether the eigen solution of ``key`` is wanted (hold ``_cond``)."""
+        return self._wanted is not None and self._wanted[0] == key
+
     def _drop_stale(self, key):
         with self._cond:
-            if self._wanted is not None and self._wanted[0] != key:
+            if self._wanted is not None and not self._wants(key):
                 self._wanted = None                 # its builder aborts at the next chunk
 
-    def _cancel_eigen(self):
+    def _cancel_eigen(self, state='not requested'):
         with self._cond:
             self._wanted = None
             self._eigen = self._eigen_key = None
-            self.eigen_state = 'not requested'
+            self.eigen_state = state
 
     def _build_loop(self):
         while True:
@@ -205,7 +206,7 @@ class ModelPool:
         except Exception as e:              # noqa: BLE001 - the sweep keeps serving
             with self._cond:
                 self._unavailable.add(key)
-                if self._wanted is not None and self._wanted[0] == key:
+                if self._wants(key):
                     self._wanted = None
                 self.eigen_state = f'failed ({e}); sweep in use'
             self._on_event(f"pad solver 'eigen' failed for this geometry ({e}); "
@@ -213,8 +214,7 @@ class ModelPool:
             return
         ok = model.pad_solver_in_use == 'eigen'
         with self._cond:
-            current = self._wanted is not None and self._wanted[0] == key
-            if not current:
+            if not self._wants(key):
                 return                       # the geometry changed meanwhile: build the next
             self._wanted = None
             if ok:
@@ -231,7 +231,7 @@ class ModelPool:
 
     def _is_wanted(self, key) -> bool:
         with self._cond:
-            return self._wanted is not None and self._wanted[0] == key
+            return self._wants(key)
 
     def close(self, timeout: float = 10.0):
         """Stop the builder thread (an eigen build under way stops at its next chunk)."""
@@ -319,7 +319,7 @@ class RecomputeWorker:
             st = self.stats
             st.recomputes += 1
             st.last_compute_s, st.last_latency_s = t1 - t0, t1 - job.received
-            st.last_stamp = f'{job.stamp.sec}.{job.stamp.nanosec:09d}'
+            st.last_stamp = stamp_text(job.stamp)
             st.last_cause, st.last_pad_solver, st.error = job.cause, solver, ''
             st.computing_since = None
             if st.first_result_at is None:

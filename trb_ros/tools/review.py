@@ -250,8 +250,7 @@ def recompute(s: Session) -> dict:
             spectra.pop(0)
         if spectra:
             data = spectra.pop(0)[1]
-            ref = np.concatenate([res.frequency_hz[None], res.acceleration_m_s2.reshape(
-                -1, res.frequency_hz.size)])
+            ref = conv.spectra_rows(res.frequency_hz, res.acceleration_m_s2)
             if data.shape == ref.shape:
                 worst_s = max(worst_s, _rel(data, ref, scale=np.max(np.abs(ref))))
                 n_s += 1
