@@ -408,11 +408,15 @@ def test_replay_round_trip(tmp_path, ros):
     assert sorted(recorded_bands) == [700, 701, 702, 800, 801]
     # 2. a fresh node fed from the recording reproduces the recorded outputs
     seen.clear()
+    ready = []                  # node B's start-up is over once its eigen solution is built
+    probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: ready.extend(
+        st for st in m.status if st.name == 'trb_spectra: health' and any(
+            kv.key == 'eigen_solver_state' and kv.value == 'ready' for kv in st.values)), 10)
     node_b = subprocess.Popen([str(NODE_EXE), '--ros-args', '--params-file', str(CONFIG),
                                '-p', 'record.enabled:=false'],
                               stderr=open(tmp_path / 'node_b.log', 'w'), text=True)
     try:
-        assert ros.spin_until(lambda: seen, 30)
+        assert ros.spin_until(lambda: seen and ready, 120)
         replay = subprocess.Popen([sys.executable, '-m', 'trb_ros.tools.replay', str(file_a),
                                    '--topics', '/speed', '/fastener_params', '--rate', '2'],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
