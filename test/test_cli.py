@@ -32,7 +32,8 @@ def test_json_format_and_values(tmp_path):
     r = run('--params', str(CONFIG), '--set', 'speed_mps=20.0', '--json', str(out))
     assert r.returncode == 0, r.stderr
     d = json.loads(out.read_text())
-    assert set(d) == {'frequency_hz', 'spectra', 'bands', 'bridge_frequencies_hz', 'parameters'}
+    assert set(d) == {'frequency_hz', 'spectra', 'bands', 'third_octave', 'weighted',
+                      'bridge_frequencies_hz', 'parameters'}
     assert set(d['spectra']) == set(d['bands']) == {'CS', 'FDS'}
     comps = {'car_body', 'bogie', 'wheelset', 'rail', 'bridge'}
     assert set(d['spectra']['CS']) == comps
@@ -99,12 +100,12 @@ def test_plots(tmp_path):
 def test_bench_json_last_line():
     # the benchmark runs and reports its four medians (no timing is asserted: a script, not a
     # timed test); a coarse grid keeps it short here
-    r = run('--df', '4.0', '--json', tool='trb_ros.tools.bench')
+    r = run('--df', '1.0', '--f-min', '3.0', '--json', tool='trb_ros.tools.bench')
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout.strip().splitlines()[-1])
     for k in ('fe_reference_s', 'cold_s', 'pad_update_s', 'speed_update_s'):
         assert d[k] > 0
-    assert d['n_frequencies'] == 50
+    assert d['n_frequencies'] == 198                # 3, 4, ..., 200 Hz
     # the top level is the node's pad solver; both solvers are measured
     assert d['pad_solver'] == 'eigen' and set(d['solvers']) == {'eigen', 'sweep'}
     assert d['solvers']['eigen']['pad_solver_in_use'] == 'eigen'      # default pads mirror

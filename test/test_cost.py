@@ -6,12 +6,15 @@ import pytest
 from trb_ros.model import check_cost, estimate_cost, ParameterError, TRBModel, TRBParameters
 
 GIB = 1 << 30
+#: A 0.5 Hz grid from 2 Hz (every third-octave band keeps a grid point).
+COARSE = {'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
+          'analysis.band_edges_hz': [2.0, 10.0, 60.0, 200.0]}
 
 
 @pytest.mark.parametrize('changes', [
     {},                                              # the default case (1593 frequencies)
-    {'analysis.df_hz': 0.5, 'fastener.spacing_m': 0.3},
-    {'analysis.df_hz': 0.5, 'bridge.span_m': 60.0, 'bridge.approach_length_m': 15.0},
+    {**COARSE, 'fastener.spacing_m': 0.3},
+    {**COARSE, 'bridge.span_m': 60.0, 'bridge.approach_length_m': 15.0},
 ])
 @pytest.mark.parametrize('solver', ['sweep', 'eigen'])
 def test_estimate_within_a_factor_of_the_measured_peak(changes, solver):

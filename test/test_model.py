@@ -83,7 +83,9 @@ def test_fast_pad_solvers_equal_dense_eq16(pad_solver):
              (TRBParameters().replace(**{'bridge.span_m': 30.6, 'vehicle.position_m': 15.3,
                                          'analysis.output_position_m': 15.3}), False),
              (TRBParameters().replace(**{'fastener.stiffness_n_per_m': 1.0e7,
-                                         'analysis.f_max_hz': 1000.0, 'analysis.df_hz': 2.0}),
+                                         'analysis.f_max_hz': 1000.0, 'analysis.df_hz': 2.0,
+                                         'analysis.f_min_hz': 10.0,
+                                         'analysis.band_edges_hz': [10.0, 60.0, 200.0, 1000.0]}),
               True)]
     for p, split in cases:
         m = TRBModel(pad_solver=pad_solver)
@@ -102,7 +104,8 @@ def test_fast_pad_solvers_equal_dense_eq16(pad_solver):
 
 def test_eigen_solver_guards_its_conditioning(monkeypatch):
     from trb_ros.model import _coupling
-    p = TRBParameters().replace(**{'analysis.df_hz': 1.0})
+    p = TRBParameters().replace(**{'analysis.df_hz': 1.0, 'analysis.f_min_hz': 3.0,
+                                   'analysis.band_edges_hz': [3.0, 10.0, 60.0, 200.0]})
     m = TRBModel(pad_solver='eigen')
     ref = m.compute(p)
     cond = m._s.geometry[2].eigen_condition
@@ -124,7 +127,7 @@ def test_pad_solver_is_checked():
 def test_static_limit_coach_follows_the_irregularity():
     # f -> 0 with negligible delays between the wheels: the coach rides the irregularity
     p = TRBParameters().replace(**{'speed_mps': 150.0, 'analysis.f_min_hz': 0.01,
-                                   'analysis.f_max_hz': 0.05, 'analysis.df_hz': 0.01,
+                                   'analysis.f_max_hz': 0.05, 'analysis.df_hz': 0.002,
                                    'analysis.band_edges_hz': [0.01, 0.02, 0.03, 0.05]})
     r = compute_spectra(p)
     from trb_ros.model._irregularity import roughness_amplitude_m

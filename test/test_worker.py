@@ -8,9 +8,11 @@ from trb_ros.model import TRBModel, TRBParameters
 from trb_ros.node_params import NodeSettings
 from trb_ros.worker import Job, ModelPool, RecomputeWorker, WorkerStats
 
-# a coarse grid keeps the eigen set-up short; the default layout mirrors (30 m = 50 x 0.6 m)
-COARSE = TRBParameters().replace(**{'analysis.df_hz': 0.5, 'analysis.f_max_hz': 100.0,
-                                    'analysis.band_edges_hz': [1.0, 10.0, 60.0, 100.0]})
+# a coarse grid keeps the eigen set-up short; the default layout mirrors (30 m = 50 x 0.6 m);
+# from 2 Hz, so that every third-octave band holds a point of the 0.5 Hz grid
+COARSE = TRBParameters().replace(**{'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
+                                    'analysis.f_max_hz': 100.0,
+                                    'analysis.band_edges_hz': [2.0, 10.0, 60.0, 100.0]})
 
 
 def _close(a, b):

@@ -44,29 +44,39 @@ class BandTable:
     edges_hz: tuple
 
 
-def band_summary(frequency_hz, acceleration_m_s2, edges_hz) -> BandTable:
+def band_summary(frequency_hz, acceleration_m_s2, edges_hz, psd=None) -> BandTable:
     """
     Band RMS, peak and level of spectra ``acceleration_m_s2`` (..., n_freq) on ``frequency_hz``.
 
-    Raises ValueError when a band holds fewer than two grid points.
+    ``psd`` is S_a = A²/(0.2308 f) when the caller has it already.  Raises ValueError when
+    a band holds fewer than two grid points.
     """
     f = np.asarray(frequency_hz, float)
     A = np.asarray(acceleration_m_s2, float)
-    psd = A ** 2 / (THIRD_OCTAVE_WIDTH * f)
+    if psd is None:
+        psd = A ** 2 / (THIRD_OCTAVE_WIDTH * f)
     lead = A.shape[:-1]
-    rms = np.empty(lead + (len(edges_hz) - 1,))
+    nb = len(edges_hz) - 1
+    rms = np.empty(lead + (nb,))
     peak = np.empty_like(rms)
     peak_f = np.empty_like(rms)
     tol = 1e-9 * max(1.0, float(f[-1]))
-    for b, (lo, hi) in enumerate(zip(edges_hz[:-1], edges_hz[1:])):
-        idx = np.nonzero((f >= lo - tol) & (f <= hi + tol))[0]
-        if idx.size < 2:
-            raise ValueError(f'band [{lo:g}, {hi:g}] Hz holds {idx.size} grid points; '
+    for b in range(nb):
+        lo, hi = edges_hz[b], edges_hz[b + 1]
+        i0 = int(np.searchsorted(f, lo - tol, side='left'))      # first f >= lo - tol
+        i1 = int(np.searchsorted(f, hi + tol, side='right'))     # past the last f <= hi + tol
+        if i1 - i0 < 2:
+            raise ValueError(f'band [{lo:g}, {hi:g}] Hz holds {max(i1 - i0, 0)} grid points; '
                              'allowed: at least 2 (make analysis.df_hz smaller)')
-        sl = slice(idx[0], idx[-1] + 1)
-        rms[..., b] = np.sqrt(np.trapezoid(psd[..., sl], f[sl], axis=-1))
-        j = np.argmax(A[..., sl], axis=-1)
-        peak[..., b] = np.take_along_axis(A[..., sl], j[..., None], axis=-1)[..., 0]
+        sl = slice(i0, i1)
+        d = np.diff(f[sl])
+        w = np.zeros(i1 - i0)                   # the trapezoidal rule as weights
+        w[:-1] += d / 2
+        w[1:] += d / 2
+        rms[..., b] = np.sqrt(psd[..., sl] @ w)
+        seg = A[..., sl]
+        j = np.argmax(seg, axis=-1)
+        peak[..., b] = np.take_along_axis(seg, j[..., None], axis=-1)[..., 0]
         peak_f[..., b] = f[sl][j]
     with np.errstate(divide='ignore'):
         level = 20 * np.log10(rms / A_REF_M_S2)

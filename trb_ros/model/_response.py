@@ -19,11 +19,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._bands import band_summary, BANDS, BandTable
+from ._bands import band_summary, BANDS, BandTable, THIRD_OCTAVE_WIDTH
 from ._bridge import bridge_modes
 from ._contact import contact_stiffness
 from ._coupling import check_pad_solver, pad_positions_m, RailBridge
 from ._irregularity import roughness_amplitude_m
+from ._octaves import third_octave_summary, ThirdOctaveTable, ThirdOctaveWeights
 from ._pads import MODELS, pad_stiffness
 from ._params import TRBParameters
 from ._rail import rail_waves
@@ -61,6 +62,9 @@ class SpectraResult:
         Spectral acceleration amplitudes A(f) = ω²|Z| (m/s²).
     bands : BandTable
         Arrays of shape (2, 5, 3) (band axis: low, medium, high).
+    third_octave : ThirdOctaveTable
+        Third-octave RMS and levels (2, 5, n_band), CS-FDS differences (5, n_band), and
+        the Wk-weighted VLz and a_w (2, 5) in ``third_octave.weighted``.
     contact_force_n : (2, n_freq, 4) complex
         Dynamic wheel-rail forces P_wr of Eq. (25) (N), wheelsets 1-4.
     bridge_frequencies_hz : (n,) float
@@ -74,6 +78,7 @@ class SpectraResult:
     displacement_m: np.ndarray
     acceleration_m_s2: np.ndarray
     bands: BandTable
+    third_octave: ThirdOctaveTable
     contact_force_n: np.ndarray
     bridge_frequencies_hz: np.ndarray
     parameters: TRBParameters
@@ -83,12 +88,17 @@ class SpectraResult:
 
     def check_finite(self) -> 'SpectraResult':
         """Return self, or raise NonFiniteResult when a spectrum or band figure is not finite."""
+        t = self.third_octave
         arrays = {'spectra': self.acceleration_m_s2, 'band RMS': self.bands.rms_m_s2,
-                  'band peaks': self.bands.peak_m_s2, 'band levels': self.bands.level_db}
+                  'band peaks': self.bands.peak_m_s2, 'band levels': self.bands.level_db,
+                  'third-octave RMS': t.rms_m_s2, 'third-octave levels': t.level_db}
+        if t.weighted is not None:
+            arrays.update({'VLz': t.weighted.vlz_db, 'VLz max': t.weighted.vlz_max_db,
+                           'Wk RMS': t.weighted.wk_rms_m_s2})
         for what, a in arrays.items():
             bad = ~np.isfinite(a)
             if bad.any():
-                i, j = (int(x[0]) for x in np.nonzero(bad)[:2])
+                i, j = (int(x[0]) for x in np.nonzero(bad.reshape(bad.shape[:2] + (-1,)))[:2])
                 p = self.parameters
                 raise NonFiniteResult(
                     f'non-finite {what} ({np.count_nonzero(bad)} values, first in '
@@ -109,6 +119,28 @@ class SpectraResult:
         return {'rms_m_s2': float(b.rms_m_s2[i, j, k]), 'peak_m_s2': float(b.peak_m_s2[i, j, k]),
                 'peak_hz': float(b.peak_hz[i, j, k]), 'level_db': float(b.level_db[i, j, k])}
 
+    def weighted_figures(self, model: str, component: str) -> dict:
+        """``{'vlz_max_db', 'vlz_db', 'wk_rms_m_s2'}`` of one model and component ({} if none)."""
+        w = self.third_octave.weighted
+        if w is None:
+            return {}
+        i, j = self.models.index(model), self.components.index(component)
+        return {'vlz_max_db': float(w.vlz_max_db[i, j]), 'vlz_db': float(w.vlz_db[i, j]),
+                'wk_rms_m_s2': float(w.wk_rms_m_s2[i, j])}
+
+    def third_octave_dict(self) -> dict:
+        """The ``third_octave`` object of ``trb-spectra --json``."""
+        t = self.third_octave
+
+        def per(a):
+            return {m: {c: a[i, j].tolist() for j, c in enumerate(self.components)}
+                    for i, m in enumerate(self.models)}
+        return {'centres_hz': t.centre_hz.tolist(), 'nominal_hz': t.nominal_hz.tolist(),
+                'lower_hz': t.lower_hz.tolist(), 'upper_hz': t.upper_hz.tolist(),
+                'rms_m_s2': per(t.rms_m_s2), 'level_db': per(t.level_db),
+                'delta_db': {c: t.delta_db[j].tolist() for j, c in enumerate(self.components)},
+                'wk': t.wk.tolist(), 'vlz_band': t.weighted_band.tolist()}
+
     def to_dict(self) -> dict:
         """JSON-ready dictionary (the ``trb-spectra --json`` format)."""
         return {
@@ -117,6 +149,9 @@ class SpectraResult:
                         for m in self.models},
             'bands': {m: {c: {b: self.band(m, c, b) for b in self.band_names}
                           for c in self.components} for m in self.models},
+            'third_octave': self.third_octave_dict(),
+            'weighted': ({m: {c: self.weighted_figures(m, c) for c in self.components}
+                          for m in self.models} if self.third_octave.weighted else None),
             'bridge_frequencies_hz': self.bridge_frequencies_hz.tolist(),
             'parameters': self.parameters.to_flat(),
         }
@@ -128,6 +163,7 @@ class _Stages:
     geometry: object = None
     vehicle: object = None
     pads: object = None
+    octaves: object = None          # ThirdOctaveWeights of the geometry's grid
 
 
 class TRBModel:
@@ -187,6 +223,7 @@ class TRBModel:
                             p.analysis.output_position_m, omega, pad_solver=self.pad_solver,
                             abort=self._abort)
             self._s.geometry = (f, omega, rb, modes.natural_frequencies_hz(p.analysis.f_max_hz))
+            self._s.octaves = ThirdOctaveWeights.for_grid(f)
             self._s.keys = {'geometry': key}
         return self._s.geometry
 
@@ -243,9 +280,11 @@ class TRBModel:
             Z[i] = np.einsum('fcj,fj->cf', YT, R)
             P[i] = np.einsum('fij,fj->fi', inv, R)                        # Eq. (25)
         A = omega ** 2 * np.abs(Z)
-        bands = band_summary(f, A, p.analysis.band_edges_hz)
+        psd = A ** 2 / (THIRD_OCTAVE_WIDTH * f)                          # model-notes §5
+        bands = band_summary(f, A, p.analysis.band_edges_hz, psd)
+        octaves = third_octave_summary(f, A, self._s.octaves, psd)
         return SpectraResult(frequency_hz=f, displacement_m=Z, acceleration_m_s2=A,
-                             bands=bands, contact_force_n=P, bridge_frequencies_hz=bridge_f,
+                             bands=bands, third_octave=octaves, contact_force_n=P, bridge_frequencies_hz=bridge_f,
                              parameters=p)
 
 

@@ -29,6 +29,7 @@ from scipy.sparse.linalg import splu
 from ..model._bands import band_summary
 from ..model._contact import contact_stiffness
 from ..model._irregularity import roughness_amplitude_m
+from ..model._octaves import third_octave_summary
 from ..model._pads import MODELS, pad_stiffness
 from ..model._params import TRBParameters
 from ..model._response import SpectraResult
@@ -294,5 +295,6 @@ def fe_spectra(params: TRBParameters | None = None, **mesh) -> SpectraResult:
     A = (2 * np.pi * f) ** 2 * np.abs(Z)
     return SpectraResult(frequency_hz=f, displacement_m=Z, acceleration_m_s2=A,
                          bands=band_summary(f, A, p.analysis.band_edges_hz),
+                         third_octave=third_octave_summary(f, A),
                          contact_force_n=np.full((2, f.size, 4), np.nan),
                          bridge_frequencies_hz=np.array([]), parameters=p)

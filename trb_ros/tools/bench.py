@@ -55,9 +55,17 @@ def _measure_model(p, pad_solver, cold_repeats, pad_repeats, speed_repeats):
             'pad_solver_in_use': model.pad_solver_in_use}
 
 
-def measure(df_hz=0.25, fe_repeats=3, cold_repeats=5, pad_repeats=15, speed_repeats=101):
-    """Medians (s) of the four timings on the default case, for each pad solver."""
-    p = TRBParameters().replace(**{'analysis.df_hz': df_hz})
+def measure(df_hz=0.25, fe_repeats=3, cold_repeats=5, pad_repeats=15, speed_repeats=101,
+            f_min_hz=1.0):
+    """
+    Medians (s) of the four timings on the default case, for each pad solver.
+
+    ``f_min_hz`` (below 10 Hz) moves the lowest analysis frequency and band edge: a coarse
+    ``df_hz`` must leave a grid point in every third-octave band.
+    """
+    edges = list(TRBParameters().analysis.band_edges_hz)
+    p = TRBParameters().replace(**{'analysis.df_hz': df_hz, 'analysis.f_min_hz': f_min_hz,
+                                   'analysis.band_edges_hz': [f_min_hz] + edges[1:]})
     fe = _median_time(lambda i: fe_spectra(p), fe_repeats)
     solvers = {s: _measure_model(p, s, cold_repeats, pad_repeats, speed_repeats)
                for s in NODE_SOLVER_FIRST}
@@ -81,9 +89,12 @@ def _machine():
 def _main(argv):
     ap = argparse.ArgumentParser(prog='trb-bench', description=__doc__.split('\n\n')[0])
     ap.add_argument('--df', type=float, default=0.25, help='frequency step (Hz), default 0.25')
+    ap.add_argument('--f-min', type=float, default=1.0, metavar='HZ',
+                    help='lowest frequency and band edge (Hz, below 10), default 1; a coarse '
+                         '--df needs a higher one')
     ap.add_argument('--json', action='store_true', help='print a JSON object on the last line')
     args = ap.parse_args(argv)
-    r = measure(args.df)
+    r = measure(args.df, f_min_hz=args.f_min)
     fe = r['fe_reference_s']
     print(f'trb-bench: default case, CS+FDS and bands, {r["n_frequencies"]} frequencies '
           f'(df = {args.df:g} Hz); {_machine()}')
