@@ -71,20 +71,30 @@ trb_spectra:
       max_file_bytes: 104857600  # Start a new file when one reaches this size; 0 = no limit [B]
       max_file_duration_s: 3600.0  # Start a new file when one spans this long; 0 = no limit [s]
       flush_period_s: 1.0  # Close the open chunk and fsync this often: the most a crash loses [s]
-      topics: ['speed', 'fastener_params', '~/bands', '~/band_levels', '~/spectra', '/diagnostics', '/parameter_events']  # Topics to record (the node's own, names as given here)
+      topics: ['speed', 'fastener_params', '~/bands', '~/band_levels', '~/third_octave', '~/spectra', '/diagnostics', '/parameter_events']  # Topics to record (the node's own, names as given here)
     alarm:
       car_body:
         warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the car_body band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
         error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the car_body band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the car_body VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the car_body VLz (vlz_max_db) reaches this; 0 disables [dB]
       bogie:
         warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the bogie band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
         error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the bogie band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the bogie VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the bogie VLz (vlz_max_db) reaches this; 0 disables [dB]
       wheelset:
         warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the wheelset band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
         error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the wheelset band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the wheelset VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the wheelset VLz (vlz_max_db) reaches this; 0 disables [dB]
       rail:
         warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the rail band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
         error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the rail band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the rail VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the rail VLz (vlz_max_db) reaches this; 0 disables [dB]
       bridge:
         warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the bridge band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
         error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the bridge band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the bridge VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the bridge VLz (vlz_max_db) reaches this; 0 disables [dB]

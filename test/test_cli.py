@@ -23,8 +23,14 @@ def test_band_table(tmp_path):
     lines = r.stdout.splitlines()
     assert lines[0].startswith('TRB spectra: V = 22.222 m/s (80.0 km/h)')
     rows = [ln for ln in lines if ln.startswith(('CS ', 'FDS '))]
-    assert len(rows) == 2 * 5 * 3
+    assert len(rows) == 2 * 5 * 3 + 2 * 5             # bands, then VLz per model x component
     assert rows[0].split()[:3] == ['CS', 'car_body', 'low']
+    assert rows[30].split()[:2] == ['CS', 'car_body']
+    assert rows[30].endswith('not uncomfortable')     # a_w 0.019 m/s2 (ISO 2631-1 Annex C)
+    from trb_ros.model import compute_spectra
+    w = compute_spectra().weighted_figures('CS', 'wheelset')
+    assert rows[32].split()[1:5] == ['wheelset', f'{w["vlz_max_db"]:.2f}', f'{w["vlz_db"]:.2f}',
+                                     f'{w["wk_rms_m_s2"]:.4e}']
 
 
 def test_json_format_and_values(tmp_path):
@@ -90,11 +96,13 @@ def test_plots(tmp_path):
     assert r.returncode == 0, r.stderr
     from matplotlib.image import imread
     files = sorted(p.name for p in (tmp_path / 'plots').iterdir())
-    assert files == ['band_levels.png', 'spectrum_bogie.png', 'spectrum_bridge.png',
-                     'spectrum_car_body.png', 'spectrum_rail.png', 'spectrum_wheelset.png']
-    img = imread(tmp_path / 'plots' / 'spectrum_wheelset.png')
-    assert img.shape[0] >= 400 and img.shape[1] >= 700
-    assert img[..., :3].std() > 0.05          # not a blank canvas
+    comps = ('bogie', 'bridge', 'car_body', 'rail', 'wheelset')
+    assert files == sorted(['band_levels.png', 'vlz.png'] + [f'spectrum_{c}.png' for c in comps]
+                           + [f'third_octave_{c}.png' for c in comps])
+    for name in ('spectrum_wheelset.png', 'third_octave_wheelset.png', 'vlz.png'):
+        img = imread(tmp_path / 'plots' / name)
+        assert img.shape[0] >= 250 and img.shape[1] >= 700
+        assert img[..., :3].std() > 0.05          # not a blank canvas
 
 
 def test_bench_json_last_line():

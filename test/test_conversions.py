@@ -90,11 +90,11 @@ def test_fastener_message_rejections(kv, message):
 
 def test_bands_message(result):
     nv = validate_node_values({n: s.default for n, s in NODE_PARAMETER_SPECS.items()})
-    warn, err = thresholds(nv)
-    warn[2] = [0.1, 1.0, 0.0]        # wheelset: low band never reached, medium band passed
-    err[2] = [0.0, 5.0, 0.0]
+    lim = thresholds(nv)
+    lim.warn_rms[2] = [0.1, 1.0, 0.0]    # wheelset: low band never reached, medium band passed
+    lim.error_rms[2] = [0.0, 5.0, 0.0]
     msg = conv.bands_message(result, stamp=TwistStamped().header.stamp, section_id='span-7',
-                             warn=warn, error=err)
+                             limits=lim)
     names = [s.name for s in msg.status]
     assert names == [f'trb_spectra/{m}/{c}' for m in ('CS', 'FDS')
                      for c in ('car_body', 'bogie', 'wheelset', 'rail', 'bridge')]

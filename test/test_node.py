@@ -304,11 +304,45 @@ def test_live_graph_matches_the_declared_interface(ros, node):
     assert ros.spin_until(lambda: all(endpoints(t) for t in TOPICS.values()), 30)
     types = dict(probe.get_topic_names_and_types())
     assert {t.key for t in TOPICS.values()} == {
-        'speed', 'fastener_params', '~/bands', '~/band_levels', '~/spectra', '/diagnostics',
-        '/parameter_events'}
+        'speed', 'fastener_params', '~/bands', '~/band_levels', '~/third_octave', '~/spectra',
+        '/diagnostics', '/parameter_events'}
     for t in TOPICS.values():
         assert t.type_name in types[node_topic(t.key)], t.key
         (e,) = endpoints(t)
         assert e.topic_type == t.type_name
         assert e.qos_profile.reliability == rel[t.qos.reliability], t.key
         assert e.qos_profile.durability == dur[t.qos.durability], t.key
+
+
+def test_vlz_alarm_and_weighted_values(ros, tmp_path):
+    # the default wheelset VLz is about 120 dB (CS and FDS): WARN at 115 dB, ERROR at 118 dB
+    node = make_node(ros, tmp_path, **{'alarm.wheelset.warn_vlz_db': 115.0})
+    probe = Probe(ros)
+    probe.wait_connected()
+    assert ros.spin_until(lambda: probe.bands, 30)
+    ref = compute_spectra(TRBParameters())
+    st = {s.name: s for s in probe.bands[-1].status}
+    ws = st['trb_spectra/CS/wheelset']
+    assert ws.level == DiagnosticStatus.WARN
+    vlz = {m: ref.weighted_figures(m, 'wheelset')['vlz_max_db'] for m in ('CS', 'FDS')}
+    assert min(vlz.values()) > 118.0                 # so both limits below are reached
+    assert ws.message == f'VLz {vlz["CS"]:.1f} dB >= warn 115.0 dB'
+    assert st['trb_spectra/FDS/wheelset'].message == f'VLz {vlz["FDS"]:.1f} dB >= warn 115.0 dB'
+    assert st['trb_spectra/CS/car_body'].level == DiagnosticStatus.OK
+    for name, s in st.items():
+        _, m, c = name.split('/')
+        v = _vals(s)
+        for k, want in ref.weighted_figures(m, c).items():
+            assert float(v[k]) == pytest.approx(want, rel=1e-12)
+    # ERROR above 118 dB; bad limits are refused with the reason and change nothing
+    assert probe.set(**{'alarm.wheelset.error_vlz_db': 118.0}).successful
+    assert ros.spin_until(lambda: probe.bands[-1].status[2].level == DiagnosticStatus.ERROR, 20)
+    assert probe.bands[-1].status[2].message == f'VLz {vlz["CS"]:.1f} dB >= error 118.0 dB'
+    r = probe.set(**{'alarm.wheelset.error_vlz_db': 110.0})
+    assert not r.successful
+    assert r.reason == ('alarm.wheelset.error_vlz_db = 110 dB is below the warning threshold '
+                        'alarm.wheelset.warn_vlz_db = 115 dB; allowed: >= warn or 0')
+    r = probe.set(**{'alarm.bridge.warn_vlz_db': -3.0})
+    assert not r.successful and r.reason.startswith('alarm.bridge.warn_vlz_db = -3')
+    assert probe.get('alarm.wheelset.error_vlz_db')[0].double_value == 118.0
+    assert node.last_result is not None

@@ -64,6 +64,7 @@ def test_cross_process_graph_latched_and_sigterm(ros):
         probe = ros.node('inspector')
         want = {'/trb_spectra/bands': 'diagnostic_msgs/msg/DiagnosticArray',
                 '/trb_spectra/band_levels': 'std_msgs/msg/Float64MultiArray',
+                '/trb_spectra/third_octave': 'std_msgs/msg/Float64MultiArray',
                 '/trb_spectra/spectra': 'std_msgs/msg/Float64MultiArray',
                 '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
                 '/speed': 'geometry_msgs/msg/TwistStamped',
@@ -75,7 +76,8 @@ def test_cross_process_graph_latched_and_sigterm(ros):
             topics()
         # `ros2 topic info -v`: the outputs are reliable and transient-local (latched)
         # (node names reach the graph later than their topics)
-        for name in ('/trb_spectra/bands', '/trb_spectra/band_levels', '/trb_spectra/spectra'):
+        for name in ('/trb_spectra/bands', '/trb_spectra/band_levels',
+                     '/trb_spectra/third_octave', '/trb_spectra/spectra'):
             assert ros.spin_until(lambda: [p.node_name for p in probe.get_publishers_info_by_topic(
                 name)] == ['trb_spectra'], 20)
             pubs = probe.get_publishers_info_by_topic(name)

@@ -233,13 +233,15 @@ def test_killed_writer_loses_at_most_the_flush_period(tmp_path):
 # -- files made by the running node ---------------------------------------------------------
 @pytest.fixture
 def recorded(ros, tmp_path):
-    """Record a short session in-process; return (files, what the probe saw)."""
+    """Record a short session in-process; return (files, bands, speeds sent, third octaves)."""
     node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
         Parameter('record.directory', value=str(tmp_path / 'rec')),
         Parameter('diagnostics.period_s', value=0.2)]))
     probe = ros.node('probe')
-    bands = []
+    bands, octaves = [], []
     probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
+                              LATCHED.profile())
+    probe.create_subscription(Float64MultiArray, '/trb_spectra/third_octave', octaves.append,
                               LATCHED.profile())
     sp = probe.create_publisher(TwistStamped, 'speed', 10)
     fp = probe.create_publisher(DiagnosticArray, 'fastener_params', 10)
@@ -255,17 +257,18 @@ def recorded(ros, tmp_path):
         KeyValue(key='stiffness_n_per_m', value='3.3e7')])])
     f.header.stamp.sec = 600
     fp.publish(f)
-    assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 600, 15)
+    assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 600 and
+                          len(octaves) == len(bands), 15)
     ros.spin_for(0.5)
     ros.executor.remove_node(node)
     ros.nodes.remove(node)
     node.destroy_node()                                    # finishes the file
     files = sorted((tmp_path / 'rec').glob('*.mcap'))
-    return files, bands, sent
+    return files, bands, sent, octaves
 
 
 def test_node_recording_read_by_two_readers(recorded):
-    files, bands, sent = recorded
+    files, bands, sent, _ = recorded
     assert len(files) == 1 and _finished(files[0])
     with open(files[0], 'rb') as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
@@ -276,6 +279,7 @@ def test_node_recording_read_by_two_readers(recorded):
                          '/fastener_params': 'diagnostic_msgs/msg/DiagnosticArray',
                          '/trb_spectra/bands': 'diagnostic_msgs/msg/DiagnosticArray',
                          '/trb_spectra/band_levels': 'std_msgs/msg/Float64MultiArray',
+                         '/trb_spectra/third_octave': 'std_msgs/msg/Float64MultiArray',
                          '/trb_spectra/spectra': 'std_msgs/msg/Float64MultiArray',
                          '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
                          '/parameter_events': 'rcl_interfaces/msg/ParameterEvent'}
@@ -313,7 +317,7 @@ def test_node_recording_read_by_two_readers(recorded):
 
 
 def test_review_summary_recompute_csv_plot(recorded, tmp_path):
-    files, bands, _ = recorded
+    files, bands, _, _ = recorded
     out_csv, out_png = tmp_path / 'bands.csv', tmp_path / 'bands.png'
     r = _run('review', files[0], '--recompute', '--csv', out_csv, '--plot', out_png)
     assert r.returncode == 0, r.stderr
@@ -337,10 +341,51 @@ def test_review_summary_recompute_csv_plot(recorded, tmp_path):
     assert img.shape[0] > 1000 and img.shape[1] > 800 and img[..., :3].std() > 0.05
 
 
+def test_vlz_and_third_octaves_agree_everywhere(recorded, tmp_path):
+    # the last recompute (K0 = 3.3e7 N/m at 20 m/s) as trb-spectra --json, the live topics,
+    # the recording and trb-review --csv give it: the same numbers, to 1e-12
+    from trb_ros import conversions as conv
+    files, bands, _, octaves = recorded
+    out = tmp_path / 'case.json'
+    r = _run('spectra_cli', '--params', CONFIG, '--set', 'speed_mps=20.0', '--set',
+             'fastener.stiffness_n_per_m=3.3e7', '--json', out)
+    assert r.returncode == 0, r.stderr
+    js = json.loads(out.read_text())
+    live = conv.bands_from_message(bands[-1])
+    live_t = conv.third_octave_from_message(octaves[-1])
+    assert live_t.nominal_hz.tolist() == js['third_octave']['nominal_hz']
+    rec = read_messages(files[0])
+    from rclpy.serialization import deserialize_message
+    rec_t = [conv.third_octave_from_message(deserialize_message(m.data, Float64MultiArray))
+             for m in rec.messages if m.topic == '/trb_spectra/third_octave']
+    rec_b = [conv.bands_from_message(deserialize_message(m.data, DiagnosticArray))
+             for m in rec.messages if m.topic == '/trb_spectra/bands']
+    assert len(rec_t) == len(octaves) and len(rec_b) == len(bands)
+    csv_out = tmp_path / 'b.csv'
+    assert _run('review', files[0], '--csv', csv_out).returncode == 0
+    rows = [x for x in csv.DictReader(csv_out.open()) if x['stamp'] == live.stamp]
+    for i, m in enumerate(('CS', 'FDS')):
+        for j, c in enumerate(('car_body', 'bogie', 'wheelset', 'rail', 'bridge')):
+            want = np.array(js['third_octave']['rms_m_s2'][m][c])
+            for got in (live_t.rms_m_s2[i, j], rec_t[-1].rms_m_s2[i, j]):
+                np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
+            np.testing.assert_allclose(live_t.level_db[i, j],
+                                       js['third_octave']['level_db'][m][c], rtol=1e-12)
+            row = [x for x in rows if (x['model'], x['component']) == (m, c)][0]
+            for k in ('vlz_max_db', 'vlz_db', 'wk_rms_m_s2'):
+                want = js['weighted'][m][c][k]
+                for got in (live.values[(m, c)][k], rec_b[-1].values[(m, c)][k],
+                            float(row[k])):
+                    assert got == pytest.approx(want, rel=1e-12, abs=0)
+    # the review text shows VLz over time
+    r = _run('review', files[0])
+    assert 'VLz over time' in r.stdout
+
+
 def test_review_detects_disagreement(recorded, tmp_path):
     # a recording whose parameter record lies about the case: recompute must disagree
     from mcap.writer import Writer
-    files, _, _ = recorded
+    files, _, _, _ = recorded
     src = read_messages(files[0])
     meta = json.loads(src.metadata['trb_parameters']['json'])
     meta['bridge.span_m'] = 25.0
@@ -440,7 +485,7 @@ def test_replay_round_trip(tmp_path, ros):
 
 
 def test_replay_keeps_latched_topics_latched(tmp_path, ros, recorded):
-    files, bands, _ = recorded
+    files, bands, _, _ = recorded
     replay = subprocess.Popen([sys.executable, '-m', 'trb_ros.tools.replay', str(files[0]),
                                '--topics', '/trb_spectra/bands', '--remap',
                                '/trb_spectra/bands:=/replayed/bands', '--rate', '20',
@@ -610,7 +655,7 @@ def test_tools_on_bad_files(tool, tmp_path):
 
 
 def test_truncated_files(tmp_path, recorded):
-    files, bands, _ = recorded
+    files, bands, _, _ = recorded
     data = files[0].read_bytes()
     cut = tmp_path / 'cut.mcap'
     cut.write_bytes(data[: len(data) * 2 // 3])      # cut after some complete chunks
@@ -649,7 +694,7 @@ def test_node_rotates_files_by_duration(ros, tmp_path):
 def test_corrupted_recordings_in_review_and_replay(recorded, tmp_path):
     # seeded bit flips and truncations of a node recording: trb-review and trb-replay give a
     # warning (exit 0) or one line (exit 2), never a traceback, and every flip is detected
-    files, _, _ = recorded
+    files, _, _, _ = recorded
     good = files[0].read_bytes()
     rng = np.random.default_rng(9)
     cases = []

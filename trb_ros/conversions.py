@@ -8,11 +8,13 @@ Inputs
     ``diagnostic_msgs/DiagnosticArray`` -> fastener parameter changes (with a log-log fit
     of Eq. (28) to a measured dynamic-stiffness curve).
 Outputs
-    ``~/bands`` (DiagnosticArray), ``~/band_levels`` and ``~/spectra`` (Float64MultiArray).
+    ``~/bands`` (DiagnosticArray), ``~/band_levels``, ``~/third_octave`` and ``~/spectra``
+    (Float64MultiArray).
 
 Every format is written here once, each encoder beside its decoder
 (:func:`bands_message` / :func:`bands_from_message`, :func:`band_levels_message` /
-:func:`band_levels_from_message`, :func:`spectra_message` / :func:`spectra_from_message`,
+:func:`band_levels_from_message`, :func:`third_octave_message` /
+:func:`third_octave_from_message`, :func:`spectra_message` / :func:`spectra_from_message`,
 :func:`twist_message` / :func:`speed_from_twist`, :func:`fastener_message` /
 :func:`fastener_update_from_diagnostics`, and :func:`parameter_value` for the
 ``rcl_interfaces/ParameterValue`` of recorded parameter events); review, replay, the demo
@@ -34,7 +36,9 @@ __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 
            'fit_fds_law', 'fastener_update_from_diagnostics', 'fastener_message',
            'bands_message', 'bands_from_message', 'BandsMessage', 'band_levels_message',
            'band_levels_from_message', 'spectra_message', 'spectra_from_message',
-           'SpectraMessage', 'spectra_rows', 'health_status', 'status_values', 'parameter_value',
+           'SpectraMessage', 'spectra_rows', 'third_octave_message', 'third_octave_from_message',
+           'ThirdOctaveMessage', 'WEIGHTED_KEYS', 'alarm_levels', 'health_status',
+           'status_values', 'parameter_value',
            'stamp_text', 'check_stamp', 'BAND_STATUS_PREFIX']
 _FASTENER_KEYS = ('stiffness_n_per_m', 'loss_factor', 'reference_frequency_hz', 'slope',
                   'spacing_m')
@@ -237,9 +241,20 @@ def _kv(key, value):
     return KeyValue(key=key, value=str(value))
 
 
-def band_levels(result, warn, error):
-    """Levels (model, component) as DiagnosticStatus bytes and one-line messages."""
+#: The Wk-weighted figures of a ``~/bands`` status (present when the analysis range holds a
+#: third-octave band with its centre in 1-80 Hz).
+WEIGHTED_KEYS = ('vlz_max_db', 'vlz_db', 'wk_rms_m_s2')
+
+
+def alarm_levels(result, limits):
+    """
+    Alarm level (0 OK, 1 WARN, 2 ERROR) of every model x component, and one-line messages.
+
+    ``limits`` is a :class:`trb_ros.node_params.Thresholds`: band RMS limits (component x
+    band, m/s^2) and VLz limits (component, dB, on ``vlz_max_db``); 0 disables a limit.
+    """
     rms = result.bands.rms_m_s2
+    weighted = result.third_octave.weighted
     levels = np.zeros(rms.shape[:2], int)
     msgs = [['OK'] * rms.shape[1] for _ in range(rms.shape[0])]
     for i, m in enumerate(result.models):
@@ -247,21 +262,34 @@ def band_levels(result, warn, error):
             worst = []
             for k, b in enumerate(result.band_names):
                 r = rms[i, j, k]
-                if error[j, k] > 0 and r >= error[j, k]:
-                    worst.append((2, f'{b} band RMS {r:.3g} m/s2 >= error {error[j, k]:.3g}'))
-                elif warn[j, k] > 0 and r >= warn[j, k]:
-                    worst.append((1, f'{b} band RMS {r:.3g} m/s2 >= warn {warn[j, k]:.3g}'))
+                e, w = limits.error_rms[j, k], limits.warn_rms[j, k]
+                if e > 0 and r >= e:
+                    worst.append((2, f'{b} band RMS {r:.3g} m/s2 >= error {e:.3g}'))
+                elif w > 0 and r >= w:
+                    worst.append((1, f'{b} band RMS {r:.3g} m/s2 >= warn {w:.3g}'))
+            if weighted is not None:
+                v = weighted.vlz_max_db[i, j]
+                e, w = limits.error_vlz[j], limits.warn_vlz[j]
+                if e > 0 and v >= e:
+                    worst.append((2, f'VLz {v:.1f} dB >= error {e:.1f} dB'))
+                elif w > 0 and v >= w:
+                    worst.append((1, f'VLz {v:.1f} dB >= warn {w:.1f} dB'))
             if worst:
-                lvl = max(w[0] for w in worst)
+                lvl = max(w_[0] for w_ in worst)
                 levels[i, j] = lvl
                 msgs[i][j] = '; '.join(t for l_, t in worst if l_ == lvl)
     return levels, msgs
 
 
-def bands_message(result, *, stamp, section_id: str, warn, error) -> DiagnosticArray:
-    """``~/bands``: one status per model × component, named ``trb_spectra/<model>/<comp>``."""
+def bands_message(result, *, stamp, section_id: str, limits) -> DiagnosticArray:
+    """
+    ``~/bands``: one status per model × component, named ``trb_spectra/<model>/<comp>``.
+
+    Values: the band figures, the Wk-weighted figures (:data:`WEIGHTED_KEYS`), the speed
+    and the pad parameters.  ``limits``: :class:`trb_ros.node_params.Thresholds`.
+    """
     p = result.parameters
-    levels, msgs = band_levels(result, warn, error)
+    levels, msgs = alarm_levels(result, limits)
     arr = DiagnosticArray()
     arr.header.stamp = stamp
     for i, m in enumerate(result.models):
@@ -277,6 +305,7 @@ def bands_message(result, *, stamp, section_id: str, warn, error) -> DiagnosticA
                          _kv(f'{b}_peak_m_s2', float(result.bands.peak_m_s2[i, j, k])),
                          _kv(f'{b}_peak_hz', float(result.bands.peak_hz[i, j, k])),
                          _kv(f'{b}_level_db', float(result.bands.level_db[i, j, k]))]
+            vals += [_kv(k, v) for k, v in result.weighted_figures(m, c).items()]
             vals += [_kv('speed_mps', float(p.speed_mps)),
                      _kv('pad_stiffness_n_per_m', float(p.fastener.stiffness_n_per_m)),
                      _kv('pad_slope', float(p.fastener.slope)),
@@ -387,6 +416,56 @@ def band_levels_from_message(msg):
     dims, sizes = _labelled_dims(msg)
     return (dict(dims),
             np.asarray(msg.data, float)[msg.layout.data_offset:].reshape(sizes))
+
+
+def third_octave_message(result) -> Float64MultiArray:
+    """
+    ``~/third_octave``: third-octave band RMS (m/s²), 3-D model × component × band.
+
+    Dimension labels: ``model:CS,FDS``, ``component:car_body,...`` and
+    ``band_hz:1.25,1.6,...,160`` (the nominal IEC 61260-1 labels of the bands in the
+    analysis range); element [i, j, k] is at ``i*5*n + j*n + k``.  The level of a band is
+    20 lg(RMS / 1e-6 m/s²) dB.
+    """
+    t = result.third_octave
+    msg = Float64MultiArray()
+    msg.layout = _layout([('model:' + ','.join(result.models), len(result.models)),
+                          ('component:' + ','.join(result.components), len(result.components)),
+                          ('band_hz:' + ','.join(f'{v:g}' for v in t.nominal_hz),
+                           len(t.nominal_hz))])
+    msg.data = t.rms_m_s2.astype(float).ravel().tolist()
+    return msg
+
+
+@dataclass(frozen=True)
+class ThirdOctaveMessage:
+    """
+    A decoded ``~/third_octave`` message.
+
+    ``nominal_hz`` (n_band,), ``rms_m_s2`` (model, component, band) in m/s^2,
+    ``level_db`` (dB re 1e-6 m/s^2), and the axis names ``models``, ``components``.
+    """
+
+    nominal_hz: np.ndarray
+    rms_m_s2: np.ndarray
+    models: tuple
+    components: tuple
+
+    @property
+    def level_db(self) -> np.ndarray:
+        """Return 20 lg(rms / 1e-6 m/s^2) (dB)."""
+        with np.errstate(divide='ignore'):
+            return 20 * np.log10(self.rms_m_s2 / 1e-6)
+
+
+def third_octave_from_message(msg) -> ThirdOctaveMessage:
+    """Decode ``~/third_octave`` (the inverse of :func:`third_octave_message`)."""
+    dims, sizes = _labelled_dims(msg)
+    d = dict(dims)
+    data = np.asarray(msg.data, float)[msg.layout.data_offset:].reshape(sizes)
+    return ThirdOctaveMessage(nominal_hz=np.array([float(x) for x in d['band_hz']]),
+                              rms_m_s2=data, models=tuple(d['model']),
+                              components=tuple(d['component']))
 
 
 def spectra_rows(frequency_hz, acceleration_m_s2) -> np.ndarray:

@@ -177,6 +177,9 @@ _TOPICS = (
           'one status per model x component with the band figures (m/s^2, Hz, dB)'),
     Topic('~/band_levels', 'std_msgs/msg/Float64MultiArray', LATCHED, 'out',
           'band RMS (m/s^2), 3-D model x component x band'),
+    Topic('~/third_octave', 'std_msgs/msg/Float64MultiArray', LATCHED, 'out',
+          'third-octave band RMS (m/s^2), 3-D model x component x band (nominal centres in Hz '
+          'in the band_hz label)'),
     Topic('~/spectra', 'std_msgs/msg/Float64MultiArray', LATCHED, 'out',
           'row 0 the frequency axis (Hz), then A(f) (m/s^2) per model x component'),
     Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', QoS(depth=10), 'out',

@@ -92,7 +92,7 @@ class InputParameter(Parameter):
 
 class TRBSpectraNode(Node):
     """
-    Publishes ``~/bands``, ``~/band_levels``, ``~/spectra`` and ``/diagnostics``.
+    Publishes ``~/bands``, ``~/band_levels``, ``~/third_octave``, ``~/spectra``, ``/diagnostics``.
 
     Subscribes to ``speed`` and ``fastener_params`` (:data:`trb_ros.interface.TOPICS`).
     Every parameter of :data:`trb_ros.model.PARAMETER_SPECS` and of
@@ -298,12 +298,12 @@ class TRBSpectraNode(Node):
         self._worker.submit(job)
 
     def _publish_result(self, job, result, solver):
-        """Worker thread: the three result messages, published and recorded."""
-        warn, err = thresholds(job.settings)
+        """Worker thread: the result messages, published and recorded."""
         msgs = {'~/bands': conv.bands_message(result, stamp=job.stamp,
                                               section_id=job.settings.section_id,
-                                              warn=warn, error=err),
+                                              limits=thresholds(job.settings)),
                 '~/band_levels': conv.band_levels_message(result),
+                '~/third_octave': conv.third_octave_message(result),
                 '~/spectra': conv.spectra_message(result)}
         for key, msg in msgs.items():
             if self._worker.stopping:

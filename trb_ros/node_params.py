@@ -24,6 +24,7 @@ from .model._params import _Group, _p, _spec_of, ParameterError, ParamSpec
 from .model._response import COMPONENTS
 
 __all__ = ['NODE_PARAMETER_SPECS', 'NodeSettings', 'validate_node_values', 'thresholds',
+           'Thresholds',
            'RECORDABLE_TOPICS']
 
 
@@ -105,7 +106,7 @@ class RecordSettings(_Group):
 @dataclass(frozen=True, kw_only=True)
 class AlarmLimits(_Group):
     """
-    WARN and ERROR limits of one component's band RMS (low, medium, high); 0 disables.
+    WARN and ERROR limits of one component's band RMS (low, medium, high) and VLz; 0 disables.
 
     One subclass per component carries its prefix (``alarm.<component>``).
     """
@@ -117,8 +118,19 @@ class AlarmLimits(_Group):
                                'medium, high) reaches this; 0 disables', kind='float_list',
                                low=0.0)
 
+    warn_vlz_db: float = _n(0.0, 'dB', 'WARN when the VLz (vlz_max_db, the largest Wk-weighted '
+                            'third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 '
+                            'disables', low=0.0, high=250.0)
+    error_vlz_db: float = _n(0.0, 'dB', 'ERROR when the VLz (vlz_max_db) reaches this; 0 '
+                             'disables', low=0.0, high=250.0)
+
     def _check(self):
         p = self._prefix
+        w, e = self.warn_vlz_db, self.error_vlz_db
+        if w > 0 and e > 0 and e < w:
+            raise ParameterError(f'{p}.error_vlz_db', e, f'>= {p}.warn_vlz_db ({w:g}) or 0',
+                                 f'{p}.error_vlz_db = {e:g} dB is below the warning threshold '
+                                 f'{p}.warn_vlz_db = {w:g} dB; allowed: >= warn or 0')
         for name in ('warn_rms_m_s2', 'error_rms_m_s2'):
             v = getattr(self, name)
             if len(v) != len(BANDS):
@@ -233,9 +245,26 @@ def validate_node_values(values: Mapping[str, Any]) -> NodeSettings:
     return NodeSettings.from_flat(values)
 
 
-def thresholds(settings: NodeSettings):
-    """(warn, error) arrays of shape (component, band) in m/s^2; 0 = disabled."""
+@dataclass(frozen=True)
+class Thresholds:
+    """
+    Alarm limits as arrays; 0 = disabled.
+
+    ``warn_rms``, ``error_rms``: (component, band) in m/s^2; ``warn_vlz``, ``error_vlz``:
+    (component,) in dB.
+    """
+
+    warn_rms: Any
+    error_rms: Any
+    warn_vlz: Any
+    error_vlz: Any
+
+
+def thresholds(settings: NodeSettings) -> Thresholds:
+    """Return the alarm limits of ``settings`` as arrays (:class:`Thresholds`)."""
     import numpy as np
     lim = [getattr(settings.alarm, c) for c in COMPONENTS]
-    return (np.array([a.warn_rms_m_s2 for a in lim], float),
-            np.array([a.error_rms_m_s2 for a in lim], float))
+    return Thresholds(warn_rms=np.array([a.warn_rms_m_s2 for a in lim], float),
+                      error_rms=np.array([a.error_rms_m_s2 for a in lim], float),
+                      warn_vlz=np.array([a.warn_vlz_db for a in lim], float),
+                      error_vlz=np.array([a.error_vlz_db for a in lim], float))

@@ -297,7 +297,8 @@ def third_octave_summary(frequency_hz, acceleration_m_s2, weights=None, psd=None
 
     Parameters
     ----------
-    frequency_hz : (n_freq,) array, Hz
+    frequency_hz : (n_freq,) array
+        Frequency grid (Hz), increasing.
     acceleration_m_s2 : (2, 5, n_freq) array
         Spectral acceleration amplitudes A(f) (m/s²), models CS and FDS first.
     weights : ThirdOctaveWeights, optional

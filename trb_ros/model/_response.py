@@ -129,7 +129,7 @@ class SpectraResult:
                 'wk_rms_m_s2': float(w.wk_rms_m_s2[i, j])}
 
     def third_octave_dict(self) -> dict:
-        """The ``third_octave`` object of ``trb-spectra --json``."""
+        """Return the ``third_octave`` object of ``trb-spectra --json``."""
         t = self.third_octave
 
         def per(a):
@@ -284,7 +284,8 @@ class TRBModel:
         bands = band_summary(f, A, p.analysis.band_edges_hz, psd)
         octaves = third_octave_summary(f, A, self._s.octaves, psd)
         return SpectraResult(frequency_hz=f, displacement_m=Z, acceleration_m_s2=A,
-                             bands=bands, third_octave=octaves, contact_force_n=P, bridge_frequencies_hz=bridge_f,
+                             bands=bands, third_octave=octaves, contact_force_n=P,
+                             bridge_frequencies_hz=bridge_f,
                              parameters=p)
 
 

@@ -4,9 +4,10 @@
     trb-review FILE.mcap [FILE.mcap ...] [--csv OUT.csv] [--plot OUT.png] [--at SECONDS]
                [--recompute]
 
-Prints a summary (time span, message counts, speeds and pad parameters seen) and the band
-levels over time.  ``--csv`` exports the band table (one row per bands message, model and
-component); ``--plot`` draws band RMS against time for every component and model, and the
+Prints a summary (time span, message counts, speeds and pad parameters seen), the band
+levels and the VLz over time.  ``--csv`` exports the band table with the Wk-weighted
+figures (one row per bands message, model and component); ``--plot`` draws band RMS
+against time for every component and model, and the
 spectra at one instant (``--at`` seconds from the start, default the last); ``--recompute``
 recomputes every recorded result from the recorded inputs and parameters with the model
 core and reports the largest difference.
@@ -32,7 +33,7 @@ QUANTITIES = ('rms_m_s2', 'peak_m_s2', 'peak_hz', 'level_db')
 CSV_COLUMNS = (['time_s', 'stamp', 'model', 'component', 'level', 'speed_mps',
                 'pad_stiffness_n_per_m', 'pad_slope', 'pad_loss_factor',
                 'pad_reference_frequency_hz'] +
-               [f'{b}_{q}' for b in BANDS for q in QUANTITIES])
+               [f'{b}_{q}' for b in BANDS for q in QUANTITIES] + list(conv.WEIGHTED_KEYS))
 
 
 @dataclass
@@ -53,6 +54,7 @@ class Session:
     counts: dict
     bands: list
     spectra: list               # (log_time_ns, ndarray rows x n)
+    third_octave: list          # (log_time_ns, ThirdOctaveMessage)
     speeds: list                # speeds seen on the input topic (m/s)
     fastener_inputs: int
     parameter_snapshot: dict
@@ -91,7 +93,7 @@ def load_session(paths) -> Session:
         if 'trb_parameters' in r.metadata:
             snapshot = json.loads(r.metadata['trb_parameters']['json'])
             break
-    counts, bands, spectra, speeds, changes, fast = {}, [], [], [], [], 0
+    counts, bands, spectra, octaves, speeds, changes, fast = {}, [], [], [], [], [], 0
     cls_cache, undecodable = {}, {}
     for m in msgs:
         counts[m.topic] = counts.get(m.topic, 0) + 1
@@ -99,8 +101,8 @@ def load_session(paths) -> Session:
             cls_cache[m.type_name] = message_class(m.type_name)
         cls = cls_cache[m.type_name]
         try:
-            _decode_into(m, cls, bands_topic, node_ns, bands, spectra, speeds, changes,
-                         deserialize_message)
+            _decode_into(m, cls, bands_topic, node_ns, bands, spectra, octaves, speeds,
+                         changes, deserialize_message)
         except Exception:                   # noqa: BLE001 - a record that does not decode
             undecodable[m.topic] = undecodable.get(m.topic, 0) + 1
             continue
@@ -112,13 +114,15 @@ def load_session(paths) -> Session:
         raise RecordingError(f'{paths[0]}: the recording holds no messages')
     return Session(files=[str(p) for p in paths], t0_ns=msgs[0].log_time_ns,
                    t1_ns=msgs[-1].log_time_ns, counts=counts, bands=bands, spectra=spectra,
+                   third_octave=octaves,
                    speeds=speeds, fastener_inputs=fast, parameter_snapshot=snapshot,
                    parameter_changes=changes,
                    truncated=[(str(r.path), r.problem) for r in recs if r.truncated],
                    warnings=warnings)
 
 
-def _decode_into(m, cls, bands_topic, node_ns, bands, spectra, speeds, changes, deserialize):
+def _decode_into(m, cls, bands_topic, node_ns, bands, spectra, octaves, speeds, changes,
+                 deserialize):
     """Decode one recorded message into the session lists it belongs to."""
     if m.topic == bands_topic:
         b = conv.bands_from_message(deserialize(m.data, cls))
@@ -126,6 +130,8 @@ def _decode_into(m, cls, bands_topic, node_ns, bands, spectra, speeds, changes, 
     elif m.topic == f'{node_ns}/spectra':
         sp = conv.spectra_from_message(deserialize(m.data, cls))
         spectra.append((m.log_time_ns, sp.rows()))
+    elif m.topic == f'{node_ns}/third_octave':
+        octaves.append((m.log_time_ns, conv.third_octave_from_message(deserialize(m.data, cls))))
     elif m.type_name == TOPICS['speed'].type_name:
         try:
             speeds.append(conv.speed_from_twist(deserialize(m.data, cls)))
@@ -188,6 +194,14 @@ def summary_text(s: Session) -> str:
                 cells.append(f'{cell:>26}')
         print(f'{(b.log_time_ns - s.t0_ns) / 1e9:8.2f} {v0["speed_mps"]:7.3f} '
               f'{v0["pad_stiffness_n_per_m"]:9.3g} ' + ' '.join(cells), file=out)
+    if any('vlz_max_db' in v for b in s.bands for v in b.values.values()):
+        print('VLz over time (vlz_max_db, dB re 1e-6 m/s2, CS/FDS):', file=out)
+        print(f'{"t (s)":>8} ' + ' '.join(f'{c:>15}' for c in COMPONENTS), file=out)
+        for b in s.bands:
+            cells = ['/'.join(format(b.values[(m, c)].get('vlz_max_db', float('nan')), '.1f')
+                              for m in MODELS) for c in COMPONENTS]
+            print(f'{(b.log_time_ns - s.t0_ns) / 1e9:8.2f} ' + ' '.join(f'{x:>15}' for x in cells),
+                  file=out)
     return out.getvalue().rstrip('\n')
 
 
@@ -199,7 +213,7 @@ def band_rows(s: Session):
                 row = {'time_s': (b.log_time_ns - s.t0_ns) / 1e9, 'stamp': b.stamp, 'model': m,
                        'component': c, 'level': b.levels[(m, c)]}
                 for k in CSV_COLUMNS[5:]:
-                    row[k] = v[k]
+                    row[k] = v.get(k, '')       # no VLz where no band is in 1-80 Hz
                 yield row
 
 
@@ -228,8 +242,8 @@ def recompute(s: Session) -> dict:
         raise RecordingError('the recording has no trb_parameters record; cannot recompute')
     changes = list(s.parameter_changes)
     model = TRBModel()
-    worst_b, worst_s, n_s = 0.0, 0.0, 0
-    spectra = list(s.spectra)
+    worst_b, worst_s, worst_w, worst_t, n_s, n_t = 0.0, 0.0, 0.0, 0.0, 0, 0
+    spectra, octaves = list(s.spectra), list(s.third_octave)
     for b in s.bands:
         while changes and changes[0][0] <= b.log_time_ns:
             state.update({k: v for k, v in changes.pop(0)[1].items() if k in core_names})
@@ -245,6 +259,18 @@ def recompute(s: Session) -> dict:
                 rec = np.array([b.values[(m, c)][f'{x}_rms_m_s2'] for x in BANDS])
                 new = res.bands.rms_m_s2[i, j]
                 worst_b = max(worst_b, _rel(rec, new))
+                figs = res.weighted_figures(m, c)
+                if set(figs) != {k for k in conv.WEIGHTED_KEYS if k in b.values[(m, c)]}:
+                    worst_w = float('inf')      # one side has VLz and the other not
+                for k, v in figs.items():
+                    worst_w = max(worst_w, _rel(np.array([b.values[(m, c)][k]]), np.array([v])))
+        while octaves and octaves[0][0] < b.log_time_ns:
+            octaves.pop(0)
+        if octaves:
+            t = octaves.pop(0)[1]
+            ok = t.rms_m_s2.shape == res.third_octave.rms_m_s2.shape
+            worst_t = max(worst_t, _rel(t.rms_m_s2, res.third_octave.rms_m_s2) if ok else np.inf)
+            n_t += 1
         # the spectra message published right after this bands message
         while spectra and spectra[0][0] < b.log_time_ns:
             spectra.pop(0)
@@ -255,7 +281,9 @@ def recompute(s: Session) -> dict:
                 worst_s = max(worst_s, _rel(data, ref, scale=np.max(np.abs(ref))))
                 n_s += 1
     return {'bands_messages': len(s.bands), 'spectra_messages': n_s,
-            'max_rel_diff_band_rms': worst_b, 'max_rel_diff_spectra': worst_s}
+            'third_octave_messages': n_t, 'max_rel_diff_band_rms': worst_b,
+            'max_rel_diff_spectra': worst_s, 'max_rel_diff_vlz': worst_w,
+            'max_rel_diff_third_octave': worst_t}
 
 
 def plot_session(s: Session, path, at_s=None):
@@ -327,11 +355,12 @@ def _main(argv):
         print(f'wrote {args.plot}')
     if args.recompute:
         r = recompute(s)
-        ok = r['max_rel_diff_band_rms'] < 1e-9 and r['max_rel_diff_spectra'] < 1e-9
-        print(f'recompute: {r["bands_messages"]} bands and {r["spectra_messages"]} spectra '
-              f'messages; largest relative difference: band RMS '
-              f'{r["max_rel_diff_band_rms"]:.3g}, spectra {r["max_rel_diff_spectra"]:.3g} -> '
-              + ('agreement' if ok else 'DISAGREEMENT'))
+        ok = all(v < 1e-9 for k, v in r.items() if k.startswith('max_rel_diff'))
+        print(f'recompute: {r["bands_messages"]} bands, {r["third_octave_messages"]} third-octave '
+              f'and {r["spectra_messages"]} spectra messages; largest relative difference: band '
+              f'RMS {r["max_rel_diff_band_rms"]:.3g}, VLz {r["max_rel_diff_vlz"]:.3g}, third '
+              f'octaves {r["max_rel_diff_third_octave"]:.3g}, spectra '
+              f'{r["max_rel_diff_spectra"]:.3g} -> ' + ('agreement' if ok else 'DISAGREEMENT'))
         return 0 if ok else 1
     return 0
 

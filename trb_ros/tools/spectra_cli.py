@@ -33,7 +33,8 @@ def _parser():
                     help='override one parameter, e.g. --set fastener.slope=0.2 (repeatable)')
     ap.add_argument('--json', metavar='OUT.json', help="write spectra and bands as JSON ('-' "
                     'for standard output)')
-    ap.add_argument('--plot', metavar='DIR', help='write one PNG per component and a band chart')
+    ap.add_argument('--plot', metavar='DIR', help='write one PNG per component, a band chart, '
+                    'third-octave charts and a VLz table')
     ap.add_argument('--max-memory-bytes', type=int, metavar='B',
                     default=NODE_PARAMETER_SPECS['model.max_memory_bytes'].default,
                     help='reject a case whose estimated peak memory exceeds this (default: '
@@ -97,7 +98,25 @@ def band_table(result) -> str:
                 d = result.band(m, c, b)
                 lines.append(f'{m:<5} {c:<9} {b:<6} {d["rms_m_s2"]:11.4e} {d["peak_m_s2"]:11.4e} '
                              f'{d["peak_hz"]:8.2f} {d["level_db"]:8.2f}')
+    lines += vlz_table(result)
     return '\n'.join(lines)
+
+
+def vlz_table(result) -> list:
+    """Lines of the Wk-weighted figures: VLz (max and sum), a_w and its ISO 2631-1 words."""
+    from ..model._octaves import comfort_reaction
+    if result.third_octave.weighted is None:
+        return ['VLz: no third-octave band with its centre in 1-80 Hz in the analysis range']
+    lines = ['Wk-weighted (ISO 2631-1; third octaves 1-80 Hz, dB re 1e-6 m/s2):',
+             f'{"model":<5} {"component":<9} {"VLz max dB":>10} {"VLz dB":>8} {"a_w m/s2":>11}'
+             '  ISO 2631-1 Annex C (car body: comfort)']
+    for m in result.models:
+        for c in result.components:
+            w = result.weighted_figures(m, c)
+            words = comfort_reaction(w['wk_rms_m_s2']) if c == 'car_body' else ''
+            lines.append(f'{m:<5} {c:<9} {w["vlz_max_db"]:10.2f} {w["vlz_db"]:8.2f} '
+                         f'{w["wk_rms_m_s2"]:11.4e}  {words}'.rstrip())
+    return lines
 
 
 def _main(argv):
