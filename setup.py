@@ -31,6 +31,8 @@ setup(
             'trb-startup-bench = trb_ros.tools.startup_bench:main',
             'trb-review = trb_ros.tools.review:main',
             'trb-replay = trb_ros.tools.replay:main',
+            'trb-sweep = trb_ros.tools.sweep:main',
+            'trb-sweep-bench = trb_ros.tools.sweep_bench:main',
         ],
     },
 )

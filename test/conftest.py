@@ -13,6 +13,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 import pytest  # noqa: E402
 
 
+#: Python's own per-interpreter helpers (Dask's worker processes start the resource tracker
+#: once; it ends with the interpreter): not a process a test left behind.
+_INTERPRETER_HELPERS = (b'multiprocessing.resource_tracker', b'multiprocessing.forkserver')
+
+
 def _children():
     """Return the pids of this process's live child processes (from /proc)."""
     me, out = os.getpid(), set()
@@ -25,7 +30,12 @@ def _children():
             continue
         fields = stat[stat.rindex(')') + 2:].split()
         if int(fields[1]) == me and fields[0] != 'Z':
-            out.add(int(d.name))
+            try:
+                cmd = (d / 'cmdline').read_bytes()
+            except OSError:
+                continue
+            if not any(h in cmd for h in _INTERPRETER_HELPERS):
+                out.add(int(d.name))
     return out
 
 

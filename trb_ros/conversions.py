@@ -299,13 +299,7 @@ def bands_message(result, *, stamp, section_id: str, limits) -> DiagnosticArray:
             st.name = f'{BAND_STATUS_PREFIX}/{m}/{c}'
             st.hardware_id = section_id
             st.message = msgs[i][j]
-            vals = []
-            for k, b in enumerate(result.band_names):
-                vals += [_kv(f'{b}_rms_m_s2', float(result.bands.rms_m_s2[i, j, k])),
-                         _kv(f'{b}_peak_m_s2', float(result.bands.peak_m_s2[i, j, k])),
-                         _kv(f'{b}_peak_hz', float(result.bands.peak_hz[i, j, k])),
-                         _kv(f'{b}_level_db', float(result.bands.level_db[i, j, k]))]
-            vals += [_kv(k, v) for k, v in result.weighted_figures(m, c).items()]
+            vals = [_kv(k, v) for k, v in result.figures(m, c).items()]
             vals += [_kv('speed_mps', float(p.speed_mps)),
                      _kv('pad_stiffness_n_per_m', float(p.fastener.stiffness_n_per_m)),
                      _kv('pad_slope', float(p.fastener.slope)),

@@ -119,6 +119,19 @@ class SpectraResult:
         return {'rms_m_s2': float(b.rms_m_s2[i, j, k]), 'peak_m_s2': float(b.peak_m_s2[i, j, k]),
                 'peak_hz': float(b.peak_hz[i, j, k]), 'level_db': float(b.level_db[i, j, k])}
 
+    def figures(self, model: str, component: str) -> dict:
+        """
+        Every per-component figure, under the keys of the ``~/bands`` values.
+
+        ``<band>_rms_m_s2``, ``<band>_peak_m_s2``, ``<band>_peak_hz``, ``<band>_level_db`` for
+        each band, then ``vlz_max_db``, ``vlz_db``, ``wk_rms_m_s2`` (when defined).
+        """
+        out = {}
+        for b in self.band_names:
+            out.update({f'{b}_{q}': v for q, v in self.band(model, component, b).items()})
+        out.update(self.weighted_figures(model, component))
+        return out
+
     def weighted_figures(self, model: str, component: str) -> dict:
         """``{'vlz_max_db', 'vlz_db', 'wk_rms_m_s2'}`` of one model and component ({} if none)."""
         w = self.third_octave.weighted

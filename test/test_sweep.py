@@ -1,0 +1,192 @@
+"""trb-sweep: grids, grouping, Dask (in-process and local processes), Parquet, failures."""
+import json
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from trb_ros.model import COMPONENTS, compute_spectra, MODELS, TRBModel, TRBParameters
+from trb_ros.sweep import (FIGURE_COLUMNS, GridError, parse_grid, plan, read_parquet,
+                           run_sweep, usable_cores, write_parquet)
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
+#: speed x pads x two spans: 8 points, 2 geometries
+GRIDS = ['speed_mps=15,25', 'fastener.stiffness_n_per_m=3.0e7:5.0e7:2.0e7',
+         'bridge.span_m=30.0,32.0']
+
+
+def _sweep(tmp_path=None, **kw):
+    sweep = plan(TRBParameters(), [parse_grid(g) for g in GRIDS], workers=kw.pop('workers', 1))
+    return sweep, run_sweep(sweep, **kw)
+
+
+def _check_against_core(sweep, rows):
+    """Every row equals a cold one-shot compute of its point (trb-spectra's core call)."""
+    assert len(rows) == sweep.n_points * len(MODELS) * len(COMPONENTS)
+    for i in range(sweep.n_points):
+        ref = compute_spectra(sweep.params(i))
+        mine = [r for r in rows if r['point'] == i]
+        assert [(r['model'], r['component']) for r in mine] == [
+            (m, c) for m in MODELS for c in COMPONENTS]
+        for r in mine:
+            assert r['error'] == ''
+            for k, v in sweep.point(i).items():
+                assert r[k] == v
+            want = ref.figures(r['model'], r['component'])
+            assert set(want) == set(FIGURE_COLUMNS)
+            for k in FIGURE_COLUMNS:
+                assert r[k] == pytest.approx(want[k], rel=1e-12, abs=0), (i, k)
+
+
+def test_grids_and_grouping():
+    g = parse_grid('speed_mps=10:20:2.5')
+    assert g.values == (10.0, 12.5, 15.0, 17.5, 20.0)
+    assert parse_grid('bridge.rails=1,2').values == (1, 2)
+    assert parse_grid('excitation.roughness=paper_eq27,iso3095_limit').values == (
+        'paper_eq27', 'iso3095_limit')
+    sweep = plan(TRBParameters(), [parse_grid(x) for x in GRIDS])
+    assert sweep.n_points == 8 and sweep.n_geometries == 2
+    # one task per geometry; inside it, points with the same pads are neighbours
+    assert len(sweep.tasks) == 2
+    for task in sweep.tasks:
+        spans = {sweep.point(i)['bridge.span_m'] for i in task}
+        assert len(spans) == 1
+        pads = [sweep.point(i)['fastener.stiffness_n_per_m'] for i in task]
+        assert pads == sorted(pads, key=pads.index) and len(set(pads)) == 2
+        assert pads[0] == pads[1] and pads[2] == pads[3]
+    # more workers than geometries: a geometry is split so that no worker idles
+    assert len(plan(TRBParameters(), [parse_grid('speed_mps=10,12,14,16')],
+                    workers=2).tasks) == 2
+
+
+@pytest.mark.parametrize('item, message', [
+    ('fastener.stifness_n_per_m=3e7', "unknown parameter 'fastener.stifness_n_per_m'; did you "
+                                      "mean 'fastener.stiffness_n_per_m'?"),
+    ('speed_mps=', 'no values'),
+    ('speed_mps=20:10:1', 'no values (STOP 20'),
+    ('speed_mps=10:20:0', 'STEP = 0'),
+    ('speed_mps=fast', "'fast' is not a number"),
+    ('analysis.band_edges_hz=1,10,60,200', 'is a list parameter'),
+    ('speed_mps', 'expected NAME=V1,V2'),
+    ('speed_mps=10,10', 'given twice'),
+])
+def test_bad_grids_are_one_line(item, message):
+    with pytest.raises(GridError, match=None) as e:
+        parse_grid(item)
+    text = str(e.value)
+    assert message.replace('(STOP 20', '(STOP 10') in text or message in text, text
+    assert '\n' not in text
+
+
+def test_bad_points_and_empty_sweeps_before_any_work():
+    with pytest.raises(GridError, match='no --grid given'):
+        plan(TRBParameters(), [])
+    with pytest.raises(GridError) as e:
+        plan(TRBParameters(), [parse_grid('speed_mps=20,-5')])
+    assert str(e.value).startswith('grid point speed_mps=-5.0: speed_mps = -5')
+
+
+def test_the_cli_refuses_bad_grids_with_one_line_and_no_file(tmp_path):
+    out = tmp_path / 'r.parquet'
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, '-m', 'trb_ros.tools.sweep', '--grid',
+                        'fastener.loss_factor=0.2,1.5', '--out', str(out)],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and not out.exists()
+    assert r.stderr.strip().splitlines() == [
+        'trb-sweep: error: grid point fastener.loss_factor=1.5: fastener.loss_factor = 1.5 is '
+        'not allowed; allowed: [0, 1)'] or r.stderr.count('\n') == 1, r.stderr
+    assert 'Traceback' not in r.stderr and time.monotonic() - t0 < 30
+
+
+def test_serial_sweep_equals_the_core_point_by_point():
+    sweep, res = _sweep(scheduler='serial')
+    assert res.complete and not res.failed_points
+    _check_against_core(sweep, res.rows)
+
+
+def test_in_process_local_cluster_equals_the_core_and_trb_spectra(tmp_path):
+    sweep, res = _sweep(processes=False, workers=2)
+    assert res.complete and res.workers == 2
+    _check_against_core(sweep, res.rows)
+    # and one point through the real trb-spectra command line
+    i = 5
+    sets = [a for k, v in sweep.point(i).items() for a in ('--set', f'{k}={v!r}')]
+    js = tmp_path / 'p.json'
+    r = subprocess.run([sys.executable, '-m', 'trb_ros.tools.spectra_cli', *sets, '--json',
+                        str(js)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(js.read_text())
+    row = next(x for x in res.rows if x['point'] == i and x['model'] == 'FDS' and
+               x['component'] == 'rail')
+    for b in ('low', 'medium', 'high'):
+        for q, v in d['bands']['FDS']['rail'][b].items():
+            assert row[f'{b}_{q}'] == pytest.approx(v, rel=1e-12, abs=0)
+    for k, v in d['weighted']['FDS']['rail'].items():
+        assert row[k] == pytest.approx(v, rel=1e-12, abs=0)
+
+
+def test_local_cluster_workers_size_their_maths_threads(tmp_path):
+    seen = {}
+
+    def ask(client):
+        from threadpoolctl import threadpool_info
+        seen.update(client.run(lambda: [i['num_threads'] for i in threadpool_info()
+                                        if i['user_api'] == 'blas']))
+    sweep = plan(TRBParameters(), [parse_grid('speed_mps=15,25')], workers=2)
+    res = run_sweep(sweep, workers=2, on_cluster=ask)
+    assert res.complete and res.workers * res.threads_per_worker <= usable_cores()
+    assert len(seen) == 2
+    assert all(max(t) <= res.threads_per_worker for t in seen.values()), seen
+    # the Parquet file: every column, typed, readable by pyarrow (so pandas, polars, DuckDB)
+    out = tmp_path / 'r.parquet'
+    write_parquet(out, res, sweep)
+    table, meta = read_parquet(out)
+    assert meta['complete'] is True and meta['points'] == 2
+    assert table.column_names == ['point', 'speed_mps', 'model', 'component',
+                                  *FIGURE_COLUMNS, 'error']
+    assert str(table.schema.field('speed_mps').type) == 'double'
+    assert table.to_pylist() == res.rows
+
+
+def test_a_failing_point_is_reported_not_a_hang(monkeypatch):
+    real = TRBModel.compute
+
+    def flaky(self, p):
+        if p.speed_mps == 25.0 and p.fastener.stiffness_n_per_m == 5.0e7:
+            raise RuntimeError('injected failure')
+        return real(self, p)
+    monkeypatch.setattr(TRBModel, 'compute', flaky)
+    sweep, res = _sweep(processes=False, workers=1)
+    bad = [i for i in range(sweep.n_points) if sweep.point(i)['speed_mps'] == 25.0 and
+           sweep.point(i)['fastener.stiffness_n_per_m'] == 5.0e7]
+    assert res.failed_points == bad and len(bad) == 2
+    for r in res.rows:
+        if r['point'] in bad:
+            assert r['error'] == 'RuntimeError: injected failure'
+            assert np.isnan(r['low_rms_m_s2'])
+        else:
+            assert r['error'] == '' and r['low_rms_m_s2'] > 0
+
+
+def test_stopped_sweep_keeps_what_finished(monkeypatch, tmp_path):
+    import trb_ros.sweep as sw
+    real, calls = sw.run_task, []
+
+    def stop_second(*a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+    monkeypatch.setattr(sw, 'run_task', stop_second)
+    sweep, res = _sweep(scheduler='serial')
+    assert not res.complete
+    assert len({r['point'] for r in res.rows}) == len(sweep.tasks[0]) == 4
+    out = tmp_path / 'partial.parquet'
+    write_parquet(out, res, sweep)
+    table, meta = read_parquet(out)
+    assert meta['complete'] is False and meta['points_done'] == 4 and meta['points'] == 8
+    assert table.num_rows == 4 * 10
