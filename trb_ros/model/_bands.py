@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['BANDS', 'THIRD_OCTAVE_WIDTH', 'A_REF_M_S2', 'BandTable', 'band_summary']
+__all__ = ['BANDS', 'THIRD_OCTAVE_WIDTH', 'A_REF_M_S2', 'BandTable', 'band_summary',
+           'BandPlan', 'band_plan']
 
 BANDS = ('low', 'medium', 'high')
 #: Relative bandwidth of a base-10 third-octave band, 10^(1/20) - 10^(-1/20).
@@ -44,40 +45,69 @@ class BandTable:
     edges_hz: tuple
 
 
-def band_summary(frequency_hz, acceleration_m_s2, edges_hz, psd=None) -> BandTable:
+@dataclass(frozen=True)
+class BandPlan:
     """
-    Band RMS, peak and level of spectra ``acceleration_m_s2`` (..., n_freq) on ``frequency_hz``.
+    The grid points and trapezoid weights of each band of one frequency grid.
 
-    ``psd`` is S_a = A²/(0.2308 f) when the caller has it already.  Raises ValueError when
-    a band holds fewer than two grid points.
+    Built once per grid by :func:`band_plan`; :func:`band_summary` then costs a few array
+    operations per spectrum.
+    """
+
+    slices: tuple
+    flat_index: np.ndarray
+    flat_weights: np.ndarray
+    starts: np.ndarray
+
+
+def band_plan(frequency_hz, edges_hz) -> BandPlan:
+    """
+    Return the :class:`BandPlan` of ``edges_hz`` on ``frequency_hz`` (edges inclusive).
+
+    Raises ValueError when a band holds fewer than two grid points.
     """
     f = np.asarray(frequency_hz, float)
-    A = np.asarray(acceleration_m_s2, float)
-    if psd is None:
-        psd = A ** 2 / (THIRD_OCTAVE_WIDTH * f)
-    lead = A.shape[:-1]
-    nb = len(edges_hz) - 1
-    rms = np.empty(lead + (nb,))
-    peak = np.empty_like(rms)
-    peak_f = np.empty_like(rms)
     tol = 1e-9 * max(1.0, float(f[-1]))
-    for b in range(nb):
-        lo, hi = edges_hz[b], edges_hz[b + 1]
+    slices, weights = [], []
+    for lo, hi in zip(edges_hz[:-1], edges_hz[1:]):
         i0 = int(np.searchsorted(f, lo - tol, side='left'))      # first f >= lo - tol
         i1 = int(np.searchsorted(f, hi + tol, side='right'))     # past the last f <= hi + tol
         if i1 - i0 < 2:
             raise ValueError(f'band [{lo:g}, {hi:g}] Hz holds {max(i1 - i0, 0)} grid points; '
                              'allowed: at least 2 (make analysis.df_hz smaller)')
-        sl = slice(i0, i1)
-        d = np.diff(f[sl])
+        d = np.diff(f[i0:i1])
         w = np.zeros(i1 - i0)                   # the trapezoidal rule as weights
         w[:-1] += d / 2
         w[1:] += d / 2
-        rms[..., b] = np.sqrt(psd[..., sl] @ w)
+        slices.append(slice(i0, i1))
+        weights.append(w)
+    return BandPlan(slices=tuple(slices),
+                    flat_index=np.concatenate([np.arange(s.start, s.stop) for s in slices]),
+                    flat_weights=np.concatenate(weights),
+                    starts=np.cumsum([0] + [s.stop - s.start for s in slices[:-1]]))
+
+
+def band_summary(frequency_hz, acceleration_m_s2, edges_hz, psd=None, plan=None) -> BandTable:
+    """
+    Band RMS, peak and level of spectra ``acceleration_m_s2`` (..., n_freq) on ``frequency_hz``.
+
+    ``psd`` is S_a = A²/(0.2308 f) and ``plan`` the :func:`band_plan` of this grid and these
+    edges, when the caller has them already.  Raises ValueError when a band holds fewer
+    than two grid points.
+    """
+    f = np.asarray(frequency_hz, float)
+    A = np.asarray(acceleration_m_s2, float)
+    if psd is None:
+        psd = A ** 2 / (THIRD_OCTAVE_WIDTH * f)
+    plan = plan or band_plan(f, edges_hz)
+    rms = np.sqrt(np.add.reduceat(psd[..., plan.flat_index] * plan.flat_weights, plan.starts,
+                                  axis=-1))
+    peak = np.empty_like(rms)
+    peak_f = np.empty_like(rms)
+    for b, sl in enumerate(plan.slices):
         seg = A[..., sl]
-        j = np.argmax(seg, axis=-1)
-        peak[..., b] = np.take_along_axis(seg, j[..., None], axis=-1)[..., 0]
-        peak_f[..., b] = f[sl][j]
+        peak[..., b] = seg.max(axis=-1)
+        peak_f[..., b] = f[sl][seg.argmax(axis=-1)]
     with np.errstate(divide='ignore'):
         level = 20 * np.log10(rms / A_REF_M_S2)
     return BandTable(rms_m_s2=rms, peak_m_s2=peak, peak_hz=peak_f, level_db=level,

@@ -169,6 +169,9 @@ class ThirdOctaveWeights:
     bands: ThirdOctaveBands
     slices: tuple
     weights: tuple
+    flat_index: np.ndarray          # the grid points of every band, concatenated
+    flat_weights: np.ndarray        # their weights, concatenated
+    starts: np.ndarray              # where each band starts in the two above
     wk: np.ndarray                  # |Wk| at the nominal frequencies (n_band,)
     weighted: np.ndarray            # bool (n_band,): centre in VLZ_RANGE_HZ
 
@@ -193,7 +196,10 @@ class ThirdOctaveWeights:
             slices.append(sw[0])
             weights.append(sw[1])
         c = bands.centre_hz
+        idx = np.concatenate([np.arange(sl.start, sl.stop) for sl in slices])
+        starts = np.cumsum([0] + [sl.stop - sl.start for sl in slices[:-1]])
         return cls(bands=bands, slices=tuple(slices), weights=tuple(weights),
+                   flat_index=idx, flat_weights=np.concatenate(weights), starts=starts,
                    wk=np.abs(wk_weighting(bands.nominal_hz)),
                    weighted=(c >= VLZ_RANGE_HZ[0] * (1 - _TOL)) &
                    (c <= VLZ_RANGE_HZ[1] * (1 + _TOL)))
@@ -201,10 +207,11 @@ class ThirdOctaveWeights:
     def band_power(self, psd) -> np.ndarray:
         """∫ S df over every band, shape ``psd.shape[:-1] + (n_band,)`` (PSD units × Hz)."""
         psd = np.asarray(psd, float)
-        out = np.empty(psd.shape[:-1] + (len(self.bands),))
-        for k, (sl, w) in enumerate(zip(self.slices, self.weights)):
-            out[..., k] = psd[..., sl] @ w
-        return out
+        if not len(self.bands):
+            return np.empty(psd.shape[:-1] + (0,))
+        # every band's weighted points side by side, summed band by band in one call
+        return np.add.reduceat(psd[..., self.flat_index] * self.flat_weights, self.starts,
+                               axis=-1)
 
 
 def wk_weighting(frequency_hz) -> np.ndarray:

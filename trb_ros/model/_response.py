@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._bands import band_summary, BANDS, BandTable, THIRD_OCTAVE_WIDTH
+from ._bands import band_plan, band_summary, BANDS, BandTable, THIRD_OCTAVE_WIDTH
 from ._bridge import bridge_modes
 from ._contact import contact_stiffness
 from ._coupling import check_pad_solver, pad_positions_m, RailBridge
@@ -177,6 +177,7 @@ class _Stages:
     vehicle: object = None
     pads: object = None
     octaves: object = None          # ThirdOctaveWeights of the geometry's grid
+    band_plan: object = None        # BandPlan of its grid and band edges
 
 
 class TRBModel:
@@ -237,6 +238,7 @@ class TRBModel:
                             abort=self._abort)
             self._s.geometry = (f, omega, rb, modes.natural_frequencies_hz(p.analysis.f_max_hz))
             self._s.octaves = ThirdOctaveWeights.for_grid(f)
+            self._s.band_plan = band_plan(f, p.analysis.band_edges_hz)
             self._s.keys = {'geometry': key}
         return self._s.geometry
 
@@ -294,7 +296,7 @@ class TRBModel:
             P[i] = np.einsum('fij,fj->fi', inv, R)                        # Eq. (25)
         A = omega ** 2 * np.abs(Z)
         psd = A ** 2 / (THIRD_OCTAVE_WIDTH * f)                          # model-notes §5
-        bands = band_summary(f, A, p.analysis.band_edges_hz, psd)
+        bands = band_summary(f, A, p.analysis.band_edges_hz, psd, self._s.band_plan)
         octaves = third_octave_summary(f, A, self._s.octaves, psd)
         return SpectraResult(frequency_hz=f, displacement_m=Z, acceleration_m_s2=A,
                              bands=bands, third_octave=octaves, contact_force_n=P,
