@@ -66,7 +66,7 @@ def test_grids_and_grouping():
     ('fastener.stifness_n_per_m=3e7', "unknown parameter 'fastener.stifness_n_per_m'; did you "
                                       "mean 'fastener.stiffness_n_per_m'?"),
     ('speed_mps=', 'no values'),
-    ('speed_mps=20:10:1', 'no values (STOP 20'),
+    ('speed_mps=20:10:1', 'no values (STOP 10.0 is below START 20.0)'),
     ('speed_mps=10:20:0', 'STEP = 0'),
     ('speed_mps=fast', "'fast' is not a number"),
     ('analysis.band_edges_hz=1,10,60,200', 'is a list parameter'),
@@ -74,10 +74,10 @@ def test_grids_and_grouping():
     ('speed_mps=10,10', 'given twice'),
 ])
 def test_bad_grids_are_one_line(item, message):
-    with pytest.raises(GridError, match=None) as e:
+    with pytest.raises(GridError) as e:
         parse_grid(item)
     text = str(e.value)
-    assert message.replace('(STOP 20', '(STOP 10') in text or message in text, text
+    assert text.startswith(f'--grid {item}') and message in text, text
     assert '\n' not in text
 
 
@@ -96,9 +96,10 @@ def test_the_cli_refuses_bad_grids_with_one_line_and_no_file(tmp_path):
                         'fastener.loss_factor=0.2,1.5', '--out', str(out)],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and not out.exists()
-    assert r.stderr.strip().splitlines() == [
-        'trb-sweep: error: grid point fastener.loss_factor=1.5: fastener.loss_factor = 1.5 is '
-        'not allowed; allowed: [0, 1)'] or r.stderr.count('\n') == 1, r.stderr
+    (line,) = r.stderr.strip().splitlines()
+    assert line.startswith('trb-sweep: error: grid point fastener.loss_factor=1.5: '
+                           'fastener.loss_factor = 1.5'), line
+    assert '[0, 1)' in line
     assert 'Traceback' not in r.stderr and time.monotonic() - t0 < 30
 
 

@@ -80,7 +80,7 @@ def parse_grid(item: str) -> Grid:
     Raises GridError for an unknown or list-valued parameter, a bad value, or no values.
     """
     if '=' not in item:
-        raise GridError(f'--grid {item!r}: expected NAME=V1,V2,... or NAME=START:STOP:STEP')
+        raise GridError(f'--grid {item}: expected NAME=V1,V2,... or NAME=START:STOP:STEP')
     name, text = (x.strip() for x in item.split('=', 1))
     spec = PARAMETER_SPECS.get(name)
     if spec is None:
