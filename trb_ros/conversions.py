@@ -31,6 +31,7 @@ import numpy as np
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 from .interface import BAND_STATUS_PREFIX
+from .model._bands import A_REF_M_S2
 
 __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 'FitResult',
            'fit_fds_law', 'fastener_update_from_diagnostics', 'fastener_message',
@@ -257,23 +258,24 @@ def alarm_levels(result, limits):
     weighted = result.third_octave.weighted
     levels = np.zeros(rms.shape[:2], int)
     msgs = [['OK'] * rms.shape[1] for _ in range(rms.shape[0])]
+
+    def check(worst, value, warn, error, say):
+        """Add (level, text) when ``value`` reaches a limit; ``say(kind, limit)`` words it."""
+        if error > 0 and value >= error:
+            worst.append((2, say('error', error)))
+        elif warn > 0 and value >= warn:
+            worst.append((1, say('warn', warn)))
     for i, m in enumerate(result.models):
         for j, c in enumerate(result.components):
             worst = []
             for k, b in enumerate(result.band_names):
                 r = rms[i, j, k]
-                e, w = limits.error_rms[j, k], limits.warn_rms[j, k]
-                if e > 0 and r >= e:
-                    worst.append((2, f'{b} band RMS {r:.3g} m/s2 >= error {e:.3g}'))
-                elif w > 0 and r >= w:
-                    worst.append((1, f'{b} band RMS {r:.3g} m/s2 >= warn {w:.3g}'))
+                check(worst, r, limits.warn_rms[j, k], limits.error_rms[j, k],
+                      lambda kind, lim: f'{b} band RMS {r:.3g} m/s2 >= {kind} {lim:.3g}')
             if weighted is not None:
                 v = weighted.vlz_max_db[i, j]
-                e, w = limits.error_vlz[j], limits.warn_vlz[j]
-                if e > 0 and v >= e:
-                    worst.append((2, f'VLz {v:.1f} dB >= error {e:.1f} dB'))
-                elif w > 0 and v >= w:
-                    worst.append((1, f'VLz {v:.1f} dB >= warn {w:.1f} dB'))
+                check(worst, v, limits.warn_vlz[j], limits.error_vlz[j],
+                      lambda kind, lim: f'VLz {v:.1f} dB >= {kind} {lim:.1f} dB')
             if worst:
                 lvl = max(w_[0] for w_ in worst)
                 levels[i, j] = lvl
@@ -449,7 +451,7 @@ class ThirdOctaveMessage:
     def level_db(self) -> np.ndarray:
         """Return 20 lg(rms / 1e-6 m/s^2) (dB)."""
         with np.errstate(divide='ignore'):
-            return 20 * np.log10(self.rms_m_s2 / 1e-6)
+            return 20 * np.log10(self.rms_m_s2 / A_REF_M_S2)
 
 
 def third_octave_from_message(msg) -> ThirdOctaveMessage:

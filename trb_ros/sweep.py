@@ -207,14 +207,6 @@ def _describe(values: dict) -> str:
     return ', '.join(f'{k}={v}' for k, v in values.items())
 
 
-def _limit_threads(n: int):
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:                 # pragma: no cover - pinned in requirements.txt
-        return
-    threadpool_limits(limits=int(n))
-
-
 def run_task(base_flat: dict, points: list, *, pad_solver: str = 'sweep', threads: int = 1):
     """
     Compute ``points`` ([(index, {name: value})]) on one warm model; return their rows.
@@ -222,7 +214,8 @@ def run_task(base_flat: dict, points: list, *, pad_solver: str = 'sweep', thread
     A point that fails gives rows with NaN figures and the reason in ``error``.
     """
     from .model import TRBModel
-    _limit_threads(threads)
+    from .worker import limit_math_threads
+    limit_math_threads(threads)
     base = TRBParameters.from_flat(base_flat)
     model = TRBModel(pad_solver=pad_solver)
     rows = []

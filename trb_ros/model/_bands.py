@@ -48,16 +48,46 @@ class BandTable:
 @dataclass(frozen=True)
 class BandPlan:
     """
-    The grid points and trapezoid weights of each band of one frequency grid.
+    The grid points and integration weights of each band of one frequency grid.
 
-    Built once per grid by :func:`band_plan`; :func:`band_summary` then costs a few array
-    operations per spectrum.
+    Built once per grid (:meth:`of`; :func:`band_plan` for the three bands, the third
+    octaves in :mod:`._octaves`); :meth:`integrate` then costs one gather and one sum.
+
+    Attributes
+    ----------
+    slices : tuple of slice
+        The grid points of each band.
+    flat_index, flat_weights : arrays
+        Those points and their weights, every band's side by side.
+    starts : int array
+        Where each band starts in the two above.
+
     """
 
     slices: tuple
     flat_index: np.ndarray
     flat_weights: np.ndarray
     starts: np.ndarray
+
+    @classmethod
+    def of(cls, slices, weights) -> 'BandPlan':
+        """Return the plan of bands given as grid slices and their weight vectors."""
+        slices = tuple(slices)
+        if not slices:
+            return cls(slices=(), flat_index=np.zeros(0, int), flat_weights=np.zeros(0),
+                       starts=np.zeros(0, int))
+        return cls(slices=slices,
+                   flat_index=np.concatenate([np.arange(s.start, s.stop) for s in slices]),
+                   flat_weights=np.concatenate(weights),
+                   starts=np.cumsum([0] + [s.stop - s.start for s in slices[:-1]]))
+
+    def integrate(self, psd) -> np.ndarray:
+        """Σ weights · psd over every band: shape ``psd.shape[:-1] + (n_band,)``."""
+        psd = np.asarray(psd, float)
+        if not self.slices:
+            return np.empty(psd.shape[:-1] + (0,))
+        return np.add.reduceat(psd[..., self.flat_index] * self.flat_weights, self.starts,
+                               axis=-1)
 
 
 def band_plan(frequency_hz, edges_hz) -> BandPlan:
@@ -81,10 +111,7 @@ def band_plan(frequency_hz, edges_hz) -> BandPlan:
         w[1:] += d / 2
         slices.append(slice(i0, i1))
         weights.append(w)
-    return BandPlan(slices=tuple(slices),
-                    flat_index=np.concatenate([np.arange(s.start, s.stop) for s in slices]),
-                    flat_weights=np.concatenate(weights),
-                    starts=np.cumsum([0] + [s.stop - s.start for s in slices[:-1]]))
+    return BandPlan.of(slices, weights)
 
 
 def band_summary(frequency_hz, acceleration_m_s2, edges_hz, psd=None, plan=None) -> BandTable:
@@ -100,8 +127,7 @@ def band_summary(frequency_hz, acceleration_m_s2, edges_hz, psd=None, plan=None)
     if psd is None:
         psd = A ** 2 / (THIRD_OCTAVE_WIDTH * f)
     plan = plan or band_plan(f, edges_hz)
-    rms = np.sqrt(np.add.reduceat(psd[..., plan.flat_index] * plan.flat_weights, plan.starts,
-                                  axis=-1))
+    rms = np.sqrt(plan.integrate(psd))
     peak = np.empty_like(rms)
     peak_f = np.empty_like(rms)
     for b, sl in enumerate(plan.slices):

@@ -38,11 +38,11 @@ import math
 
 import numpy as np
 
-from ._bands import A_REF_M_S2, THIRD_OCTAVE_WIDTH
+from ._bands import A_REF_M_S2, BandPlan, THIRD_OCTAVE_WIDTH
 
 __all__ = ['ThirdOctaveBands', 'ThirdOctaveWeights', 'ThirdOctaveTable', 'WeightedLevels',
            'wk_weighting', 'third_octave_summary', 'comfort_reaction', 'VLZ_RANGE_HZ',
-           'empty_band']
+           'empty_band', 'empty_band_message']
 
 #: R10 nominal mantissas of the base-10 third-octave centres (IEC 61260-1, Annex E).
 _NOMINAL = (1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0)
@@ -98,6 +98,19 @@ class ThirdOctaveBands:
         return int(self.index.size)
 
 
+def _inner(f, lo, hi):
+    """Return (i0, i1): the first and last grid points strictly inside (lo, hi)."""
+    return (int(np.searchsorted(f, lo, side='right')),
+            int(np.searchsorted(f, hi, side='left')) - 1)
+
+
+def empty_band_message(df_hz, nominal_hz, lower_hz, upper_hz) -> str:
+    """Say in one line that a grid step leaves a band without a grid point, and what helps."""
+    return (f'analysis.df_hz = {df_hz:g} Hz leaves the {nominal_hz:g} Hz third-octave band '
+            f'({lower_hz:.4g}-{upper_hz:.4g} Hz) without a grid point; allowed: a step below '
+            f'{upper_hz - lower_hz:.3g} Hz (or a higher analysis.f_min_hz)')
+
+
 @functools.lru_cache(maxsize=64)
 def empty_band(f_min_hz: float, f_max_hz: float, df_hz: float):
     """
@@ -107,15 +120,11 @@ def empty_band(f_min_hz: float, f_max_hz: float, df_hz: float):
     parameter check).
     """
     n = int(math.floor((f_max_hz - f_min_hz) / df_hz + 1e-9)) + 1
-    f_last = f_min_hz + df_hz * (n - 1)
-    bands = ThirdOctaveBands.within(f_min_hz, f_last)
+    f = f_min_hz + df_hz * np.arange(n)
+    bands = ThirdOctaveBands.within(f_min_hz, float(f[-1]))
     for nom, lo, hi in zip(bands.nominal_hz, bands.lower_hz, bands.upper_hz):
-        k = max(int(math.floor((lo - f_min_hz) / df_hz)) + 1, 0)
-        while k > 0 and f_min_hz + df_hz * (k - 1) > lo:
-            k -= 1
-        while f_min_hz + df_hz * k <= lo:
-            k += 1
-        if k > n - 1 or not f_min_hz + df_hz * k < hi:
+        i0, i1 = _inner(f, lo, hi)
+        if i1 < i0:
             return float(nom), float(lo), float(hi)
     return None
 
@@ -124,22 +133,17 @@ def _edge_weights(f, lo, hi):
     """
     Return (slice, weights) with ∫_lo^hi S df = weights · S[slice] (trapezoid, linear edges).
 
-    The grid points strictly inside (lo, hi) are ``inner``; the edge values are linear
-    interpolations between the neighbours of each edge.
+    The grid points strictly inside (lo, hi) carry the trapezoid; the edge values are linear
+    interpolations between the neighbours of each edge.  None when no point is inside.
     """
-    n = f.size
-    i0 = int(np.searchsorted(f, lo, side='right'))      # first point > lo
-    i1 = int(np.searchsorted(f, hi, side='left')) - 1   # last point < hi
+    i0, i1 = _inner(f, lo, hi)
     if i1 < i0:
         return None
     a0 = max(i0 - 1, 0)                                 # the neighbours of the two edges
-    b1 = min(i1 + 1, n - 1)
-    idx = np.arange(a0, b1 + 1)
-    w = np.zeros(idx.size)
-    pts = f[i0:i1 + 1]
-    # interior trapezoid f[i0]..f[i1]
-    if i1 > i0:
-        d = np.diff(pts)
+    b1 = min(i1 + 1, f.size - 1)
+    w = np.zeros(b1 - a0 + 1)
+    if i1 > i0:                                         # interior trapezoid f[i0]..f[i1]
+        d = np.diff(f[i0:i1 + 1])
         w[i0 - a0:i1 - a0] += d / 2
         w[i0 - a0 + 1:i1 - a0 + 1] += d / 2
 
@@ -164,16 +168,23 @@ class ThirdOctaveWeights:
     The third-octave bands of a frequency grid and their integration weights.
 
     Build with :meth:`for_grid`; :meth:`band_power` integrates a PSD over every band.
+
+    Attributes
+    ----------
+    bands : ThirdOctaveBands
+    plan : BandPlan
+        The grid points and weights of each band.
+    wk : (n_band,) array
+        |Wk| at the nominal frequencies.
+    weighted : (n_band,) bool array
+        The bands whose centre lies in :data:`VLZ_RANGE_HZ`.
+
     """
 
     bands: ThirdOctaveBands
-    slices: tuple
-    weights: tuple
-    flat_index: np.ndarray          # the grid points of every band, concatenated
-    flat_weights: np.ndarray        # their weights, concatenated
-    starts: np.ndarray              # where each band starts in the two above
-    wk: np.ndarray                  # |Wk| at the nominal frequencies (n_band,)
-    weighted: np.ndarray            # bool (n_band,): centre in VLZ_RANGE_HZ
+    plan: BandPlan
+    wk: np.ndarray
+    weighted: np.ndarray
 
     @classmethod
     def for_grid(cls, frequency_hz) -> 'ThirdOctaveWeights':
@@ -189,29 +200,18 @@ class ThirdOctaveWeights:
             sw = _edge_weights(f, lo, hi)
             if sw is None:
                 step = float(f[1] - f[0]) if f.size > 1 else float('nan')
-                raise ValueError(
-                    f'analysis.df_hz = {step:g} Hz leaves the {nom:g} Hz third-octave band '
-                    f'({lo:.4g}-{hi:.4g} Hz) without a grid point; allowed: a step below '
-                    f'{hi - lo:.3g} Hz (or a higher analysis.f_min_hz)')
+                raise ValueError(empty_band_message(step, nom, lo, hi))
             slices.append(sw[0])
             weights.append(sw[1])
         c = bands.centre_hz
-        idx = np.concatenate([np.arange(sl.start, sl.stop) for sl in slices])
-        starts = np.cumsum([0] + [sl.stop - sl.start for sl in slices[:-1]])
-        return cls(bands=bands, slices=tuple(slices), weights=tuple(weights),
-                   flat_index=idx, flat_weights=np.concatenate(weights), starts=starts,
+        return cls(bands=bands, plan=BandPlan.of(slices, weights),
                    wk=np.abs(wk_weighting(bands.nominal_hz)),
                    weighted=(c >= VLZ_RANGE_HZ[0] * (1 - _TOL)) &
                    (c <= VLZ_RANGE_HZ[1] * (1 + _TOL)))
 
     def band_power(self, psd) -> np.ndarray:
         """∫ S df over every band, shape ``psd.shape[:-1] + (n_band,)`` (PSD units × Hz)."""
-        psd = np.asarray(psd, float)
-        if not len(self.bands):
-            return np.empty(psd.shape[:-1] + (0,))
-        # every band's weighted points side by side, summed band by band in one call
-        return np.add.reduceat(psd[..., self.flat_index] * self.flat_weights, self.starts,
-                               axis=-1)
+        return self.plan.integrate(psd)
 
 
 def wk_weighting(frequency_hz) -> np.ndarray:

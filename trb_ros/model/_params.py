@@ -418,15 +418,12 @@ class Analysis(_Group):
                                  f'range; allowed: values within [{self.f_min_hz:g}, '
                                  f'{self.f_max_hz:g}] Hz')
 
-        from ._octaves import empty_band
+        from ._octaves import empty_band, empty_band_message
         empty = empty_band(self.f_min_hz, self.f_max_hz, self.df_hz)
         if empty is not None:
             nom, lo, hi = empty
-            raise ParameterError(
-                'analysis.df_hz', self.df_hz, f'a step below {hi - lo:.3g} Hz',
-                f'analysis.df_hz = {self.df_hz:g} Hz leaves the {nom:g} Hz third-octave band '
-                f'({lo:.4g}-{hi:.4g} Hz) without a grid point; allowed: a step below '
-                f'{hi - lo:.3g} Hz (or a higher analysis.f_min_hz)')
+            raise ParameterError('analysis.df_hz', self.df_hz, f'a step below {hi - lo:.3g} Hz',
+                                 empty_band_message(self.df_hz, nom, lo, hi))
 
     def frequencies_hz(self):
         """Return the grid f_min_hz:df_hz:f_max_hz (Hz), end point included when on it."""

@@ -234,6 +234,18 @@ def _rel(recorded, new, scale=None) -> float:
     return float(np.max(d)) if np.all(np.isfinite(d)) else float('inf')
 
 
+def _published_after(queue, log_time_ns):
+    """
+    Pop and return the message of the first (time, message) at or after ``log_time_ns``.
+
+    The message of a recompute published right after its bands message; earlier ones are
+    dropped.  None when there is none.
+    """
+    while queue and queue[0][0] < log_time_ns:
+        queue.pop(0)
+    return queue.pop(0)[1] if queue else None
+
+
 def recompute(s: Session) -> dict:
     """Recompute every recorded bands (and spectra) message; largest relative differences."""
     core_names = set(TRBParameters().to_flat())
@@ -264,18 +276,13 @@ def recompute(s: Session) -> dict:
                     worst_w = float('inf')      # one side has VLz and the other not
                 for k, v in figs.items():
                     worst_w = max(worst_w, _rel(np.array([b.values[(m, c)][k]]), np.array([v])))
-        while octaves and octaves[0][0] < b.log_time_ns:
-            octaves.pop(0)
-        if octaves:
-            t = octaves.pop(0)[1]
+        t = _published_after(octaves, b.log_time_ns)
+        if t is not None:
             ok = t.rms_m_s2.shape == res.third_octave.rms_m_s2.shape
             worst_t = max(worst_t, _rel(t.rms_m_s2, res.third_octave.rms_m_s2) if ok else np.inf)
             n_t += 1
-        # the spectra message published right after this bands message
-        while spectra and spectra[0][0] < b.log_time_ns:
-            spectra.pop(0)
-        if spectra:
-            data = spectra.pop(0)[1]
+        data = _published_after(spectra, b.log_time_ns)
+        if data is not None:
             ref = conv.spectra_rows(res.frequency_hz, res.acceleration_m_s2)
             if data.shape == ref.shape:
                 worst_s = max(worst_s, _rel(data, ref, scale=np.max(np.abs(ref))))
