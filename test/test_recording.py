@@ -426,14 +426,14 @@ def test_replay_round_trip(tmp_path, ros):
         for i, v in enumerate((11.0, 17.5, 23.0)):
             sp.publish(_twist(v, 700 + i))
             assert ros.spin_until(lambda: seen[-1].header.stamp.sec == 700 + i, 15)
-            ros.spin_for(0.3)
+            ros.spin_for(1.0)       # gaps the replay keeps: the node coalesces closer inputs
         f = DiagnosticArray(status=[DiagnosticStatus(name='pads', values=[
             KeyValue(key='stiffness_n_per_m', value='2.8e7'), KeyValue(key='slope',
                                                                        value='0.17')])])
         f.header.stamp.sec = 800
         fp.publish(f)
         assert ros.spin_until(lambda: seen[-1].header.stamp.sec == 800, 15)
-        ros.spin_for(0.3)
+        ros.spin_for(1.0)
         sp.publish(_twist(14.0, 801))
         assert ros.spin_until(lambda: seen[-1].header.stamp.sec == 801, 15)
     finally:
@@ -463,7 +463,7 @@ def test_replay_round_trip(tmp_path, ros):
     try:
         assert ros.spin_until(lambda: seen and ready, 120)
         replay = subprocess.Popen([sys.executable, '-m', 'trb_ros.tools.replay', str(file_a),
-                                   '--topics', '/speed', '/fastener_params', '--rate', '2'],
+                                   '--topics', '/speed', '/fastener_params', '--rate', '1'],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         assert ros.spin_until(lambda: replay.poll() is not None and any(
             b.header.stamp.sec == 801 for b in seen), 60)
