@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.trb_ros-installed
 
-.PHONY: demo test test-under-load bench latency startup spectra venv clean
+.PHONY: demo test test-under-load bench latency startup spectra paper venv clean
 
 venv: $(STAMP)
 
@@ -27,6 +27,12 @@ test: $(STAMP)
 test-under-load: $(STAMP)
 	bash -c 'for i in 1 2; do $(PY) -c "while True: pass" & done; \
 	         trap "kill \$$(jobs -p) 2>/dev/null" EXIT; $(PY) -m pytest'
+
+# the paper's Figs. 3-7: calibrate, write the calibrated case, its figures and README's table
+paper: $(STAMP)
+	$(VENV)/bin/trb-calibrate --write config/paper_calibrated.yaml
+	$(VENV)/bin/trb-paper-figures --out docs/paper
+	$(VENV)/bin/trb-paper-figures --table
 
 startup: $(STAMP)
 	$(VENV)/bin/trb-startup-bench

@@ -33,6 +33,8 @@ setup(
             'trb-replay = trb_ros.tools.replay:main',
             'trb-sweep = trb_ros.tools.sweep:main',
             'trb-sweep-bench = trb_ros.tools.sweep_bench:main',
+            'trb-calibrate = trb_ros.tools.calibrate:main',
+            'trb-paper-figures = trb_ros.tools.paper_figures:main',
         ],
     },
 )

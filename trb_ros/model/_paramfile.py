@@ -1,7 +1,14 @@
-"""Reading ROS 2 parameter files (``<node>: ros__parameters: {...}``) into TRBParameters."""
+"""
+ROS 2 parameter files (``<node>: ros__parameters: {...}``): read into TRBParameters, edit.
+
+The reader (:func:`read_parameter_file`, :func:`load_parameter_file`) and the one writer
+(:func:`replace_parameter_values`, which changes values in a file's text and keeps its
+comments) sit side by side.
+"""
 from __future__ import annotations
 
 from pathlib import Path
+import re
 from typing import Any, Iterable
 
 import yaml
@@ -9,7 +16,7 @@ import yaml
 from ._params import ParameterError, TRBParameters
 
 __all__ = ['flatten_parameters', 'read_parameter_file', 'load_parameter_file',
-           'safe_load_bounded', 'FileFormatError']
+           'safe_load_bounded', 'FileFormatError', 'replace_parameter_values', 'yaml_number']
 
 
 class FileFormatError(ValueError):
@@ -138,3 +145,68 @@ def load_parameter_file(path, node_name: str | None = None, *,
     flat = read_parameter_file(path, node_name)
     skip = set(ignore)
     return TRBParameters.from_flat({k: v for k, v in flat.items() if k not in skip})
+
+
+def yaml_number(value: float) -> str:
+    """
+    Write a float so that rcl's parser and PyYAML both read the same number.
+
+    Six significant digits, always a decimal point, exponents with a sign (``4.0e+07``).
+    """
+    text = f'{float(value):.6g}'
+    mant, _, exp = text.partition('e')
+    if '.' not in mant:
+        mant += '.0'
+    return mant + (f'e{exp[0] if exp[0] in "+-" else "+"}{exp.lstrip("+-")}' if exp else '')
+
+
+_LINE = re.compile(r'^(?P<indent> *)(?P<key>[A-Za-z_][A-Za-z0-9_]*):(?P<rest>[^#]*?)'
+                   r'(?P<comment>\s+#.*)?$')
+
+
+def replace_parameter_values(text: str, values: dict) -> str:
+    """
+    Set parameters in the text of a parameter file, keeping every comment and line.
+
+    Parameters
+    ----------
+    text : str
+        A block-style parameter file (one ``name: value`` per line under ``ros__parameters``).
+    values : dict
+        {dotted name: float}, e.g. ``{'fastener.loss_factor': 0.3}``.
+
+    Returns
+    -------
+    str
+        The edited text; :func:`read_parameter_file` reads ``values`` back from it.
+
+    Raises
+    ------
+    FileFormatError
+        A name that is not a one-line value in the file.
+
+    """
+    lines = text.splitlines(keepends=True)
+    stack, found = [], set()
+    for i, line in enumerate(lines):
+        m = _LINE.match(line.rstrip('\n'))
+        if not m:
+            continue
+        indent = len(m['indent'])
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        path = [k for _, k in stack] + [m['key']]
+        if not m['rest'].strip():
+            stack.append((indent, m['key']))
+            continue
+        if 'ros__parameters' not in path:
+            continue
+        name = '.'.join(path[path.index('ros__parameters') + 1:])
+        if name in values:
+            lines[i] = (f"{m['indent']}{m['key']}: {yaml_number(values[name])}"
+                        f"{m['comment'] or ''}\n")
+            found.add(name)
+    missing = sorted(set(values) - found)
+    if missing:
+        raise FileFormatError(f'parameter {missing[0]} is not a one-line value in the file')
+    return ''.join(lines)

@@ -1,0 +1,114 @@
+# The paper-calibrated case: the default case with the values the paper does not give
+# fitted to the peaks it prints (Sec. IV, Figs. 5-6). Written by
+#   trb-calibrate --params config/nanchang_metro.yaml --write <this file>
+# (coarse grid, then scipy.optimize.least_squares; trb_ros/calibration.py and README
+# "Reproducing the paper" document the residuals and the ranges). Everything not
+# listed below is the default case, unchanged; the paper gives it (Table 1, Sec. III:
+# K0 = 40 kN/mm at f0 = 4 Hz, k = 0.1306, 80 km/h, mid-span response points) or
+# parameters.md reconstructs it (the deck, with its 6.6 Hz fundamental).
+# fitted (range; start = best point of the coarse grid):
+#   fastener.loss_factor = 0.374037  (0.1-0.5; start 0.35; default 0.25)
+#   fastener.spacing_m = 0.58059 m  (0.5-0.7 m; start 0.55; default 0.6)
+#   vehicle.position_m = 10.1857 m  (9.0625-20.9375 m; start 10.142; default 15)
+# anchors (paper -> this case; largest value in 40-80 Hz on its grid):
+#   CS  wheelset: 4.087 m/s2 at 54 Hz -> 4.333 m/s2 at 53.62 Hz (+6.0 %, -0.38 Hz)
+#   FDS wheelset: 5.147 m/s2 at 61 Hz -> 4.977 m/s2 at 63.12 Hz (-3.3 %, +2.12 Hz)
+#   CS  rail    : 0.271 m/s2 at 54 Hz -> 0.2635 m/s2 at 53.12 Hz (-2.8 %, -0.88 Hz)
+#   FDS rail    : 0.325 m/s2 at 61 Hz -> 0.3268 m/s2 at 61.88 Hz (+0.5 %, +0.88 Hz)
+# cost 2.0136, 290 model evaluations; least squares: `xtol` termination condition is satisfied.
+trb_spectra:
+  ros__parameters:
+    speed_mps: 22.22222222222222  # Train speed V (paper: 80 km/h) [m/s]
+    vehicle:
+      car_body_mass_kg: 46000.0  # Car-body mass (paper Table 1) [kg]
+      car_body_pitch_inertia_kg_m2: 1.959e+06  # Car-body pitch moment of inertia (paper Table 1) [kg*m^2]
+      bogie_mass_kg: 4360.0  # Mass of one bogie frame (paper Table 1) [kg]
+      bogie_pitch_inertia_kg_m2: 1470.0  # Pitch moment of inertia of one bogie (paper Table 1) [kg*m^2]
+      wheelset_mass_kg: 1770.0  # Mass of one wheelset (paper Table 1) [kg]
+      primary_stiffness_n_per_m: 2.976e+06  # Primary suspension stiffness per wheelset, both sides (Table 1) [N/m]
+      primary_damping_n_s_per_m: 15000.0  # Primary suspension damping per wheelset, both sides (Table 1) [N*s/m]
+      secondary_stiffness_n_per_m: 1.06e+06  # Secondary suspension stiffness per bogie, both sides (Table 1) [N/m]
+      secondary_damping_n_s_per_m: 30000.0  # Secondary suspension damping per bogie, both sides (Table 1) [N*s/m]
+      bogie_centre_spacing_m: 15.625  # Distance between bogie centres, 2*l_c (Table 1) [m]
+      wheelbase_m: 2.5  # Bogie wheelbase, 2*l_t (Table 1) [m]
+      wheel_radius_m: 0.42  # Wheel rolling radius R of Eq. (19) [m]
+      tread: tapered  # Wheel tread type: Eq. (19a) tapered or (19b) worn
+      position_m: 10.1857  # Coach centre measured from the left bearing [m]
+    rail:
+      youngs_modulus_pa: 2.1e+11  # Young's modulus E_r [Pa]
+      shear_modulus_pa: 8.1e+10  # Shear modulus G_r = E/(2(1+nu)), nu = 0.3 [Pa]
+      area_m2: 0.007745  # Cross-section area A_r (CHN60) [m^2]
+      second_moment_m4: 3.217e-05  # Second moment of area I_r (CHN60) [m^4]
+      density_kg_m3: 7850.0  # Density rho_r [kg/m^3]
+      shear_coefficient: 0.4  # Timoshenko shear coefficient kappa
+      loss_factor: 0.01  # Rail loss factor eta_r (E and G both complex)
+    fastener:
+      spacing_m: 0.58059  # Fastener spacing a; pads at x = a/2 + n*a [m]
+      stiffness_n_per_m: 4.0e+07  # Pad stiffness K_0 (CS value; FDS value at f_0) [N/m]
+      loss_factor: 0.374037  # Pad loss factor eta_f of Eq. (14a)
+      reference_frequency_hz: 4.0  # Reference frequency f_0 of Eq. (28) [Hz]
+      slope: 0.1306  # Log-log slope k of Eq. (28) (Maes et al. 2006)
+      hold_below_reference: true  # FDS: hold K = K_0 below f_0 (the initial low-frequency stiffness); false extends Eq. (28) below f_0
+    bridge:
+      span_m: 30.0  # Span L_b between bearings [m]
+      bending_stiffness_n_m2: 2.22e+11  # Deck bending stiffness E_b*I_b [N*m^2]
+      mass_per_length_kg_m: 14000.0  # Deck mass per length m_b [kg/m]
+      loss_factor: 0.05  # Deck loss factor eta_b
+      bearing_stiffness_n_per_m: 3.0e+09  # Bearing stiffness k_z, per end [N/m]
+      bearing_loss_factor: 0.25  # Bearing loss factor eta_z of Eq. (14b)
+      rails: 2  # Rails carried by the deck (each rail sees 1/rails of the deck)
+      approach_length_m: 10.0  # Rail on pads over rigid ground beyond each bearing [m]
+    excitation:
+      roughness: paper_eq27  # Irregularity spectrum: paper_eq27 (GB/T 5111 fit, Eq. 27) or iso3095_limit (ISO 3095:2013 third-octave limit curve)
+    analysis:
+      f_min_hz: 1.0  # Lowest analysis frequency [Hz]
+      f_max_hz: 200.0  # Highest analysis frequency [Hz]
+      df_hz: 0.125  # Frequency step (0.125 Hz resolves the car-body bounce peak; see README) [Hz]
+      band_edges_hz: [1.0, 10.0, 60.0, 200.0]  # Edges of the low, medium and high bands (4 increasing values) [Hz]
+      output_position_m: 15.0  # Rail and deck response point from the left bearing [m]
+    # -- the ROS node only (trb-spectra skips these) ------------------------------------
+    section_id: nanchang_channel_bridge  # Bridge/track section this node models; hardware_id of every output
+    input:
+      speed_tolerance_mps: 0.05  # A speed change smaller than this does not recompute [m/s]
+      min_speed_mps: 1.0  # Below this speed the node keeps its last results (train stopped or absent) [m/s]
+    fastener_fit:
+      min_r_squared: 0.5  # A measured-stiffness fit (Eq. 28 in log-log) with a lower R^2 is rejected
+    model:
+      pad_solver: eigen  # How new pad parameters are solved: 'eigen' (built in the background after a first 'sweep' result; fastest pad updates; needs pads mirror-symmetric about mid-span, else 'sweep') or 'sweep'
+      max_memory_bytes: 1073741824  # Estimated peak memory above which a parameter set is rejected before any work [B]
+      math_threads: 1  # Threads of the maths library (OpenBLAS) in the node; 0 = one per core
+    diagnostics:
+      period_s: 1.0  # Period of the /diagnostics health report [s]
+    record:
+      enabled: true  # Record inputs, outputs and parameter changes to MCAP
+      directory: trb_recordings  # Directory of the .mcap files (created if missing); read-only after start-up
+      max_file_bytes: 104857600  # Start a new file when one reaches this size; 0 = no limit [B]
+      max_file_duration_s: 3600.0  # Start a new file when one spans this long; 0 = no limit [s]
+      flush_period_s: 1.0  # Close the open chunk and fsync this often: the most a crash loses [s]
+      topics: ['speed', 'fastener_params', '~/bands', '~/band_levels', '~/third_octave', '~/spectra', '/diagnostics', '/parameter_events']  # Topics to record (the node's own, names as given here)
+    alarm:
+      car_body:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the car_body band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the car_body band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the car_body VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the car_body VLz (vlz_max_db) reaches this; 0 disables [dB]
+      bogie:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the bogie band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the bogie band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the bogie VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the bogie VLz (vlz_max_db) reaches this; 0 disables [dB]
+      wheelset:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the wheelset band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the wheelset band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the wheelset VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the wheelset VLz (vlz_max_db) reaches this; 0 disables [dB]
+      rail:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the rail band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the rail band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the rail VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the rail VLz (vlz_max_db) reaches this; 0 disables [dB]
+      bridge:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the bridge band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the bridge band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the bridge VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the bridge VLz (vlz_max_db) reaches this; 0 disables [dB]
