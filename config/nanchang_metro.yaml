@@ -45,7 +45,10 @@ trb_spectra:
       rails: 2  # Rails carried by the deck (each rail sees 1/rails of the deck)
       approach_length_m: 10.0  # Rail on pads over rigid ground beyond each bearing [m]
     excitation:
-      roughness: paper_eq27  # Irregularity spectrum: paper_eq27 (GB/T 5111 fit, Eq. 27) or iso3095_limit (ISO 3095:2013 third-octave limit curve)
+      roughness: paper_eq27  # Short-wave rail roughness: paper_eq27 (GB/T 5111 fit, Eq. 27), iso3095_limit (ISO 3095:2013 third-octave limit curve) or none
+      track_irregularity: none  # Long-wave track geometry added in power: none, german_low, german_high (DB/ORE B176) or fra_class_1 ... fra_class_6 (US FRA)
+      measured_wavelength_m: []  # Wavelengths of a measured third-octave roughness spectrum (EN 15610); empty: none. Inside their range it replaces excitation.roughness [m]
+      measured_level_db: []  # Third-octave roughness levels re 1 um at excitation.measured_wavelength_m (interpolated linearly in lg wavelength) [dB]
     analysis:
       f_min_hz: 1.0  # Lowest analysis frequency [Hz]
       f_max_hz: 200.0  # Highest analysis frequency [Hz]
@@ -71,7 +74,7 @@ trb_spectra:
       max_file_bytes: 104857600  # Start a new file when one reaches this size; 0 = no limit [B]
       max_file_duration_s: 3600.0  # Start a new file when one spans this long; 0 = no limit [s]
       flush_period_s: 1.0  # Close the open chunk and fsync this often: the most a crash loses [s]
-      topics: ['speed', 'fastener_params', '~/bands', '~/band_levels', '~/third_octave', '~/spectra', '/diagnostics', '/parameter_events']  # Topics to record (the node's own, names as given here)
+      topics: ['speed', 'fastener_params', 'roughness', '~/bands', '~/band_levels', '~/third_octave', '~/spectra', '/diagnostics', '/parameter_events']  # Topics to record (the node's own, names as given here)
     alarm:
       car_body:
         warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the car_body band RMS (low, medium, high) reaches this; 0 disables [m/s^2]

@@ -106,12 +106,12 @@ def test_plots(tmp_path):
 
 
 def test_bench_json_last_line():
-    # the benchmark runs and reports its four medians (no timing is asserted: a script, not a
+    # the benchmark runs and reports its five medians (no timing is asserted: a script, not a
     # timed test); a coarse grid keeps it short here
     r = run('--df', '1.0', '--f-min', '3.0', '--json', tool='trb_ros.tools.bench')
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout.strip().splitlines()[-1])
-    for k in ('fe_reference_s', 'cold_s', 'pad_update_s', 'speed_update_s'):
+    for k in ('fe_reference_s', 'cold_s', 'pad_update_s', 'speed_update_s', 'roughness_update_s'):
         assert d[k] > 0
     assert d['n_frequencies'] == 198                # 3, 4, ..., 200 Hz
     # the top level is the node's pad solver; both solvers are measured

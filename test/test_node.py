@@ -304,8 +304,8 @@ def test_live_graph_matches_the_declared_interface(ros, node):
     assert ros.spin_until(lambda: all(endpoints(t) for t in TOPICS.values()), 30)
     types = dict(probe.get_topic_names_and_types())
     assert {t.key for t in TOPICS.values()} == {
-        'speed', 'fastener_params', '~/bands', '~/band_levels', '~/third_octave', '~/spectra',
-        '/diagnostics', '/parameter_events'}
+        'speed', 'fastener_params', 'roughness', '~/bands', '~/band_levels', '~/third_octave',
+        '~/spectra', '/diagnostics', '/parameter_events'}
     for t in TOPICS.values():
         assert t.type_name in types[node_topic(t.key)], t.key
         (e,) = endpoints(t)
@@ -346,3 +346,65 @@ def test_vlz_alarm_and_weighted_values(ros, tmp_path):
     assert not r.successful and r.reason.startswith('alarm.bridge.warn_vlz_db = -3')
     assert probe.get('alarm.wheelset.error_vlz_db')[0].double_value == 118.0
     assert node.last_result is not None
+
+
+# -- measured roughness and track irregularity (issue 11) -------------------------------------
+def _send_roughness(probe, pub, sec, **kv):
+    m = DiagnosticArray()
+    m.header.stamp = Time(sec=sec)
+    m.status = [DiagnosticStatus(name='roughness trolley',
+                                 values=[KeyValue(key=k, value=str(v)) for k, v in kv.items()])]
+    pub.publish(m)
+
+
+def test_roughness_message_applied_atomically(ros, node):
+    probe = Probe(ros)
+    pub = probe.n.create_publisher(DiagnosticArray, 'roughness', 10)
+    probe.wait_connected()
+    assert ros.spin_until(lambda: pub.get_subscription_count() > 0)
+    _send_roughness(probe, pub, 120, wavelength_m='0.5, 0.1, 0.02', level_db='12.0,4.5,-3.0')
+    assert ros.spin_until(lambda: probe.bands_with_stamp(120), 20)
+    w, lv = probe.get('excitation.measured_wavelength_m', 'excitation.measured_level_db')
+    assert list(w.double_array_value) == [0.5, 0.1, 0.02]
+    assert list(lv.double_array_value) == [12.0, 4.5, -3.0]
+    ev = [e for e in probe.events if e.node == '/trb_spectra' and e.changed_parameters]
+    both = {'excitation.measured_wavelength_m', 'excitation.measured_level_db'}
+    assert any({p.name for p in e.changed_parameters} == both for e in ev)
+    _check_bands_equal_core(probe.bands_with_stamp(120), TRBParameters().replace(
+        **{'excitation.measured_wavelength_m': [0.5, 0.1, 0.02],
+           'excitation.measured_level_db': [12.0, 4.5, -3.0]}))
+    # and a track class by `ros2 param set`
+    assert probe.set(**{'excitation.track_irregularity': 'german_low'}).successful
+    assert ros.spin_until(lambda: node.last_result.parameters.excitation.track_irregularity
+                          == 'german_low', 20)
+    res = probe.set(**{'excitation.track_irregularity': 'german_medium'})
+    assert not res.successful and "'german_medium' is unknown" in res.reason
+
+
+@pytest.mark.parametrize('kv, reason', [
+    ({'wavelength_m': '0.1', 'level_db': '3.0'}, 'roughness: 1 point(s); a spectrum needs'),
+    ({'wavelength_m': '0.1,0.05', 'level_db': '3.0'}, '2 wavelengths but 1 levels'),
+    ({'wavelength_m': '0.1,0.05'}, 'level_db missing'),
+    ({'wavelength_m': '0.1,0.05', 'level_db': '3,2', 'speed': '3'}, "unknown key 'speed'"),
+    ({'wavelength_m': '0.1,abc', 'level_db': '3,2'}, "wavelength_m = 'abc' is not a number"),
+    ({'wavelength_m': '0.1,0.05', 'level_db': '3,nan'}, "'nan' is not a finite number"),
+    ({'wavelength_m': '0.1,-0.05', 'level_db': '3,2'},
+     'excitation.measured_wavelength_m = [0.1, -0.05] is out of range'),
+    ({'wavelength_m': '0.1,0.1', 'level_db': '3,2'}, 'repeats 0.1 m'),
+])
+def test_bad_roughness_rejected_and_nothing_lost(ros, tmp_path, kv, reason):
+    node = make_node(ros, tmp_path)
+    probe = Probe(ros)
+    pub = probe.n.create_publisher(DiagnosticArray, 'roughness', 10)
+    probe.wait_connected()
+    assert ros.spin_until(lambda: pub.get_subscription_count() > 0 and probe.bands, 20)
+    before = node.last_result
+    _send_roughness(probe, pub, 5, **kv)
+    assert ros.spin_until(lambda: node.health.rejected >= 1, 10), 'not rejected'
+    assert node.health.last_rejection.startswith('roughness rejected: ')
+    assert reason in node.health.last_rejection
+    ros.spin_for(0.3)
+    assert probe.bands_with_stamp(5) is None and node.last_result is before
+    assert node.health.rejected == 1
+    (w,) = probe.get('excitation.measured_wavelength_m')
+    assert list(w.double_array_value) == [] and node.health.roughness.count == 1

@@ -245,8 +245,9 @@ def recorded(ros, tmp_path):
                               LATCHED.profile())
     sp = probe.create_publisher(TwistStamped, 'speed', 10)
     fp = probe.create_publisher(DiagnosticArray, 'fastener_params', 10)
+    rp = probe.create_publisher(DiagnosticArray, 'roughness', 10)
     assert ros.spin_until(lambda: bands and sp.get_subscription_count() and
-                          fp.get_subscription_count(), 30)
+                          fp.get_subscription_count() and rp.get_subscription_count(), 30)
     sent = []
     for i, v in enumerate((12.0, 16.0, 20.0)):
         m = _twist(v, 500 + i)
@@ -258,6 +259,11 @@ def recorded(ros, tmp_path):
     f.header.stamp.sec = 600
     fp.publish(f)
     assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 600 and
+                          len(octaves) == len(bands), 15)
+    from trb_ros.conversions import roughness_message
+    from builtin_interfaces.msg import Time
+    rp.publish(roughness_message([0.4, 0.1, 0.03], [14.0, 5.0, -4.0], stamp=Time(sec=700)))
+    assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 700 and
                           len(octaves) == len(bands), 15)
     ros.spin_for(0.5)
     ros.executor.remove_node(node)
@@ -277,6 +283,7 @@ def test_node_recording_read_by_two_readers(recorded):
         types = {c.topic: summary.schemas[c.schema_id].name for c in chans.values()}
         assert types == {'/speed': 'geometry_msgs/msg/TwistStamped',
                          '/fastener_params': 'diagnostic_msgs/msg/DiagnosticArray',
+                         '/roughness': 'diagnostic_msgs/msg/DiagnosticArray',
                          '/trb_spectra/bands': 'diagnostic_msgs/msg/DiagnosticArray',
                          '/trb_spectra/band_levels': 'std_msgs/msg/Float64MultiArray',
                          '/trb_spectra/third_octave': 'std_msgs/msg/Float64MultiArray',
@@ -342,13 +349,16 @@ def test_review_summary_recompute_csv_plot(recorded, tmp_path):
 
 
 def test_vlz_and_third_octaves_agree_everywhere(recorded, tmp_path):
-    # the last recompute (K0 = 3.3e7 N/m at 20 m/s) as trb-spectra --json, the live topics,
-    # the recording and trb-review --csv give it: the same numbers, to 1e-12
+    # the last recompute (K0 = 3.3e7 N/m at 20 m/s, the measured roughness) as trb-spectra
+    # --json, the live topics, the recording and trb-review --csv give it: the same numbers,
+    # to 1e-12
     from trb_ros import conversions as conv
     files, bands, _, octaves = recorded
     out = tmp_path / 'case.json'
     r = _run('spectra_cli', '--params', CONFIG, '--set', 'speed_mps=20.0', '--set',
-             'fastener.stiffness_n_per_m=3.3e7', '--json', out)
+             'fastener.stiffness_n_per_m=3.3e7', '--set',
+             'excitation.measured_wavelength_m=[0.4, 0.1, 0.03]', '--set',
+             'excitation.measured_level_db=[14.0, 5.0, -4.0]', '--json', out)
     assert r.returncode == 0, r.stderr
     js = json.loads(out.read_text())
     live = conv.bands_from_message(bands[-1])

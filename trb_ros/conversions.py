@@ -6,7 +6,8 @@ Imports message classes only (no rclpy), so it is tested without a ROS graph.
 Inputs
     ``geometry_msgs/TwistStamped`` -> speed (m/s);
     ``diagnostic_msgs/DiagnosticArray`` -> fastener parameter changes (with a log-log fit
-    of Eq. (28) to a measured dynamic-stiffness curve).
+    of Eq. (28) to a measured dynamic-stiffness curve), and -> a measured roughness
+    spectrum (``excitation.measured_*``).
 Outputs
     ``~/bands`` (DiagnosticArray), ``~/band_levels``, ``~/third_octave`` and ``~/spectra``
     (Float64MultiArray).
@@ -16,7 +17,8 @@ Every format is written here once, each encoder beside its decoder
 :func:`band_levels_from_message`, :func:`third_octave_message` /
 :func:`third_octave_from_message`, :func:`spectra_message` / :func:`spectra_from_message`,
 :func:`twist_message` / :func:`speed_from_twist`, :func:`fastener_message` /
-:func:`fastener_update_from_diagnostics`, and :func:`parameter_value` for the
+:func:`fastener_update_from_diagnostics`, :func:`roughness_message` /
+:func:`roughness_from_diagnostics`, and :func:`parameter_value` for the
 ``rcl_interfaces/ParameterValue`` of recorded parameter events); review, replay, the demo
 and the tests decode through these, never ad hoc.
 """
@@ -35,6 +37,7 @@ from .model._bands import A_REF_M_S2
 
 __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 'FitResult',
            'fit_fds_law', 'fastener_update_from_diagnostics', 'fastener_message',
+           'roughness_message', 'roughness_from_diagnostics', 'ROUGHNESS_KEYS',
            'bands_message', 'bands_from_message', 'BandsMessage', 'band_levels_message',
            'band_levels_from_message', 'spectra_message', 'spectra_from_message',
            'SpectraMessage', 'spectra_rows', 'third_octave_message', 'third_octave_from_message',
@@ -44,6 +47,9 @@ __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 
 _FASTENER_KEYS = ('stiffness_n_per_m', 'loss_factor', 'reference_frequency_hz', 'slope',
                   'spacing_m')
 _CURVE_KEYS = ('measured_frequency_hz', 'measured_stiffness_n_per_m')
+#: KeyValues of a ``roughness`` message and the parameters they set.
+ROUGHNESS_KEYS = {'wavelength_m': 'excitation.measured_wavelength_m',
+                  'level_db': 'excitation.measured_level_db'}
 
 
 class InputError(ValueError):
@@ -148,24 +154,22 @@ def _short(text, limit=60):
     return text if len(text) <= limit else text[:limit] + '...'
 
 
-def _number(key, text):
+def _number(key, text, topic='fastener_params'):
     t = str(text).strip()
     if t.lower().lstrip('+-') in ('nan', 'inf', 'infinity'):
-        raise InputError(f'fastener_params: {_short(key)} = {_short(text)!r} is not a finite '
-                         'number')
+        raise InputError(f'{topic}: {_short(key)} = {_short(text)!r} is not a finite number')
     if len(t) > _MAX_NUMBER_CHARS or not _ASCII_NUMBER.fullmatch(t):
-        raise InputError(f'fastener_params: {_short(key)} = {_short(text)!r} is not a number '
+        raise InputError(f'{topic}: {_short(key)} = {_short(text)!r} is not a number '
                          '(allowed: a plain decimal number in ASCII digits, e.g. 4.0e+7)')
     v = float(t)
     if not math.isfinite(v):
-        raise InputError(f'fastener_params: {_short(key)} = {_short(text)!r} is not a finite '
-                         'number')
+        raise InputError(f'{topic}: {_short(key)} = {_short(text)!r} is not a finite number')
     return v
 
 
-def _numbers(key, text):
+def _numbers(key, text, topic='fastener_params'):
     parts = [p for p in str(text).replace(';', ',').split(',') if p.strip()]
-    return [_number(key, p) for p in parts]
+    return [_number(key, p, topic) for p in parts]
 
 
 def fastener_update_from_diagnostics(msg, current_reference_frequency_hz: float
@@ -232,6 +236,57 @@ def fastener_message(stamp=None, name: str = 'fastener monitor', **values) -> Di
         m.header.stamp = stamp
     m.status = [DiagnosticStatus(name=name, values=[KeyValue(key=k, value=text(v))
                                                     for k, v in values.items()])]
+    return m
+
+
+def roughness_from_diagnostics(msg) -> dict:
+    """
+    Read the measured roughness spectrum of a ``roughness`` DiagnosticArray as parameters.
+
+    KeyValues ``wavelength_m`` and ``level_db`` (comma-separated, equal lengths, at least
+    2 points) in any status; returns ``{'excitation.measured_wavelength_m': [...],
+    'excitation.measured_level_db': [...]}`` for the node to set atomically (the parameter
+    check then validates ranges).  Unknown keys, a missing key, non-numbers, unequal lengths
+    or fewer than 2 points raise InputError (nothing is applied).
+    """
+    got: dict = {}
+    for st in msg.status:
+        for kv in st.values:
+            key = kv.key.strip()
+            if key in got:
+                raise InputError(f"roughness: key '{_short(key)}' given twice; each key once "
+                                 'per message')
+            if key not in ROUGHNESS_KEYS:
+                raise InputError(f"roughness: unknown key '{_short(key)}'; allowed: "
+                                 + ', '.join(ROUGHNESS_KEYS))
+            got[key] = _numbers(key, kv.value, 'roughness')
+    missing = [k for k in ROUGHNESS_KEYS if k not in got]
+    if missing:
+        raise InputError(f'roughness: {missing[0]} missing; a roughness spectrum needs both '
+                         + ' and '.join(ROUGHNESS_KEYS))
+    w, lv = got['wavelength_m'], got['level_db']
+    if len(w) != len(lv):
+        raise InputError(f'roughness: {len(w)} wavelengths but {len(lv)} levels; allowed: one '
+                         'level per wavelength')
+    if len(w) < 2:
+        raise InputError(f'roughness: {len(w)} point(s); a spectrum needs at least 2')
+    return {ROUGHNESS_KEYS['wavelength_m']: w, ROUGHNESS_KEYS['level_db']: lv}
+
+
+def roughness_message(wavelength_m, level_db, stamp=None,
+                      name: str = 'roughness monitor') -> DiagnosticArray:
+    """
+    Build a ``roughness`` message (the encoder of :func:`roughness_from_diagnostics`).
+
+    Wavelengths (m) and third-octave levels (dB re 1 µm) are written with ``repr``,
+    comma-separated, in one status.
+    """
+    m = DiagnosticArray()
+    if stamp is not None:
+        m.header.stamp = stamp
+    m.status = [DiagnosticStatus(name=name, values=[
+        KeyValue(key='wavelength_m', value=','.join(repr(float(x)) for x in wavelength_m)),
+        KeyValue(key='level_db', value=','.join(repr(float(x)) for x in level_db))])]
     return m
 
 

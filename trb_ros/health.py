@@ -62,6 +62,7 @@ class Health:
 
     speed: Rate = field(default_factory=Rate)
     fastener: Rate = field(default_factory=Rate)
+    roughness: Rate = field(default_factory=Rate)
     rejected: int = 0
     last_rejection: str = ''
     last_rejection_time: float = -math.inf
@@ -140,6 +141,8 @@ class Health:
             'speed_messages': self.speed.count,
             'fastener_input_rate_hz': self.fastener.hz(now),
             'fastener_messages': self.fastener.count,
+            'roughness_input_rate_hz': self.roughness.hz(now),
+            'roughness_messages': self.roughness.count,
             'rejected': self.rejected,
             'last_rejection': self.last_rejection,
             'malformed_messages': self.malformed_messages,

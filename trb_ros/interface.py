@@ -173,6 +173,9 @@ _TOPICS = (
     Topic('fastener_params', 'diagnostic_msgs/msg/DiagnosticArray', QoS(depth=10), 'in',
           'KeyValues stiffness_n_per_m, loss_factor, reference_frequency_hz, slope, '
           'spacing_m; or a measured curve measured_frequency_hz + measured_stiffness_n_per_m'),
+    Topic('roughness', 'diagnostic_msgs/msg/DiagnosticArray', QoS(depth=10), 'in',
+          'measured rail roughness: KeyValues wavelength_m and level_db (comma-separated '
+          'third-octave levels in dB re 1 um, EN 15610)'),
     Topic('~/bands', 'diagnostic_msgs/msg/DiagnosticArray', LATCHED, 'out',
           'one status per model x component with the band figures (m/s^2, Hz, dB)'),
     Topic('~/band_levels', 'std_msgs/msg/Float64MultiArray', LATCHED, 'out',

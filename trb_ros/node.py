@@ -85,7 +85,10 @@ class InputParameter(Parameter):
     """
 
     def __init__(self, name, value, *, stamp, source):
-        super().__init__(name, Parameter.Type.DOUBLE, float(value))
+        if isinstance(value, (list, tuple)):
+            super().__init__(name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in value])
+        else:
+            super().__init__(name, Parameter.Type.DOUBLE, float(value))
         self.stamp = stamp
         self.source = source
 
@@ -94,7 +97,8 @@ class TRBSpectraNode(Node):
     """
     Publishes ``~/bands``, ``~/band_levels``, ``~/third_octave``, ``~/spectra``, ``/diagnostics``.
 
-    Subscribes to ``speed`` and ``fastener_params`` (:data:`trb_ros.interface.TOPICS`).
+    Subscribes to ``speed``, ``fastener_params`` and ``roughness``
+    (:data:`trb_ros.interface.TOPICS`).
     Every parameter of :data:`trb_ros.model.PARAMETER_SPECS` and of
     :data:`trb_ros.node_params.NODE_PARAMETER_SPECS` is declared with a descriptor.
     """
@@ -109,6 +113,9 @@ class TRBSpectraNode(Node):
             except Exception as e:      # rclpy raises for a bad override in the params file
                 raise StartupError(f'parameter {name}: {e}'.splitlines()[0]) from None
         values = {n: _py(self.get_parameter(n).value) for n in ALL_SPECS}
+        for n, spec in ALL_SPECS.items():       # rcl reads an empty YAML list as 'not set'
+            if values[n] is None and spec.kind.endswith('_list'):
+                values[n] = []
         try:
             self._core = TRBParameters.from_flat(
                 {n: v for n, v in values.items() if n in PARAMETER_SPECS})
@@ -130,6 +137,7 @@ class TRBSpectraNode(Node):
         # every endpoint from the one declared interface
         self._pubs, endpoints = {}, {}
         handlers = {'speed': self._on_speed_raw, 'fastener_params': self._on_fastener_raw,
+                    'roughness': self._on_roughness_raw,
                     '/parameter_events': self._on_parameter_event_raw}
         for key, topic in TOPICS.items():
             if topic.direction == 'out':
@@ -233,6 +241,12 @@ class TRBSpectraNode(Node):
             self._recording.record('fastener_params', data, info)
             self._on_fastener(msg)
 
+    def _on_roughness_raw(self, data, info):
+        msg = self._decode('roughness', data)
+        if msg is not None:
+            self._recording.record('roughness', data, info)
+            self._on_roughness(msg)
+
     def _on_parameter_event_raw(self, data, info):
         ev = self._decode('/parameter_events', data)
         if ev is not None and ev.node == self.get_fully_qualified_name():
@@ -287,6 +301,19 @@ class TRBSpectraNode(Node):
             self.get_logger().info(
                 f'fastener curve fit: K0 = {upd.fit.stiffness_n_per_m:.4g} N/m, slope = '
                 f'{upd.fit.slope:.4f}, R^2 = {upd.fit.r_squared:.4f} ({upd.fit.n_points} points)')
+
+    def _on_roughness(self, msg):
+        self.health.roughness.tick(time.monotonic())
+        try:
+            conv.check_stamp(msg.header.stamp, 'roughness')
+            changes = conv.roughness_from_diagnostics(msg)
+        except conv.InputError as e:
+            self._reject(f'roughness rejected: {e}')
+            return
+        # both arrays in one atomic set: validated together, one recompute of the excitation
+        self.set_parameters_atomically([
+            InputParameter(n, v, stamp=msg.header.stamp, source='roughness')
+            for n, v in changes.items()])
 
     # -- compute ---------------------------------------------------------------------------
     def _submit(self, stamp, cause):

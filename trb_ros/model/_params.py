@@ -23,13 +23,16 @@ from typing import Any, Mapping
 __all__ = [
     'ParameterError', 'ParamSpec', 'Vehicle', 'Rail', 'Fastener', 'Bridge',
     'Excitation', 'Analysis', 'TRBParameters', 'PARAMETER_SPECS', 'TREADS',
-    'ROUGHNESS_SPECTRA',
+    'ROUGHNESS_SPECTRA', 'TRACK_IRREGULARITY',
 ]
 
 #: Wheel tread types of Eq. (19a, b).
 TREADS = ('tapered', 'worn')
 #: Irregularity spectra known to :mod:`trb_ros.model._irregularity`.
-ROUGHNESS_SPECTRA = ('paper_eq27', 'iso3095_limit')
+ROUGHNESS_SPECTRA = ('paper_eq27', 'iso3095_limit', 'none')
+#: Track-irregularity spectra (long-wave geometry) of :mod:`trb_ros.model._irregularity`.
+TRACK_IRREGULARITY = ('none', 'german_low', 'german_high',
+                      *(f'fra_class_{i}' for i in range(1, 7)))
 
 
 class ParameterError(ValueError):
@@ -371,9 +374,47 @@ class Excitation(_Group):
 
     _prefix = 'excitation'
     roughness: str = _p('paper_eq27', '',
-                        'Irregularity spectrum: paper_eq27 (GB/T 5111 fit, Eq. 27) or '
-                        'iso3095_limit (ISO 3095:2013 third-octave limit curve)',
+                        'Short-wave rail roughness: paper_eq27 (GB/T 5111 fit, Eq. 27), '
+                        'iso3095_limit (ISO 3095:2013 third-octave limit curve) or none',
                         kind='str', choices=ROUGHNESS_SPECTRA, stage='speed')
+    track_irregularity: str = _p(
+        'none', '', 'Long-wave track geometry added in power: none, german_low, german_high '
+        '(DB/ORE B176) or fra_class_1 ... fra_class_6 (US FRA)', kind='str',
+        choices=TRACK_IRREGULARITY, stage='speed')
+    measured_wavelength_m: tuple = _p(
+        (), 'm', 'Wavelengths of a measured third-octave roughness spectrum (EN 15610); '
+        'empty: none. Inside their range it replaces excitation.roughness', kind='float_list',
+        low=1.0e-4, high=1.0e+3, stage='speed', why='0.1 mm to 1 km')
+    measured_level_db: tuple = _p(
+        (), 'dB', 'Third-octave roughness levels re 1 um at excitation.measured_wavelength_m '
+        '(interpolated linearly in lg wavelength)', kind='float_list', low=-100.0, high=100.0,
+        stage='speed', why='far below any measurable roughness to 10 cm')
+
+    def _check(self):
+        w, lv = self.measured_wavelength_m, self.measured_level_db
+        if len(w) != len(lv):
+            raise ParameterError('excitation.measured_level_db', list(lv),
+                                 f'{len(w)} values, one per excitation.measured_wavelength_m',
+                                 f'excitation.measured_level_db has {len(lv)} values but '
+                                 f'excitation.measured_wavelength_m has {len(w)}; allowed: '
+                                 'one level per wavelength')
+        if len(w) == 1:
+            raise ParameterError('excitation.measured_wavelength_m', list(w),
+                                 'none or at least 2 wavelengths',
+                                 'excitation.measured_wavelength_m has 1 point; allowed: none '
+                                 'or at least 2 (a spectrum is interpolated between them)')
+        if len(set(w)) != len(w):
+            dup = next(x for x in w if w.count(x) > 1)
+            raise ParameterError('excitation.measured_wavelength_m', list(w),
+                                 'distinct wavelengths',
+                                 f'excitation.measured_wavelength_m repeats {dup:g} m; '
+                                 'allowed: distinct wavelengths')
+        if self.roughness == 'none' and self.track_irregularity == 'none':
+            raise ParameterError('excitation.roughness', 'none',
+                                 "a spectrum, or 'none' with a track irregularity",
+                                 "excitation.roughness = 'none' with excitation."
+                                 "track_irregularity = 'none' leaves no excitation; allowed: "
+                                 "'none' only with a track irregularity")
 
 
 @dataclass(frozen=True, kw_only=True)

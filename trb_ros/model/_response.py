@@ -23,7 +23,7 @@ from ._bands import band_plan, band_summary, BANDS, BandTable, THIRD_OCTAVE_WIDT
 from ._bridge import bridge_modes
 from ._contact import contact_stiffness
 from ._coupling import check_pad_solver, pad_positions_m, RailBridge
-from ._irregularity import roughness_amplitude_m
+from ._irregularity import irregularity_amplitude_m
 from ._octaves import third_octave_summary, ThirdOctaveTable, ThirdOctaveWeights
 from ._pads import MODELS, pad_stiffness
 from ._params import TRBParameters
@@ -285,7 +285,7 @@ class TRBModel:
         self._vehicle(p, keys)
         Y = self._pads(p, keys)
         V = p.speed_mps
-        r = roughness_amplitude_m(f, V, p.excitation.roughness)          # Eq. (27)
+        r = irregularity_amplitude_m(f, V, p.excitation)                 # Eq. (27)
         x = np.asarray(p.vehicle.wheel_positions_m())
         t = (x[0] - x) / V                                               # Eqs. (23), (24)
         R = r[:, None] * np.exp(-1j * omega[:, None] * t[None, :])       # (nf, 4), Eq. (24)

@@ -28,7 +28,7 @@ from scipy.sparse.linalg import splu
 
 from ..model._bands import band_summary
 from ..model._contact import contact_stiffness
-from ..model._irregularity import roughness_amplitude_m
+from ..model._irregularity import irregularity_amplitude_m
 from ..model._octaves import third_octave_summary
 from ..model._pads import MODELS, pad_stiffness
 from ..model._params import TRBParameters
@@ -289,7 +289,7 @@ def fe_spectra(params: TRBParameters | None = None, **mesh) -> SpectraResult:
     p = params or TRBParameters()
     fem = FEModel(p, **mesh)
     f = p.analysis.frequencies_hz()
-    r = roughness_amplitude_m(f, p.speed_mps, p.excitation.roughness)
+    r = irregularity_amplitude_m(f, p.speed_mps, p.excitation)
     t = (fem.x_w[0] - fem.x_w) / p.speed_mps
     Z = np.stack([fem.solve(f, m, r, t) for m in MODELS])
     A = (2 * np.pi * f) ** 2 * np.abs(Z)

@@ -7,7 +7,9 @@ Default case, both models (CS and FDS) and the band summaries, 1-200 Hz at 0.25 
 - ``fe_reference_s``  the finite-element reference solving the case;
 - ``cold_s``          a new TRBModel computing the case (geometry change);
 - ``pad_update_s``    new pad parameters on a warm model;
-- ``speed_update_s``  a new speed on a warm model.
+- ``speed_update_s``  a new speed on a warm model;
+- ``roughness_update_s``  a new measured roughness spectrum (``excitation.measured_*``, as
+  the node's ``roughness`` input sets it) on a warm model: the excitation only, no re-solve.
 
 for each pad solver ('eigen', the node's default, and 'sweep', the library's).
 ``--json`` prints one JSON object on the last line: the four figures of the node's
@@ -51,14 +53,19 @@ def _measure_model(p, pad_solver, cold_repeats, pad_repeats, speed_repeats):
     speeds = [p.replace(speed_mps=10.0 + 0.1 * i) for i in range(speed_repeats)]
     model.compute(speeds[-1])
     speed = _median_time(lambda i: model.compute(speeds[i]), speed_repeats)
+    rough = [p.replace(**{'excitation.measured_wavelength_m': [0.5, 0.2, 0.08, 0.03, 0.01],
+                          'excitation.measured_level_db': [15.0 + 0.1 * i, 8.0, 2.0, -3.0,
+                                                           -8.0]})
+             for i in range(speed_repeats)]
+    roughness = _median_time(lambda i: model.compute(rough[i]), speed_repeats)
     return {'cold_s': cold, 'pad_update_s': pad, 'speed_update_s': speed,
-            'pad_solver_in_use': model.pad_solver_in_use}
+            'roughness_update_s': roughness, 'pad_solver_in_use': model.pad_solver_in_use}
 
 
 def measure(df_hz=0.25, fe_repeats=3, cold_repeats=5, pad_repeats=15, speed_repeats=101,
             f_min_hz=1.0):
     """
-    Medians (s) of the four timings on the default case, for each pad solver.
+    Medians (s) of the five timings on the default case, for each pad solver.
 
     ``f_min_hz`` (below 10 Hz) moves the lowest analysis frequency and band edge: a coarse
     ``df_hz`` must leave a grid point in every third-octave band.
@@ -103,7 +110,8 @@ def _main(argv):
         role = 'node default' if solver == NODE_SOLVER else 'library default'
         print(f'  pad solver {solver!r} ({role}):')
         for key, label in (('cold_s', 'cold start'), ('pad_update_s', 'new pad parameters'),
-                           ('speed_update_s', 'new speed')):
+                           ('speed_update_s', 'new speed'),
+                           ('roughness_update_s', 'new roughness')):
             print(f'    {label:<18} {t[key] * 1e3:10.2f} ms   FE/this = {fe / t[key]:8.1f}x')
     if args.json:
         print(json.dumps(r))
