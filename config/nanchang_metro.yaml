@@ -19,7 +19,9 @@ trb_spectra:
       wheelbase_m: 2.5  # Bogie wheelbase, 2*l_t (Table 1) [m]
       wheel_radius_m: 0.42  # Wheel rolling radius R of Eq. (19) [m]
       tread: tapered  # Wheel tread type: Eq. (19a) tapered or (19b) worn
-      position_m: 15.0  # Coach centre measured from the left bearing [m]
+      position_m: 15.0  # Centre of the train (of the coach, for one coach) measured from the left bearing [m]
+      coaches: 1  # Identical coaches in the train (not coupled vertically; every wheelset on the rail)
+      coach_spacing_m: 22.8  # Distance between the centres of neighbouring coaches (metro type A intermediate car); more than bogie spacing + wheelbase [m]
     rail:
       youngs_modulus_pa: 2.1e+11  # Young's modulus E_r [Pa]
       shear_modulus_pa: 8.1e+10  # Shear modulus G_r = E/(2(1+nu)), nu = 0.3 [Pa]
@@ -55,6 +57,7 @@ trb_spectra:
       df_hz: 0.125  # Frequency step (0.125 Hz resolves the car-body bounce peak; see README) [Hz]
       band_edges_hz: [1.0, 10.0, 60.0, 200.0]  # Edges of the low, medium and high bands (4 increasing values) [Hz]
       output_position_m: 15.0  # Rail and deck response point from the left bearing [m]
+      coach: 1  # Coach whose car body, leading bogie and leading wheelset are reported (1: the leading coach); rail and deck respond to the whole train
     # -- the ROS node only (trb-spectra skips these) ------------------------------------
     section_id: nanchang_channel_bridge  # Bridge/track section this node models; hardware_id of every output
     input:

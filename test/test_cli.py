@@ -119,6 +119,10 @@ def test_bench_json_last_line():
     assert d['solvers']['eigen']['pad_solver_in_use'] == 'eigen'      # default pads mirror
     assert d['pad_update_s'] == d['solvers']['eigen']['pad_update_s']
     assert 'eigen' in r.stdout and 'sweep' in r.stdout
+    # trains of 1, 3 and 6 coaches (issue 11)
+    assert set(d['trains']) == {'1', '3', '6'}
+    for t in d['trains'].values():
+        assert t['pad_update_s'] > 0 and t['speed_update_s'] > 0 and t['cold_s'] > 0
 
 
 def test_demo_runs_and_exits_by_itself(tmp_path):

@@ -12,12 +12,15 @@ from trb_ros.model._irregularity import (irregularity_amplitude_m, roughness_lev
 
 # German: S = A Oc^2/((O^2+Or^2)(O^2+Oc^2)), Oc = 0.8246, Or = 0.0206 rad/m, A = 4.032e-7 (low),
 # 1.080e-6 (high) m rad; FRA: S = 0.25 A Oc^2/(O^2 (O^2+Oc^2)) cm^2/(rad/m), Oc = 0.8245,
-# A = 1.2107 (class 1), 0.5376 (class 4), 0.0339 (class 6) cm^2 rad/m
+# A = 1.2107, 1.0181, 0.6816, 0.5376, 0.2095, 0.0339 cm^2 rad/m (classes 1-6)
 HAND = {  # wavelength (m): 0.5, 5, 50 -> r_track (m)
     'german_low': (5.634730e-06, 1.492761e-04, 8.395171e-04),
     'german_high': (9.221991e-06, 2.443104e-04, 1.373982e-03),
     'fra_class_1': (4.881455e-05, 1.293421e-03, 7.370802e-03),
+    'fra_class_2': (4.476372e-05, 1.186088e-03, 6.759144e-03),
+    'fra_class_3': (3.662653e-05, 9.704795e-04, 5.530460e-03),
     'fra_class_4': (3.252824e-05, 8.618887e-04, 4.911635e-03),
+    'fra_class_5': (2.030594e-05, 5.380388e-04, 3.066115e-03),
     'fra_class_6': (8.168284e-06, 2.164320e-04, 1.233378e-03),
 }
 

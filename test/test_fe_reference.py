@@ -11,6 +11,15 @@ CASES = {
     'span 24 m': {'bridge.span_m': 24.0, 'vehicle.position_m': 12.0,
                   'analysis.output_position_m': 12.0},
     'soft pads 20 kN/mm': {'fastener.stiffness_n_per_m': 2.0e7},
+    # trains (issue 11), on a 0.5 Hz grid from 2 Hz to keep the reference's time down
+    'three coaches, the middle one reported': {
+        'vehicle.coaches': 3, 'bridge.approach_length_m': 20.0, 'analysis.coach': 2,
+        'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
+        'analysis.band_edges_hz': [2.0, 10.0, 60.0, 200.0]},
+    'two coaches off-centre': {
+        'vehicle.coaches': 2, 'vehicle.position_m': 9.0, 'bridge.approach_length_m': 15.0,
+        'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
+        'analysis.band_edges_hz': [2.0, 10.0, 60.0, 200.0]},
 }
 
 

@@ -379,6 +379,12 @@ def test_roughness_message_applied_atomically(ros, node):
                           == 'german_low', 20)
     res = probe.set(**{'excitation.track_irregularity': 'german_medium'})
     assert not res.successful and "'german_medium' is unknown" in res.reason
+    # trains by `ros2 param set`: two coaches fit the default approaches; a third does not
+    assert probe.set(**{'vehicle.coaches': 2}).successful
+    assert ros.spin_until(lambda: node.last_result.parameters.vehicle.coaches == 2, 30)
+    assert node.last_result.contact_force_n.shape[-1] == 8
+    res = probe.set(**{'vehicle.coaches': 3})
+    assert not res.successful and 'bridge.approach_length_m = 10 m is too short' in res.reason
 
 
 @pytest.mark.parametrize('kv, reason', [

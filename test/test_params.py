@@ -100,9 +100,11 @@ def test_loss_factor_outside_0_1(name, value):
 
 
 def test_coach_off_the_modelled_rail():
+    # wheels at 30.9375..49.0625 m: the approach (10 m) must reach 49.0625 - 30 + 3 * 0.6
     _, msg = _err(**{'vehicle.position_m': 40.0})
-    assert msg.startswith('vehicle.position_m = 40 puts the coach')
-    assert 'allowed: [-0.9375, 30.9375] m' in msg
+    assert msg.startswith('bridge.approach_length_m = 10 m is too short for the train '
+                          '(wheels at 30.9375..49.0625 m)')
+    assert 'allowed: >= 20.8625 m (or move vehicle.position_m)' in msg
 
 
 def test_output_point_off_the_deck():

@@ -805,3 +805,42 @@ def test_record_directory_is_read_only_after_start_up(ros, tmp_path):
     assert not r.successful and 'record.directory is read-only after start-up' in r.reason
     assert node.get_parameter('record.directory').value == str(tmp_path / 'rec')
     assert node.health.rejected == 1
+
+
+def test_six_coach_train_live_recorded_and_recomputed(ros, tmp_path):
+    # issue 11: a train of 6 coaches on the live node (the sweep solver and a 0.5 Hz grid to
+    # keep the test short), its bands equal to the core's, recorded, and trb-review
+    # --recompute agreeing with the recording
+    from trb_ros.model import compute_spectra, TRBParameters
+    case = {'vehicle.coaches': 6, 'bridge.approach_length_m': 55.0, 'analysis.coach': 3,
+            'excitation.track_irregularity': 'german_low',
+            'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
+            'analysis.band_edges_hz': [2.0, 10.0, 60.0, 200.0]}
+    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter('record.directory', value=str(tmp_path / 'rec')),
+        Parameter('model.pad_solver', value='sweep'),
+        *[Parameter(k, value=v) for k, v in case.items()]]))
+    probe = ros.node('probe')
+    bands = []
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
+                              LATCHED.profile())
+    sp = probe.create_publisher(TwistStamped, 'speed', 10)
+    assert ros.spin_until(lambda: bands and sp.get_subscription_count(), 60)
+    sp.publish(_twist(15.0, 900))
+    assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 900, 30)
+    live = {st.name: {kv.key: kv.value for kv in st.values} for st in bands[-1].status}
+    ref = compute_spectra(TRBParameters().replace(**case, speed_mps=15.0))
+    for m in ('CS', 'FDS'):
+        for c in ('car_body', 'wheelset', 'rail'):
+            v = live[f'trb_spectra/{m}/{c}']
+            for b in ('low', 'medium', 'high'):
+                assert float(v[f'{b}_rms_m_s2']) == pytest.approx(
+                    ref.band(m, c, b)['rms_m_s2'], rel=1e-9)
+    ros.spin_for(0.3)
+    ros.executor.remove_node(node)
+    ros.nodes.remove(node)
+    node.destroy_node()                                    # finishes the file
+    (f,) = sorted((tmp_path / 'rec').glob('*.mcap'))
+    r = _run('review', f, '--recompute')
+    assert r.returncode == 0, r.stderr
+    assert '-> agreement' in r.stdout and 'DISAGREEMENT' not in r.stdout

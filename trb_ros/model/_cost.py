@@ -29,6 +29,9 @@ _SWEEP_FIXED = 16 * 34.0
 #: and the share of the sweep-sized arrays (pad-system vectors) it builds as well.
 _EIGEN_PER_ENTRY = 53.0
 _EIGEN_SWEEP_SHARE = 0.6
+#: (n_w x n_w) complex arrays per frequency alive at once in the wheel solve (β^V, β^TB,
+#: their sum, its inverse and products): an upper count, not a measurement.
+_WHEEL_ARRAYS = 6
 
 
 @dataclass(frozen=True)
@@ -75,8 +78,12 @@ def estimate_cost(params: TRBParameters) -> CostEstimate:
     b = params.bridge
     n_p = int(math.floor((b.span_m + 2 * b.approach_length_m) / params.fastener.spacing_m)) + 1
     n_m = _n_modes(params)
-    cols = 5 + n_m
-    sweep = n_f * n_p * (_SWEEP_FIXED + _SWEEP_PER_COLUMN * cols) + 16.0 * n_f * n_m ** 2
+    n_w = 4 * params.vehicle.coaches
+    cols = n_w + 1 + n_m                    # [wheels | rail output | modes]
+    # plus the wheel systems of Eq. (25), a few (n_w x n_w) complex arrays per frequency
+    # (not measured: negligible for one coach, 1/5 of the total for twelve)
+    sweep = (n_f * n_p * (_SWEEP_FIXED + _SWEEP_PER_COLUMN * cols) + 16.0 * n_f * n_m ** 2
+             + 16.0 * _WHEEL_ARRAYS * n_f * n_w ** 2)
     half = n_p / 2
     eigen = _EIGEN_SWEEP_SHARE * sweep + _EIGEN_PER_ENTRY * n_f * 2 * half * half
     return CostEstimate(n_frequencies=n_f, n_pads=n_p, n_modes=n_m, sweep_bytes=int(sweep),

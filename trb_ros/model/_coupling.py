@@ -38,7 +38,7 @@ pad update is (B + sI)⁻¹ = V (Λ + sI)⁻¹ V⁻¹: a diagonal scaling and on
 per frequency.  The set-up costs an eigensolution per frequency (a slower cold start).
 
 Code layout: :class:`PadBlocks` holds the one or two pad systems of a layout (columns
-named by :data:`WHEELS`, :data:`RAIL_OUT`, :data:`MODES`); :class:`SweepPadSolver` and
+laid out by :class:`Columns`: wheels, rail output, modes); :class:`SweepPadSolver` and
 :class:`EigenPadSolver` answer ``transfer(s)`` over them; :class:`RailBridge` builds the
 blocks, picks the solver and assembles Eqs. (8), (12), (17).  The banded helpers are in
 :mod:`._banded`.
@@ -108,11 +108,11 @@ class RailBridgeResponse:
 
     Attributes
     ----------
-    beta_tb : (n_freq, 4, 4) complex
+    beta_tb : (n_freq, n_w, n_w) complex
         β^TB of Eq. (17): rail displacement at wheel i per unit downward load at wheel j (m/N).
-    rail_out : (n_freq, 4) complex
+    rail_out : (n_freq, n_w) complex
         Rail displacement at the output point per unit load at wheel j (m/N).
-    deck_out : (n_freq, 4) complex
+    deck_out : (n_freq, n_w) complex
         Deck displacement at the output point per unit load at wheel j (m/N).
 
     """
@@ -122,13 +122,43 @@ class RailBridgeResponse:
     deck_out: np.ndarray
 
 
-# Column layout of the pad-system vectors U, W of every block (and rows of a transfer):
-WHEELS = slice(0, 4)        # G_pw: rail at the pads per unit load at each of the 4 wheels
-RAIL_OUT = 4                # G_op: rail at the pads per unit load at the output point
-GREEN = slice(0, 5)         # the free-rail columns: wheels and rail output
-N_GREEN = 5
-MODES = slice(5, None)      # the block's deck mode vectors (folded Φ_d)
-DECK_OUT = 5                # row of the deck output in a transfer (after wheels, rail)
+@dataclass(frozen=True)
+class Columns:
+    """
+    Column layout of the pad-system vectors U, W of every block (and rows of a transfer).
+
+    [wheels (n_w) | rail output (1) | the block's deck modes (k)]: ``wheels`` G_pw (rail at
+    the pads per unit load at each wheel), ``rail_out`` G_op (per unit load at the output
+    point), ``green`` the free-rail columns, ``modes`` the folded Φ_d, ``deck_out`` the row
+    of the deck output in a transfer (after wheels and rail).
+    """
+
+    n_w: int
+
+    @property
+    def wheels(self):
+        """Slice of the wheel columns."""
+        return slice(0, self.n_w)
+
+    @property
+    def rail_out(self):
+        """Index of the rail-output column."""
+        return self.n_w
+
+    @property
+    def green(self):
+        """Slice of the free-rail columns (wheels and rail output)."""
+        return slice(0, self.n_w + 1)
+
+    @property
+    def modes(self):
+        """Slice of the deck-mode columns."""
+        return slice(self.n_w + 1, None)
+
+    @property
+    def deck_out(self):
+        """Row of the deck output in a transfer."""
+        return self.n_w + 1
 
 
 class EigenIllConditioned(Exception):
@@ -154,9 +184,10 @@ class PadBlocks:
         KMS ratios e^{-ik a} of the two rail waves.
     corners : list of (c₁, c₂)
         Last corner of T̃₁ and T̃₂ per block (1 for an unsplit layout).
-    U, W : (B, M, 5 + k) complex
-        Vectors [wheels | rail output | modes] (columns :data:`WHEELS`, :data:`RAIL_OUT`,
-        :data:`MODES`); W = U, halved on the halves.
+    cols : Columns
+        The column layout of U and W (n_w wheels).
+    U, W : (B, M, n_w + 1 + k) complex
+        Vectors [wheels | rail output | modes] (``cols``); W = U, halved on the halves.
     Dq : (B, k, k) complex
         Modal dynamic stiffness of each block's modes (unit on padded columns).
     phi_o : (B, 1, k) float
@@ -168,6 +199,7 @@ class PadBlocks:
     M: int
     nf: int
     k: int
+    cols: Columns
     q: tuple
     corners: list
     U: np.ndarray
@@ -215,22 +247,24 @@ class SweepPadSolver:
         # The mode vectors vanish on the pads off the deck, and only their products with
         # the mode vectors are needed (the wheel-mode block follows by symmetry), so the
         # mode right-hand sides are solved on the deck rows only (``_rows``).
-        W, U = np.concatenate(W), np.concatenate(U)           # (B, M, 5 + k)
-        nz = np.flatnonzero(np.any(U[:, :, MODES] != 0, axis=(0, 2)))
+        W, U = np.concatenate(W), np.concatenate(U)           # (B, M, n_w + 1 + k)
+        c = bl.cols
+        nz = np.flatnonzero(np.any(U[:, :, c.modes] != 0, axis=(0, 2)))
         lo = int(nz[0]) if nz.size else M - 1
         self._rows = slice(lo, M)
-        self._w_g = np.ascontiguousarray(W[:, :, GREEN].transpose(1, 0, 2))      # (M, B, 5)
-        self._w_m = np.ascontiguousarray(W[:, lo:, MODES].transpose(1, 0, 2))    # (M-lo, B, k)
-        self._u_g = np.ascontiguousarray(np.swapaxes(U[:, :, GREEN], 1, 2))      # (B, 5, M)
-        self._u_m = np.ascontiguousarray(np.swapaxes(U[:, lo:, MODES], 1, 2))    # (B, k, M-lo)
+        self._w_g = np.ascontiguousarray(W[:, :, c.green].transpose(1, 0, 2))    # (M, B, n_w+1)
+        self._w_m = np.ascontiguousarray(W[:, lo:, c.modes].transpose(1, 0, 2))  # (M-lo, B, k)
+        self._u_g = np.ascontiguousarray(np.swapaxes(U[:, :, c.green], 1, 2))    # (B, n_w+1, M)
+        self._u_m = np.ascontiguousarray(np.swapaxes(U[:, lo:, c.modes], 1, 2))  # (B, k, M-lo)
 
     def transfer(self, sb):
         """
-        Return [G_wp; G_op] F (nf, 5, 4) and the deck output (nf, 4) of Eq. (16).
+        Return [G_wp; G_op] F (nf, n_w + 1, n_w) and the deck output (nf, n_w) of Eq. (16).
 
         ``sb`` (B,) is the pad flexibility s = 1/K_f per batch entry.
         """
         bl = self.blocks
+        c = bl.cols
         # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal): bands (5, M, B).
         # S = Uᵀ (A + sI)⁻¹ W per block, rows and columns [wheels(4) | rail output(1) |
         # modes(k)]; (B_r + sI)⁻¹ and A_± are symmetric, so the wheel-mode block is the
@@ -238,13 +272,13 @@ class SweepPadSolver:
         fac = penta_factor(self._p0t + sb[None, None, :] * self._p1t)
         yg = penta_substitute(fac, self._w_g, 0).transpose(1, 0, 2)        # (B, M, 5)
         ym = penta_substitute(fac, self._w_m, self._rows.start).transpose(1, 0, 2)
-        Sgg = self._u_g @ yg[:, :, WHEELS]                       # (B, 5, 4)
-        Smg = self._u_m @ yg[:, self._rows]                      # (B, k, 5)
+        Sgg = self._u_g @ yg[:, :, c.wheels]                     # (B, n_w + 1, n_w)
+        Smg = self._u_m @ yg[:, self._rows]                      # (B, k, n_w + 1)
         Smm = self._u_m @ ym                                     # (B, k, k)
-        X = np.linalg.solve(bl.Dq + Smm, Smg[:, :, WHEELS])      # modal amplitudes (Woodbury)
+        X = np.linalg.solve(bl.Dq + Smm, Smg[:, :, c.wheels])    # modal amplitudes (Woodbury)
         R = bl.sum_blocks(np.concatenate([np.swapaxes(Smg, 1, 2), bl.phi_o], axis=1) @ X)
         # [G_wp; G_op] F with F of Eq. (16); deck displacement Φ_oᵀ q of Eq. (12)
-        return bl.sum_blocks(Sgg) - R[:, GREEN], R[:, DECK_OUT]
+        return bl.sum_blocks(Sgg) - R[:, c.green], R[:, c.deck_out]
 
 
 class EigenPadSolver:
@@ -254,9 +288,10 @@ class EigenPadSolver:
     With the deck folded in, B_± = A_± + ½ F D_q⁻¹ Fᵀ (A_± the rail halves, F the folded
     mode vectors of that parity) = V Λ V⁻¹, and every transfer is
     uᵀ(B_± + sI)⁻¹w = (Vᵀu)ᵀ (Λ + sI)⁻¹ (V⁻¹w): a pad update is a diagonal scaling and one
-    6 × M × 4 product per frequency, no Woodbury step.  Raises :class:`EigenIllConditioned`
-    where the eigenvector matrices are too ill-conditioned (:data:`EIGEN_MAX_CONDITION`),
-    and :class:`ComputeAborted` when ``abort()`` turns true between frequency chunks.
+    (n_w + 2) × M × n_w product per frequency, no Woodbury step.  Raises
+    :class:`EigenIllConditioned` where the eigenvector matrices are too ill-conditioned
+    (:data:`EIGEN_MAX_CONDITION`), and :class:`ComputeAborted` when ``abort()`` turns true
+    between frequency chunks.
     """
 
     name = 'eigen'
@@ -270,7 +305,8 @@ class EigenPadSolver:
         n = np.arange(M)
         lag, mirror = np.abs(n[:, None] - n[None, :]), 2 * M - 1 - n[:, None] - n[None, :]
         A = np.concatenate([g[:, lag] + sg * g[:, mirror] for sg in (1.0, -1.0)])  # (B, M, M)
-        F = bl.U[:, :, MODES]                                                       # (B, M, k)
+        c = bl.cols
+        F = bl.U[:, :, c.modes]                                                     # (B, M, k)
         # deck flexibility at the pads (Eq. 12 terms) and its output row Φ_d D_q⁻¹ Φ_o
         DiF = np.linalg.solve(bl.Dq, np.concatenate(
             [np.swapaxes(F, 1, 2), np.swapaxes(bl.phi_o, 1, 2)], axis=2))           # (B, k, M+1)
@@ -278,10 +314,10 @@ class EigenPadSolver:
         lam = np.empty(A.shape[:2], complex)
         V = np.empty(A.shape, complex)
         Vi = np.empty(A.shape, complex)
-        for c in range(0, A.shape[0], EIGEN_CHUNK):         # chunks: a set-up can be aborted
+        for i in range(0, A.shape[0], EIGEN_CHUNK):         # chunks: a set-up can be aborted
             if abort():
                 raise ComputeAborted('eigen set-up aborted')
-            sl = slice(c, c + EIGEN_CHUNK)
+            sl = slice(i, i + EIGEN_CHUNK)
             lam[sl], V[sl] = np.linalg.eig(A[sl])
             Vi[sl] = np.linalg.inv(V[sl])
 
@@ -292,16 +328,17 @@ class EigenPadSolver:
         if not self.condition <= EIGEN_MAX_CONDITION:
             raise EigenIllConditioned(self.condition)
         self._lam = lam                                                             # (B, M)
-        self._w_hat = Vi @ bl.W[:, :, WHEELS]                                       # (B, M, 4)
-        rows = np.concatenate([bl.U[:, :, GREEN], F @ DiF[:, :, M:]], axis=2)       # (B, M, 6)
+        self._w_hat = Vi @ bl.W[:, :, c.wheels]                                     # (B, M, n_w)
+        rows = np.concatenate([bl.U[:, :, c.green], F @ DiF[:, :, M:]], axis=2)   # (B, M, n_w+2)
         self._u_hat = np.ascontiguousarray(np.swapaxes(np.swapaxes(V, 1, 2) @ rows, 1, 2))
 
     def transfer(self, sb):
-        """Return [G_wp; G_op] F (nf, 5, 4) and the deck output (nf, 4) of Eq. (16)."""
+        """Return [G_wp; G_op] F (nf, n_w + 1, n_w) and the deck output (nf, n_w), Eq. (16)."""
         # [G_wp; G_op; Φ_oᵀD_q⁻¹Φ_dᵀ] (B + sI)⁻¹ G_pw, Eq. (16), by blocks
         R = self._u_hat @ (self._w_hat * (1.0 / (self._lam + sb[:, None]))[:, :, None])
         R = self.blocks.sum_blocks(R)
-        return R[:, GREEN], R[:, DECK_OUT]
+        c = self.blocks.cols
+        return R[:, c.green], R[:, c.deck_out]
 
 
 class RailBridge:
@@ -316,8 +353,8 @@ class RailBridge:
         Deck modal basis (per modelled rail).
     pad_x_m, deck_mask : ndarray
         Pad positions (uniformly spaced, m) and which of them are on the deck.
-    wheel_x_m : sequence of 4 floats
-        Wheel positions (m), exact.
+    wheel_x_m : sequence of floats
+        Wheel positions (m), exact: 4 per coach, the leading wheel first.
     output_x_m : float
         Rail/deck response point (m).
     omega : ndarray
@@ -346,10 +383,11 @@ class RailBridge:
         nf, N = self.omega.size, self.x_p.size
         self.n_pads = N
         # Green's functions of the free rail (Eq. 4, the terms of Eq. 8)
-        self.G_pw = waves.receptance(self.x_p[:, None] - self.x_w[None, :])     # (nf, N, 4)
-        self.G_ww = waves.receptance(self.x_w[:, None] - self.x_w[None, :])     # (nf, 4, 4)
+        self.n_w = self.x_w.size
+        self.G_pw = waves.receptance(self.x_p[:, None] - self.x_w[None, :])     # (nf, N, n_w)
+        self.G_ww = waves.receptance(self.x_w[:, None] - self.x_w[None, :])     # (nf, n_w, n_w)
         self.G_op = waves.receptance(self.x_o - self.x_p)                       # (nf, N)
-        self.G_ow = waves.receptance(self.x_o - self.x_w)                       # (nf, 4)
+        self.G_ow = waves.receptance(self.x_o - self.x_w)                       # (nf, n_w)
         # deck modes at pads (zero on rigid ground) and at the output (Eqs. 9-12)
         self.Phi_d = modes.shapes(self.x_p) * self.deck[:, None]                 # (N, nm)
         self.Phi_o = modes.shapes([self.x_o])[0]                                 # (nm,)
@@ -364,7 +402,7 @@ class RailBridge:
         parity = self._mirror_parity()
         self.mirror_split = parity is not None
         # One or two pad systems, stacked along the batch axis b = block * n_freq + f.
-        # Each holds M pads and the vectors U = [wheels (4) | rail output (1) | its modes (k)]
+        # Each holds M pads and the vectors U = [wheels (n_w) | rail output (1) | its modes (k)]
         # (W = U, halved on the halves), so that with V = [G_pw | G_op | Φ_d]
         # Vᵀ (B_r + sI)⁻¹ V = Σ_blocks Uᵀ (A_block + sI)⁻¹ W (modes of its own parity).
         if parity is None:
@@ -395,7 +433,7 @@ class RailBridge:
         for b, (fold, half) in enumerate(zip(folds, halves)):
             phi = fold(np.broadcast_to(phi_pad[:, self._mode_idx[b]], (nf, N, k)))
             ub = np.concatenate([fold(self.G_pw), fold(self.G_op[:, :, None]), phi], axis=2)
-            Ur.append(ub)                                   # (nf, M, 5 + k)
+            Ur.append(ub)                                   # (nf, M, n_w + 1 + k)
             Wr.append(half * ub)
             idx = self._mode_idx[b]
             ok = idx >= 0
@@ -403,7 +441,8 @@ class RailBridge:
             Db[np.ix_(np.arange(nf), ok, ok)] = self.Dq[np.ix_(np.arange(nf), idx[ok], idx[ok])]
             Dq.append(Db)
             Po.append(np.where(ok, np.append(self.Phi_o, 0.0)[idx], 0.0))
-        self.blocks = PadBlocks(n_blocks=len(folds), M=M, nf=nf, k=k, q=q, corners=corners,
+        self.blocks = PadBlocks(n_blocks=len(folds), M=M, nf=nf, k=k,
+                                cols=Columns(self.x_w.size), q=q, corners=corners,
                                 U=np.concatenate(Ur), W=np.concatenate(Wr),
                                 Dq=np.concatenate(Dq),
                                 phi_o=np.repeat(np.stack(Po), nf, axis=0)[:, None, :])
@@ -491,7 +530,8 @@ class RailBridge:
         return self._outputs(CF, deck_out=np.einsum('m,fmj->fj', self.Phi_o, q))  # Eq. (12)
 
     def _outputs(self, CF, deck_out) -> RailBridgeResponse:
-        """Transfers from CF = [G_wp; G_op] F (n_freq, 5, 4) and the deck output (n_freq, 4)."""
-        return RailBridgeResponse(beta_tb=self.G_ww - CF[:, :4],                 # Eq. (17)
-                                  rail_out=self.G_ow - CF[:, 4],                 # Eq. (8)
+        """Transfers from CF = [G_wp; G_op] F (n_freq, n_w + 1, n_w) and the deck output."""
+        n = self.n_w
+        return RailBridgeResponse(beta_tb=self.G_ww - CF[:, :n],                 # Eq. (17)
+                                  rail_out=self.G_ow - CF[:, n],                 # Eq. (8)
                                   deck_out=deck_out)

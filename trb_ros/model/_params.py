@@ -267,24 +267,43 @@ class Vehicle(_Group):
         why='small tram wheels to locomotive wheels')
     tread: str = _p('tapered', '', 'Wheel tread type: Eq. (19a) tapered or (19b) worn',
                     kind='str', choices=TREADS, stage='vehicle')
-    position_m: float = _p(15.0, 'm', 'Coach centre measured from the left bearing')
+    position_m: float = _p(15.0, 'm', 'Centre of the train (of the coach, for one coach) '
+                           'measured from the left bearing')
+    coaches: int = _p(1, '', 'Identical coaches in the train (not coupled vertically; every '
+                      'wheelset on the rail)', kind='int', low=1, high=12,
+                      why='one coach to a 12-car train')
+    coach_spacing_m: float = _p(
+        22.8, 'm', 'Distance between the centres of neighbouring coaches (metro type A '
+        'intermediate car); more than bogie spacing + wheelbase', low=1.0, high=100.0,
+        why='any car length')
 
     def _check(self):
         if self.wheelbase_m >= self.bogie_centre_spacing_m:
             raise ParameterError('vehicle.wheelbase_m', self.wheelbase_m,
                                  f'(0, {self.bogie_centre_spacing_m:g}) m, less than '
                                  'vehicle.bogie_centre_spacing_m')
+        span = self.bogie_centre_spacing_m + self.wheelbase_m
+        if self.coaches > 1 and not self.coach_spacing_m > span:
+            raise ParameterError('vehicle.coach_spacing_m', self.coach_spacing_m,
+                                 f'({span:g}, 100] m, more than the wheel span of a coach '
+                                 '(bogie spacing + wheelbase)')
+
+    def coach_centres_m(self):
+        """Centres of the coaches from the left bearing, the leading coach first (m)."""
+        n, s = self.coaches, self.coach_spacing_m
+        return tuple(self.position_m + (0.5 * (n - 1) - i) * s for i in range(n))
 
     def wheel_positions_m(self):
         """
-        Wheelset positions x_1..x_4 from the left bearing, leading wheelset first (m).
+        Wheelset positions from the left bearing, 4 per coach, the leading wheelset first (m).
 
-        The coach runs towards +x: wheel 1 leads, so t_j = (x_1 - x_j)/V (Eqs. 23-24).
+        The train runs towards +x: coach 1 and its wheel 1 lead, so t_j = (x_1 - x_j)/V
+        (Eqs. 23-24) for every wheel j of the train.
         """
         lc = self.bogie_centre_spacing_m / 2.0
         lt = self.wheelbase_m / 2.0
-        x = self.position_m
-        return (x + lc + lt, x + lc - lt, x - lc + lt, x - lc - lt)
+        return tuple(x for c in self.coach_centres_m()
+                     for x in (c + lc + lt, c + lc - lt, c - lc + lt, c - lc - lt))
 
     def static_wheel_load_n(self, g: float = 9.81) -> float:
         """Return the static load of one wheel p_0 = coach weight / 8 (N), Eq. (21)."""
@@ -430,6 +449,9 @@ class Analysis(_Group):
                               'Edges of the low, medium and high bands (4 increasing values)',
                               kind='float_list', **_POS)
     output_position_m: float = _p(15.0, 'm', 'Rail and deck response point from the left bearing')
+    coach: int = _p(1, '', 'Coach whose car body, leading bogie and leading wheelset are '
+                    'reported (1: the leading coach); rail and deck respond to the whole train',
+                    kind='int', low=1, high=12, stage='vehicle')
 
     def _check(self):
         if self.f_min_hz >= self.f_max_hz:
@@ -502,16 +524,20 @@ class TRBParameters:
             if not isinstance(getattr(self, g), cls):
                 raise TypeError(f'{g} must be a {cls.__name__}')
         b, v, a = self.bridge, self.vehicle, self.analysis
-        lo, hi = -b.approach_length_m, b.span_m + b.approach_length_m
         xs = v.wheel_positions_m()
-        if min(xs) < lo or max(xs) > hi:
-            # the coach centre range that keeps all four wheels on the modelled (padded) rail
-            half = v.bogie_centre_spacing_m / 2 + v.wheelbase_m / 2
+        margin = 3 * self.fastener.spacing_m        # every wheelset 3 pads inside the rail
+        need = max(margin - min(xs), max(xs) - b.span_m + margin)
+        if need > b.approach_length_m:
             raise ParameterError(
-                'vehicle.position_m', v.position_m, f'[{lo + half:g}, {hi - half:g}] m',
-                f'vehicle.position_m = {v.position_m:g} puts the coach (wheels at '
-                f'{min(xs):g}..{max(xs):g} m) off the modelled rail [{lo:g}, {hi:g}] m; '
-                f'allowed: [{lo + half:g}, {hi - half:g}] m')
+                'bridge.approach_length_m', b.approach_length_m, f'>= {need:g} m',
+                f'bridge.approach_length_m = {b.approach_length_m:g} m is too short for the '
+                f'train (wheels at {min(xs):g}..{max(xs):g} m): every wheelset must lie 3 pad '
+                f'spacings ({margin:g} m) inside the padded rail; allowed: >= {need:g} m (or '
+                'move vehicle.position_m)')
+        if a.coach > v.coaches:
+            raise ParameterError('analysis.coach', a.coach, f'[1, {v.coaches}] (vehicle.coaches)',
+                                 f'analysis.coach = {a.coach} is not in the train; allowed: '
+                                 f'[1, {v.coaches}] (vehicle.coaches = {v.coaches})')
         if not 0.0 <= a.output_position_m <= b.span_m:
             raise ParameterError('analysis.output_position_m', a.output_position_m,
                                  f'[0, {b.span_m:g}] m (on the deck)',

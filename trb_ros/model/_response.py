@@ -65,8 +65,9 @@ class SpectraResult:
     third_octave : ThirdOctaveTable
         Third-octave RMS and levels (2, 5, n_band), CS-FDS differences (5, n_band), and
         the Wk-weighted VLz and a_w (2, 5) in ``third_octave.weighted``.
-    contact_force_n : (2, n_freq, 4) complex
-        Dynamic wheel-rail forces P_wr of Eq. (25) (N), wheelsets 1-4.
+    contact_force_n : (2, n_freq, 4 * coaches) complex
+        Dynamic wheel-rail forces P_wr of Eq. (25) (N), every wheelset of the train, the
+        leading one first.
     bridge_frequencies_hz : (n,) float
         Undamped natural frequencies of the deck on its bearings up to f_max (Hz).
     parameters : TRBParameters
@@ -248,9 +249,9 @@ class TRBModel:
             f, omega, rb, _ = self._s.geometry
             share = 1.0 if self.lumped else 1.0 / p.bridge.rails
             M, C, K = vehicle_matrices(p.vehicle, share=share)
-            H = vehicle_receptance(M, C, K, omega)            # (nf, 10, 4)
+            H = vehicle_receptance(M, C, K, omega)            # (nf, 10, 4), one coach
             kc = contact_stiffness(p.vehicle) * (p.bridge.rails if self.lumped else 1)
-            self._s.vehicle = (H, kc)
+            self._s.vehicle = (H, kc, p.vehicle.coaches, p.analysis.coach)
             self._s.keys['vehicle'] = key
             self._s.keys.pop('pads', None)
         return self._s.vehicle
@@ -259,17 +260,26 @@ class TRBModel:
         key = (self._s.keys['vehicle'], keys['pad'])
         if self._s.keys.get('pads') != key:
             f, omega, rb, _ = self._s.geometry
-            H, kc = self._s.vehicle
+            H, kc, n_coaches, coach = self._s.vehicle
             scale = p.bridge.rails if self.lumped else 1
-            beta_v = H[:, 6:, :]                                 # Eq. (3)
-            beta_c = np.eye(4) / kc                              # Eq. (22)
+            n_w = 4 * n_coaches
+            # coaches are not coupled to each other: β^V is block diagonal, a block of
+            # Eq. (3) per coach
+            beta_v = np.zeros((f.size, n_w, n_w), complex)
+            for c in range(n_coaches):
+                beta_v[:, 4 * c:4 * c + 4, 4 * c:4 * c + 4] = H[:, 6:, :]      # Eq. (3)
+            beta_c = np.eye(n_w) / kc                                         # Eq. (22)
             Kf = np.stack([pad_stiffness(p.fastener, f, m) * scale for m in MODELS], axis=1)
+            j = 4 * (coach - 1)                     # the reported coach's first wheel
             Y = []
             for tb in rb.solve_many(1.0 / Kf):                     # Eqs. (16), (17), (14a), (28)
                 total = beta_v + tb.beta_tb + beta_c[None]          # Eq. (25)
-                # responses per unit contact force: coach (forces -P), rail and deck (+P)
-                T = np.concatenate([-H[:, [0, 2, 6], :], tb.rail_out[:, None, :],
-                                    tb.deck_out[:, None, :]], axis=1)   # (nf, 5, 4)
+                # responses per unit contact force: the reported coach (forces -P on its own
+                # wheels), rail and deck (+P of every wheel)
+                T = np.zeros((f.size, 5, n_w), complex)
+                T[:, :3, j:j + 4] = -H[:, [0, 2, 6], :]
+                T[:, 3] = tb.rail_out
+                T[:, 4] = tb.deck_out                                  # (nf, 5, n_w)
                 inv = np.linalg.inv(total)
                 Y.append((T @ inv, inv))
             self._s.pads = Y
@@ -288,9 +298,9 @@ class TRBModel:
         r = irregularity_amplitude_m(f, V, p.excitation)                 # Eq. (27)
         x = np.asarray(p.vehicle.wheel_positions_m())
         t = (x[0] - x) / V                                               # Eqs. (23), (24)
-        R = r[:, None] * np.exp(-1j * omega[:, None] * t[None, :])       # (nf, 4), Eq. (24)
+        R = r[:, None] * np.exp(-1j * omega[:, None] * t[None, :])       # (nf, n_w), Eq. (24)
         Z = np.empty((len(MODELS), len(COMPONENTS), f.size), complex)
-        P = np.empty((len(MODELS), f.size, 4), complex)
+        P = np.empty((len(MODELS), f.size, x.size), complex)
         for i, (YT, inv) in enumerate(Y):
             Z[i] = np.einsum('fcj,fj->cf', YT, R)
             P[i] = np.einsum('fij,fj->fi', inv, R)                        # Eq. (25)

@@ -14,7 +14,8 @@ with
 - the deck as Euler-Bernoulli Hermite elements with complex stiffness EI(1+iη_b), on
   two bearing springs k_z(1+iη_z);
 - each pad a complex spring K_f(ω) between a rail node and a deck node (or the ground);
-- the 10-DOF coach assembled spring by spring, and a contact spring k_c at each wheel;
+- the 10-DOF coaches (one or a train of them, not coupled to each other) assembled spring by
+  spring, and a contact spring k_c at each wheel;
 - the moving irregularity as the load pair ∓k_c r_j at wheel j and its rail node.
 
 Mesh nodes sit at every pad, wheel and output point exactly; elements are subdivided
@@ -176,7 +177,8 @@ class FEModel:
         self.rail_x = _mesh(np.concatenate([x_pad, x_w, [x_o]]), lo, hi, h_rail_m)
         self.deck_x = _mesh(np.concatenate([x_pad[on_deck], [x_o]]), 0.0, L, h_deck_m)
         nr, nb = self.rail_x.size, self.deck_x.size
-        self.n_dof = n = 2 * nr + 2 * nb + 10
+        n_c = p.vehicle.coaches
+        self.n_dof = n = 2 * nr + 2 * nb + 10 * n_c       # rail, deck, 10 DOFs per coach
         rail0, deck0, veh0 = 0, 2 * nr, 2 * nr + 2 * nb
         Kr, Mr = [], []
 
@@ -217,36 +219,40 @@ class FEModel:
                 add([a_, a_, b_, b_], [a_, b_, a_, b_], [1, -1, -1, 1], Kp)
             else:
                 add([a_], [a_], [1], Kp)
-        # coach: masses and springs, share of the whole coach
+        # coaches: masses and springs, share of the whole coach, each coach on its own DOFs
+        # (coaches are not coupled vertically); coach c's wheels are x_w[4c:4c+4]
         v = p.vehicle
         Cv = []
         masses = [v.car_body_mass_kg, v.car_body_pitch_inertia_kg_m2, v.bogie_mass_kg,
                   v.bogie_pitch_inertia_kg_m2, v.bogie_mass_kg, v.bogie_pitch_inertia_kg_m2,
                   v.wheelset_mass_kg, v.wheelset_mass_kg, v.wheelset_mass_kg, v.wheelset_mass_kg]
-        add(veh0 + np.arange(10), veh0 + np.arange(10), share * np.array(masses), Mr)
         lc, lt = v.bogie_centre_spacing_m / 2, v.wheelbase_m / 2
-
-        def spring(dofs, coef, k, c):
-            dofs = veh0 + np.asarray(dofs)
-            coef = np.asarray(coef, float)
-            add(np.repeat(dofs, len(dofs)), np.tile(dofs, len(dofs)),
-                share * k * np.outer(coef, coef), Kr)
-            add(np.repeat(dofs, len(dofs)), np.tile(dofs, len(dofs)),
-                share * c * np.outer(coef, coef), Cv)
-
         ks, cs = v.secondary_stiffness_n_per_m, v.secondary_damping_n_s_per_m
         kp, cp = v.primary_stiffness_n_per_m, v.primary_damping_n_s_per_m
-        spring([0, 1, 2], [1, lc, -1], ks, cs)           # car body at +lc to bogie 1
-        spring([0, 1, 4], [1, -lc, -1], ks, cs)          # car body at -lc to bogie 2
-        for w, (zb, tb, s) in enumerate([(2, 3, lt), (2, 3, -lt), (4, 5, lt), (4, 5, -lt)]):
-            spring([zb, tb, 6 + w], [1, s, -1], kp, cp)
-        # contact springs (Eq. 21), per wheel
+        for coach in range(n_c):
+            base = veh0 + 10 * coach
+            add(base + np.arange(10), base + np.arange(10), share * np.array(masses), Mr)
+
+            def spring(dofs, coef, k, c, base=base):
+                dofs = base + np.asarray(dofs)
+                coef = np.asarray(coef, float)
+                add(np.repeat(dofs, len(dofs)), np.tile(dofs, len(dofs)),
+                    share * k * np.outer(coef, coef), Kr)
+                add(np.repeat(dofs, len(dofs)), np.tile(dofs, len(dofs)),
+                    share * c * np.outer(coef, coef), Cv)
+
+            spring([0, 1, 2], [1, lc, -1], ks, cs)           # car body at +lc to bogie 1
+            spring([0, 1, 4], [1, -lc, -1], ks, cs)          # car body at -lc to bogie 2
+            for w, (zb, tb, s) in enumerate([(2, 3, lt), (2, 3, -lt), (4, 5, lt), (4, 5, -lt)]):
+                spring([zb, tb, 6 + w], [1, s, -1], kp, cp)
+        # contact springs (Eq. 21), per wheel of every coach
         self.kc = contact_stiffness(v) * (n_r if lumped else 1)
         self.wheel_rail_dof = rail0 + 2 * _node_index(self.rail_x, x_w)
-        self.wheel_dof = veh0 + 6 + np.arange(4)
+        self.wheel_dof = np.concatenate([veh0 + 10 * c + 6 + np.arange(4) for c in range(n_c)])
         for wd, rd in zip(self.wheel_dof, self.wheel_rail_dof):
             add([wd, wd, rd, rd], [wd, rd, wd, rd], self.kc * np.array([1, -1, -1, 1]), Kr)
-        self.out_dofs = np.array([veh0 + 0, veh0 + 2, veh0 + 6,
+        out0 = veh0 + 10 * (p.analysis.coach - 1)       # the reported coach
+        self.out_dofs = np.array([out0 + 0, out0 + 2, out0 + 6,
                                   rail0 + 2 * _node_index(self.rail_x, [x_o])[0],
                                   deck0 + 2 * _node_index(self.deck_x, [x_o])[0]])
         self.end_dofs = (rail0 + np.array([0, 1]), rail0 + 2 * (nr - 1) + np.array([0, 1]))
@@ -296,5 +302,5 @@ def fe_spectra(params: TRBParameters | None = None, **mesh) -> SpectraResult:
     return SpectraResult(frequency_hz=f, displacement_m=Z, acceleration_m_s2=A,
                          bands=band_summary(f, A, p.analysis.band_edges_hz),
                          third_octave=third_octave_summary(f, A),
-                         contact_force_n=np.full((2, f.size, 4), np.nan),
+                         contact_force_n=np.full((2, f.size, fem.x_w.size), np.nan),
                          bridge_frequencies_hz=np.array([]), parameters=p)

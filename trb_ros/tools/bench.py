@@ -11,7 +11,10 @@ Default case, both models (CS and FDS) and the band summaries, 1-200 Hz at 0.25 
 - ``roughness_update_s``  a new measured roughness spectrum (``excitation.measured_*``, as
   the node's ``roughness`` input sets it) on a warm model: the excitation only, no re-solve.
 
-for each pad solver ('eigen', the node's default, and 'sweep', the library's).
+for each pad solver ('eigen', the node's default, and 'sweep', the library's); and, under
+``trains``, the same for trains of 1, 3 and 6 coaches with the 'sweep' solver (the one a
+long train's node uses: see ``config/nanchang_metro_6car.yaml``), with the approaches each
+train needs.
 ``--json`` prints one JSON object on the last line: the four figures of the node's
 solver at the top level (with ``pad_solver``), and each solver's under ``solvers``.
 """
@@ -23,6 +26,8 @@ import platform
 import statistics
 import sys
 import time
+
+import numpy as np
 
 from ._common import run_cli
 from ..model import PAD_SOLVERS, TRBModel, TRBParameters
@@ -76,10 +81,29 @@ def measure(df_hz=0.25, fe_repeats=3, cold_repeats=5, pad_repeats=15, speed_repe
     fe = _median_time(lambda i: fe_spectra(p), fe_repeats)
     solvers = {s: _measure_model(p, s, cold_repeats, pad_repeats, speed_repeats)
                for s in NODE_SOLVER_FIRST}
+    trains = {}
+    for n in TRAIN_COACHES:
+        q = p.replace(**{'vehicle.coaches': n, 'bridge.approach_length_m':
+                         max(p.bridge.approach_length_m, train_approach_m(p, n))})
+        trains[str(n)] = _measure_model(q, 'sweep', max(1, cold_repeats // 2),
+                                        max(3, pad_repeats // 3), max(11, speed_repeats // 5))
     return {'fe_reference_s': fe, **{k: v for k, v in solvers[NODE_SOLVER].items()
                                      if k.endswith('_s')},
-            'pad_solver': NODE_SOLVER, 'solvers': solvers,
+            'pad_solver': NODE_SOLVER, 'solvers': solvers, 'trains': trains,
             'n_frequencies': int(p.analysis.frequencies_hz().size), 'df_hz': df_hz}
+
+
+#: Train lengths (coaches) measured under ``trains``.
+TRAIN_COACHES = (1, 3, 6)
+
+
+def train_approach_m(p, coaches: int) -> float:
+    """Shortest approach (m) that keeps a centred train of ``coaches`` 3 pads inside."""
+    v = p.vehicle
+    half = 0.5 * (coaches - 1) * v.coach_spacing_m + 0.5 * (v.bogie_centre_spacing_m
+                                                            + v.wheelbase_m)
+    lo, hi = v.position_m - half, v.position_m + half
+    return float(np.ceil(max(-lo, hi - p.bridge.span_m) + 3 * p.fastener.spacing_m))
 
 
 def _machine():
@@ -113,6 +137,11 @@ def _main(argv):
                            ('speed_update_s', 'new speed'),
                            ('roughness_update_s', 'new roughness')):
             print(f'    {label:<18} {t[key] * 1e3:10.2f} ms   FE/this = {fe / t[key]:8.1f}x')
+    print("  trains, pad solver 'sweep' (approaches as each train needs):")
+    for n, t in r['trains'].items():
+        print(f'    {n} coach(es): cold start {t["cold_s"]:7.2f} s, new pad parameters '
+              f'{t["pad_update_s"] * 1e3:8.1f} ms, new speed {t["speed_update_s"] * 1e3:6.2f} ms, '
+              f'new roughness {t["roughness_update_s"] * 1e3:6.2f} ms')
     if args.json:
         print(json.dumps(r))
     return 0

@@ -36,9 +36,10 @@ def _parser():
     ap.add_argument('--plot', metavar='DIR', help='write one PNG per component, a band chart, '
                     'third-octave charts and a VLz table')
     ap.add_argument('--max-memory-bytes', type=int, metavar='B',
-                    default=NODE_PARAMETER_SPECS['model.max_memory_bytes'].default,
+                    default=None,
                     help='reject a case whose estimated peak memory exceeds this (default: '
-                         "the node's model.max_memory_bytes, 1 GiB)")
+                         "model.max_memory_bytes of --params, else the node's default, "
+                         '1 GiB)')
     ap.add_argument('--list-parameters', action='store_true',
                     help="print every parameter's declaration (model, then node-only) and exit")
     ap.add_argument('--markdown', action='store_true',
@@ -70,6 +71,23 @@ def parameter_tables(markdown=True) -> str:
     from ..model import PARAMETER_SPECS
     return (f'Model parameters:\n\n{parameter_table(PARAMETER_SPECS, markdown)}\n\n'
             f'Node-only parameters:\n\n{parameter_table(NODE_PARAMETER_SPECS, markdown)}')
+
+
+def memory_bound(params_file, node, given):
+    """
+    Give (bytes, name) of the memory bound: ``given``, else the file's, else the default.
+
+    The name is what an error cites: ``--max-memory-bytes`` or ``model.max_memory_bytes``.
+    """
+    if given is not None:
+        return given, '--max-memory-bytes'
+    spec = NODE_PARAMETER_SPECS['model.max_memory_bytes']
+    if params_file:
+        from ..model import read_parameter_file
+        flat = read_parameter_file(params_file, node)
+        if 'model.max_memory_bytes' in flat:
+            return spec.check(flat['model.max_memory_bytes']), 'model.max_memory_bytes'
+    return spec.default, '--max-memory-bytes'
 
 
 def load_case(params_file, node, sets) -> TRBParameters:
@@ -125,7 +143,8 @@ def _main(argv):
         print(parameter_tables(markdown=args.markdown))
         return 0
     params = load_case(args.params, args.node, args.set)
-    check_cost(params, args.max_memory_bytes, bound_name='--max-memory-bytes')
+    bound, bound_name = memory_bound(args.params, args.node, args.max_memory_bytes)
+    check_cost(params, bound, bound_name=bound_name)
     result = TRBModel().compute(params).check_finite()
     if args.json:
         text = json.dumps(result.to_dict(), allow_nan=False)

@@ -1,0 +1,114 @@
+# A six-car train on the Nanchang Metro channel bridge: the default case (nanchang_metro.yaml,
+# see it for the sources) with six identical type-A coaches 22.8 m apart, on German
+# low-disturbance track geometry with ISO 3095:2013 limit roughness, at 80 km/h.
+# Changed from the default case, nothing else:
+#   vehicle.coaches: 6, vehicle.coach_spacing_m: 22.8 (metro type A intermediate car)
+#   bridge.approach_length_m: 55.0 (the train spans -51.06..81.06 m; every wheelset must lie
+#     3 pad spacings inside the padded rail: at least 52.86 m)
+#   excitation.roughness: iso3095_limit, excitation.track_irregularity: german_low
+#   analysis.coach: 3 (a coach in the middle of the train, over the span)
+#   model.pad_solver: sweep, model.max_memory_bytes: 2 GiB (234 pads x 1593 frequencies x
+#     24 wheels: about 1.4 GB with the sweep; the eigen set-up would need 4.4 GB more)
+#   section_id, record.directory
+trb_spectra:
+  ros__parameters:
+    speed_mps: 22.22222222222222  # Train speed V (paper: 80 km/h) [m/s]
+    vehicle:
+      car_body_mass_kg: 46000.0  # Car-body mass (paper Table 1) [kg]
+      car_body_pitch_inertia_kg_m2: 1.959e+06  # Car-body pitch moment of inertia (paper Table 1) [kg*m^2]
+      bogie_mass_kg: 4360.0  # Mass of one bogie frame (paper Table 1) [kg]
+      bogie_pitch_inertia_kg_m2: 1470.0  # Pitch moment of inertia of one bogie (paper Table 1) [kg*m^2]
+      wheelset_mass_kg: 1770.0  # Mass of one wheelset (paper Table 1) [kg]
+      primary_stiffness_n_per_m: 2.976e+06  # Primary suspension stiffness per wheelset, both sides (Table 1) [N/m]
+      primary_damping_n_s_per_m: 15000.0  # Primary suspension damping per wheelset, both sides (Table 1) [N*s/m]
+      secondary_stiffness_n_per_m: 1.06e+06  # Secondary suspension stiffness per bogie, both sides (Table 1) [N/m]
+      secondary_damping_n_s_per_m: 30000.0  # Secondary suspension damping per bogie, both sides (Table 1) [N*s/m]
+      bogie_centre_spacing_m: 15.625  # Distance between bogie centres, 2*l_c (Table 1) [m]
+      wheelbase_m: 2.5  # Bogie wheelbase, 2*l_t (Table 1) [m]
+      wheel_radius_m: 0.42  # Wheel rolling radius R of Eq. (19) [m]
+      tread: tapered  # Wheel tread type: Eq. (19a) tapered or (19b) worn
+      position_m: 15.0  # Centre of the train (of the coach, for one coach) measured from the left bearing [m]
+      coaches: 6  # Identical coaches in the train (not coupled vertically; every wheelset on the rail)
+      coach_spacing_m: 22.8  # Distance between the centres of neighbouring coaches (metro type A intermediate car); more than bogie spacing + wheelbase [m]
+    rail:
+      youngs_modulus_pa: 2.1e+11  # Young's modulus E_r [Pa]
+      shear_modulus_pa: 8.1e+10  # Shear modulus G_r = E/(2(1+nu)), nu = 0.3 [Pa]
+      area_m2: 0.007745  # Cross-section area A_r (CHN60) [m^2]
+      second_moment_m4: 3.217e-05  # Second moment of area I_r (CHN60) [m^4]
+      density_kg_m3: 7850.0  # Density rho_r [kg/m^3]
+      shear_coefficient: 0.4  # Timoshenko shear coefficient kappa
+      loss_factor: 0.01  # Rail loss factor eta_r (E and G both complex)
+    fastener:
+      spacing_m: 0.6  # Fastener spacing a; pads at x = a/2 + n*a [m]
+      stiffness_n_per_m: 4.0e+07  # Pad stiffness K_0 (CS value; FDS value at f_0) [N/m]
+      loss_factor: 0.25  # Pad loss factor eta_f of Eq. (14a)
+      reference_frequency_hz: 4.0  # Reference frequency f_0 of Eq. (28) [Hz]
+      slope: 0.1306  # Log-log slope k of Eq. (28) (Maes et al. 2006)
+      hold_below_reference: true  # FDS: hold K = K_0 below f_0 (the initial low-frequency stiffness); false extends Eq. (28) below f_0
+    bridge:
+      span_m: 30.0  # Span L_b between bearings [m]
+      bending_stiffness_n_m2: 2.22e+11  # Deck bending stiffness E_b*I_b [N*m^2]
+      mass_per_length_kg_m: 14000.0  # Deck mass per length m_b [kg/m]
+      loss_factor: 0.05  # Deck loss factor eta_b
+      bearing_stiffness_n_per_m: 3.0e+09  # Bearing stiffness k_z, per end [N/m]
+      bearing_loss_factor: 0.25  # Bearing loss factor eta_z of Eq. (14b)
+      rails: 2  # Rails carried by the deck (each rail sees 1/rails of the deck)
+      approach_length_m: 55.0  # Rail on pads over rigid ground beyond each bearing [m]
+    excitation:
+      roughness: iso3095_limit  # Short-wave rail roughness: paper_eq27 (GB/T 5111 fit, Eq. 27), iso3095_limit (ISO 3095:2013 third-octave limit curve) or none
+      track_irregularity: german_low  # Long-wave track geometry added in power: none, german_low, german_high (DB/ORE B176) or fra_class_1 ... fra_class_6 (US FRA)
+      measured_wavelength_m: []  # Wavelengths of a measured third-octave roughness spectrum (EN 15610); empty: none. Inside their range it replaces excitation.roughness [m]
+      measured_level_db: []  # Third-octave roughness levels re 1 um at excitation.measured_wavelength_m (interpolated linearly in lg wavelength) [dB]
+    analysis:
+      f_min_hz: 1.0  # Lowest analysis frequency [Hz]
+      f_max_hz: 200.0  # Highest analysis frequency [Hz]
+      df_hz: 0.125  # Frequency step (0.125 Hz resolves the car-body bounce peak; see README) [Hz]
+      band_edges_hz: [1.0, 10.0, 60.0, 200.0]  # Edges of the low, medium and high bands (4 increasing values) [Hz]
+      output_position_m: 15.0  # Rail and deck response point from the left bearing [m]
+      coach: 3  # Coach whose car body, leading bogie and leading wheelset are reported (1: the leading coach); rail and deck respond to the whole train
+    # -- the ROS node only (trb-spectra skips these) ------------------------------------
+    section_id: nanchang_channel_bridge_6car  # Bridge/track section this node models; hardware_id of every output
+    input:
+      speed_tolerance_mps: 0.05  # A speed change smaller than this does not recompute [m/s]
+      min_speed_mps: 1.0  # Below this speed the node keeps its last results (train stopped or absent) [m/s]
+    fastener_fit:
+      min_r_squared: 0.5  # A measured-stiffness fit (Eq. 28 in log-log) with a lower R^2 is rejected
+    model:
+      pad_solver: sweep  # How new pad parameters are solved: 'eigen' (built in the background after a first 'sweep' result; fastest pad updates; needs pads mirror-symmetric about mid-span, else 'sweep') or 'sweep'
+      max_memory_bytes: 2147483648  # Estimated peak memory above which a parameter set is rejected before any work [B]
+      math_threads: 1  # Threads of the maths library (OpenBLAS) in the node; 0 = one per core
+    diagnostics:
+      period_s: 1.0  # Period of the /diagnostics health report [s]
+    record:
+      enabled: true  # Record inputs, outputs and parameter changes to MCAP
+      directory: trb_recordings_6car  # Directory of the .mcap files (created if missing); read-only after start-up
+      max_file_bytes: 104857600  # Start a new file when one reaches this size; 0 = no limit [B]
+      max_file_duration_s: 3600.0  # Start a new file when one spans this long; 0 = no limit [s]
+      flush_period_s: 1.0  # Close the open chunk and fsync this often: the most a crash loses [s]
+      topics: ['speed', 'fastener_params', 'roughness', '~/bands', '~/band_levels', '~/third_octave', '~/spectra', '/diagnostics', '/parameter_events']  # Topics to record (the node's own, names as given here)
+    alarm:
+      car_body:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the car_body band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the car_body band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the car_body VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the car_body VLz (vlz_max_db) reaches this; 0 disables [dB]
+      bogie:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the bogie band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the bogie band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the bogie VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the bogie VLz (vlz_max_db) reaches this; 0 disables [dB]
+      wheelset:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the wheelset band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the wheelset band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the wheelset VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the wheelset VLz (vlz_max_db) reaches this; 0 disables [dB]
+      rail:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the rail band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the rail band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the rail VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the rail VLz (vlz_max_db) reaches this; 0 disables [dB]
+      bridge:
+        warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the bridge band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the bridge band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
+        warn_vlz_db: 0.0  # WARN when the bridge VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
+        error_vlz_db: 0.0  # ERROR when the bridge VLz (vlz_max_db) reaches this; 0 disables [dB]
