@@ -16,6 +16,13 @@ CASES = {
         'vehicle.coaches': 3, 'bridge.approach_length_m': 20.0, 'analysis.coach': 2,
         'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
         'analysis.band_edges_hz': [2.0, 10.0, 60.0, 200.0]},
+    # excitations (issue 11): track geometry and a measured roughness over the ISO curve
+    'German high track, measured roughness on ISO 3095': {
+        'excitation.track_irregularity': 'german_high', 'excitation.roughness': 'iso3095_limit',
+        'excitation.measured_wavelength_m': [0.6, 0.2, 0.05],
+        'excitation.measured_level_db': [20.0, 12.0, 0.0],
+        'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
+        'analysis.band_edges_hz': [2.0, 10.0, 60.0, 200.0]},
     'two coaches off-centre': {
         'vehicle.coaches': 2, 'vehicle.position_m': 9.0, 'bridge.approach_length_m': 15.0,
         'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
@@ -83,3 +90,21 @@ def test_band_rms_within_two_percent(pair):
             big = b[i, j] >= 0.01 * b[i, j].max()
             rel = np.abs(a[i, j] - b[i, j]) / b[i, j]
             assert np.all(rel[big] < 0.02), f'{m} {c}: band RMS differences {rel}'
+
+
+@pytest.mark.parametrize('values', [
+    {}, {'excitation.roughness': 'iso3095_limit'},
+    {'excitation.track_irregularity': 'fra_class_3', 'excitation.roughness': 'none'},
+    {'excitation.track_irregularity': 'german_low',
+     'excitation.measured_wavelength_m': [0.02, 0.3, 0.08],
+     'excitation.measured_level_db': [-5.0, 15.0, 6.0]},
+])
+def test_reference_excitation_equals_the_models(values):
+    # the two implementations of the input (written apart) give the same r(f)
+    from trb_ros.model._irregularity import irregularity_amplitude_m
+    from trb_ros.reference import irregularity_m
+    p = TRBParameters().replace(**values)
+    f = np.linspace(1.0, 200.0, 400)
+    np.testing.assert_allclose(irregularity_m(f, p.speed_mps, p.excitation),
+                               irregularity_amplitude_m(f, p.speed_mps, p.excitation),
+                               rtol=1e-12)

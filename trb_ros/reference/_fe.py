@@ -29,13 +29,14 @@ from scipy.sparse.linalg import splu
 
 from ..model._bands import band_summary
 from ..model._contact import contact_stiffness
-from ..model._irregularity import irregularity_amplitude_m
+from ..model._irregularity import _ISO3095_CM, _ISO3095_DB    # the standard's table (data)
 from ..model._octaves import third_octave_summary
 from ..model._pads import MODELS, pad_stiffness
 from ..model._params import TRBParameters
 from ..model._response import SpectraResult
 
-__all__ = ['fe_spectra', 'timoshenko_element', 'semi_infinite_stiffness', 'FEModel']
+__all__ = ['fe_spectra', 'timoshenko_element', 'semi_infinite_stiffness', 'FEModel',
+           'irregularity_m']
 
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(6)
 
@@ -290,12 +291,53 @@ class FEModel:
         return out
 
 
+def irregularity_m(frequency_hz, speed_mps, excitation):
+    """
+    Give the input amplitude r(f) (m), written here apart from the model's (issue 11).
+
+    Roughness level L(λ) (dB re 1 µm) by Eq. (27), the ISO 3095 table (linear in lg λ, end
+    values held) or none; a measured spectrum inside its wavelengths (segment by segment,
+    linear in lg λ); plus, in power, the track PSD as a density per cycle/m,
+    S_n(n) = 2π S(2πn), integrated over the third-octave band 0.2308 n (parameters.md).
+    """
+    lam = speed_mps / np.asarray(frequency_hz, float)
+    e = excitation
+    if e.roughness == 'paper_eq27':
+        level = np.where(lam >= 0.01, 18.45 * np.log10(np.maximum(lam, 0.01)) + 27.20, -9.70)
+    elif e.roughness == 'iso3095_limit':
+        x, y = np.log10(_ISO3095_CM[::-1] / 100.0), _ISO3095_DB[::-1]
+        level = np.array([y[0] if v <= x[0] else y[-1] if v >= x[-1] else
+                          y[i - 1] + (y[i] - y[i - 1]) * (v - x[i - 1]) / (x[i] - x[i - 1])
+                          for v in np.log10(lam) for i in [np.searchsorted(x, v)]])
+    else:
+        level = np.full(lam.shape, -np.inf)
+    if e.measured_wavelength_m:
+        pts = sorted(zip(e.measured_wavelength_m, e.measured_level_db))
+        for (w0, l0), (w1, l1) in zip(pts, pts[1:]):
+            inside = (lam >= w0) & (lam <= w1)
+            t = np.log10(lam[inside] / w0) / np.log10(w1 / w0)
+            level[inside] = l0 + t * (l1 - l0)
+    r2 = (1e-6 * 10.0 ** (level / 20.0)) ** 2
+    t = e.track_irregularity
+    if t != 'none':
+        n = 1.0 / lam
+        om = 2 * np.pi * n
+        if t.startswith('german'):
+            a = {'german_low': 4.032e-7, 'german_high': 1.080e-6}[t]
+            s_om = a * 0.8246 ** 2 / ((om ** 2 + 0.0206 ** 2) * (om ** 2 + 0.8246 ** 2))
+        else:
+            a_cm = (1.2107, 1.0181, 0.6816, 0.5376, 0.2095, 0.0339)[int(t[-1]) - 1]
+            s_om = 0.25 * a_cm * 1e-4 * 0.8245 ** 2 / (om ** 2 * (om ** 2 + 0.8245 ** 2))
+        r2 = r2 + 0.2308 * n * (2 * np.pi * s_om)
+    return np.sqrt(r2)
+
+
 def fe_spectra(params: TRBParameters | None = None, **mesh) -> SpectraResult:
     """CS and FDS spectra of ``params`` by the finite-element reference (same result type)."""
     p = params or TRBParameters()
     fem = FEModel(p, **mesh)
     f = p.analysis.frequencies_hz()
-    r = irregularity_amplitude_m(f, p.speed_mps, p.excitation)
+    r = irregularity_m(f, p.speed_mps, p.excitation)
     t = (fem.x_w[0] - fem.x_w) / p.speed_mps
     Z = np.stack([fem.solve(f, m, r, t) for m in MODELS])
     A = (2 * np.pi * f) ** 2 * np.abs(Z)
