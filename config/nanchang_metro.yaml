@@ -2,7 +2,9 @@
 # Sources of every value: shared/reference/parameters.md (paper Table 1; Table 2 reconstructed).
 # SI units, named in each parameter. Floats carry a decimal point and signed exponents
 # (4.0e+7) so that rcl's parser and PyYAML read the same number.
-trb_spectra:
+# Keyed /** so that it applies under any namespace (-r __ns:=/line1/bridge_a); to give one
+# node of several its own values, key them by its full name (/line1/bridge_a/trb_spectra:).
+/**:
   ros__parameters:
     speed_mps: 22.22222222222222  # Train speed V (paper: 80 km/h) [m/s]
     vehicle:

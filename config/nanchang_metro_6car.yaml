@@ -10,7 +10,7 @@
 #   model.pad_solver: sweep, model.max_memory_bytes: 2 GiB (234 pads x 1593 frequencies x
 #     24 wheels: about 1.4 GB with the sweep; the eigen set-up would need 4.4 GB more)
 #   section_id, record.directory
-trb_spectra:
+/**:
   ros__parameters:
     speed_mps: 22.22222222222222  # Train speed V (paper: 80 km/h) [m/s]
     vehicle:

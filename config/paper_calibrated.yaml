@@ -16,7 +16,7 @@
 #   CS  rail    : 0.271 m/s2 at 54 Hz -> 0.2635 m/s2 at 53.12 Hz (-2.8 %, -0.88 Hz)
 #   FDS rail    : 0.325 m/s2 at 61 Hz -> 0.3268 m/s2 at 61.88 Hz (+0.5 %, +0.88 Hz)
 # cost 2.0136, 290 model evaluations; least squares: `xtol` termination condition is satisfied.
-trb_spectra:
+/**:
   ros__parameters:
     speed_mps: 22.22222222222222  # Train speed V (paper: 80 km/h) [m/s]
     vehicle:

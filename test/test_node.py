@@ -62,7 +62,7 @@ class Probe:
     def health(self):
         for d in reversed(self.diag):
             for s in d.status:
-                if s.name == 'trb_spectra: health':
+                if s.name == '/trb_spectra: health':
                     return s, {kv.key: kv.value for kv in s.values}
         return None
 
@@ -414,3 +414,53 @@ def test_bad_roughness_rejected_and_nothing_lost(ros, tmp_path, kv, reason):
     assert node.health.rejected == 1
     (w,) = probe.get('excitation.measured_wavelength_m')
     assert list(w.double_array_value) == [] and node.health.roughness.count == 1
+
+
+# -- names and clocks (issue 12) ---------------------------------------------------------------
+def test_namespaced_status_names_and_own_parameter_events(ros, tmp_path):
+    # two sections in one process: each status carries its node's full name, and each
+    # recording holds only its own node's parameter events
+    a = ros.add(TRBSpectraNode(context=ros.context, namespace='/line1/bridge_a',
+                               parameter_overrides=[
+                                   Parameter('record.directory', value=str(tmp_path / 'a')),
+                                   Parameter('diagnostics.period_s', value=0.2)]))
+    b = ros.add(TRBSpectraNode(context=ros.context, namespace='/line1/bridge_b',
+                               parameter_overrides=[
+                                   Parameter('record.directory', value=str(tmp_path / 'b')),
+                                   Parameter('diagnostics.period_s', value=0.2)]))
+    probe = ros.node('probe')
+    names = set()
+    probe.create_subscription(DiagnosticArray, '/diagnostics',
+                              lambda m: names.update(s.name for s in m.status), 10)
+    want = {'/line1/bridge_a/trb_spectra: health', '/line1/bridge_a/trb_spectra: recorder',
+            '/line1/bridge_b/trb_spectra: health', '/line1/bridge_b/trb_spectra: recorder'}
+    assert ros.spin_until(lambda: want <= names, 30), names
+    client = AsyncParameterClient(probe, '/line1/bridge_b/trb_spectra')
+    assert ros.spin_until(lambda: client.wait_for_services(timeout_sec=0.0), 10)
+    res = ros.call(client.set_parameters([Parameter('fastener.slope', value=0.2)]))
+    assert res.results[0].successful
+    ros.spin_for(1.0)
+    from rclpy.serialization import deserialize_message
+    from trb_ros.mcap_io import read_messages
+    for node, d in ((a, 'a'), (b, 'b')):
+        ros.executor.remove_node(node)
+        ros.nodes.remove(node)
+        node.destroy_node()
+        (f,) = sorted((tmp_path / d).glob('*.mcap'))
+        evs = [deserialize_message(m.data, ParameterEvent) for m in read_messages(f).messages
+               if m.topic == '/parameter_events']
+        assert {e.node for e in evs} <= {f'/line1/bridge_{d}/trb_spectra'}
+        changed = [p.name for e in evs for p in e.changed_parameters]
+        assert ('fastener.slope' in changed) == (d == 'b')
+
+
+def test_diagnostics_keep_reporting_with_sim_time_and_no_clock(ros, tmp_path):
+    node = make_node(ros, tmp_path, use_sim_time=True, **{'diagnostics.period_s': 0.2})
+    probe = Probe(ros)
+    seen = []
+    probe.n.create_subscription(DiagnosticArray, '/diagnostics', seen.append, 10)
+    assert ros.spin_until(lambda: len(seen) >= 3, 20), 'no /diagnostics with sim time'
+    vals = {kv.key: kv.value for s in seen[-1].status if s.name.endswith(': health')
+            for kv in s.values}
+    assert vals['clock'] == 'sim time, no /clock received: stamps are 0'
+    assert node.get_clock().now().nanoseconds == 0

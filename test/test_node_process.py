@@ -139,7 +139,7 @@ def test_flood_200_hz_for_10_s(ros):
         client = AsyncParameterClient(probe, 'trb_spectra')
         ready = []                 # start-up is over once the eigen solver is built and in use
         probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: ready.extend(
-            s for s in m.status if s.name == 'trb_spectra: health'
+            s for s in m.status if s.name == '/trb_spectra: health'
             and any(kv.key == 'eigen_solver_state' and kv.value == 'ready' for kv in s.values)),
             10)
         assert ros.spin_until(lambda: pub.get_subscription_count() > 0 and bands and ready
@@ -268,3 +268,22 @@ def test_syntactically_bad_parameter_file_is_one_line(tmp_path, text):
     assert r.returncode == 2, r.stderr[-2000:]
     assert len(lines) == 1 and lines[0].startswith('trb_spectra_node: error: '), r.stderr
     assert 'Traceback' not in r.stderr
+
+
+def test_shipped_parameter_file_applies_under_a_namespace(ros, tmp_path):
+    # issue 12: config files are keyed /**, so -r __ns:=... does not silently drop them
+    cal = ROOT / 'config' / 'paper_calibrated.yaml'
+    proc = subprocess.Popen([str(NODE_EXE), '--ros-args', '-r', '__ns:=/line1/bridge_a',
+                             '--params-file', str(cal), '-p', 'record.enabled:=false',
+                             '-p', 'model.pad_solver:=sweep'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        probe = ros.node('asker')
+        client = AsyncParameterClient(probe, '/line1/bridge_a/trb_spectra')
+        assert ros.spin_until(lambda: client.wait_for_services(timeout_sec=0.0), 60)
+        got = ros.call(client.get_parameters(['fastener.loss_factor', 'vehicle.position_m']))
+        # the calibrated file's values, not the built-in defaults (0.25, 15.0)
+        assert [v.double_value for v in got.values] == [0.374037, 10.1857]
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(20)

@@ -163,7 +163,7 @@ def test_calibrated_file_is_the_default_case_but_the_fitted_values():
     assert {k for k in dflt if dflt[k] != cal[k]} == set(FITTED)
     # the default file is the built-in default case (it stays as it is)
     assert _case(DEFAULT) == TRBParameters()
-    head = CALIBRATED.read_text().split('trb_spectra:')[0]
+    head = CALIBRATED.read_text().split('/**:')[0]
     for name in FITTED:               # the comment block names every fitted value
         assert f'{name} = ' in head
 

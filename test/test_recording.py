@@ -465,7 +465,7 @@ def test_replay_round_trip(tmp_path, ros):
     seen.clear()
     ready = []                  # node B's start-up is over once its eigen solution is built
     probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: ready.extend(
-        st for st in m.status if st.name == 'trb_spectra: health' and any(
+        st for st in m.status if st.name == '/trb_spectra: health' and any(
             kv.key == 'eigen_solver_state' and kv.value == 'ready' for kv in st.values)), 10)
     node_b = subprocess.Popen([str(NODE_EXE), '--ros-args', '--params-file', str(CONFIG),
                                '-p', 'record.enabled:=false'],
@@ -580,7 +580,7 @@ def test_sigkill_leaves_recoverable_chunks(tmp_path):
 def _recorder_health(probe_msgs):
     for d in reversed(probe_msgs):
         for s in d.status:
-            if s.name == 'trb_spectra: recorder':
+            if s.name == '/trb_spectra: recorder':
                 return s
     return None
 

@@ -3,7 +3,7 @@ The node's health report for ``/diagnostics`` (no rclpy here).
 
 :class:`Health` holds what the node counts about its inputs (rates, rejections, the
 speed hold, the last stiffness fit) and renders, with the worker's
-:class:`~trb_ros.worker.WorkerStats`, the ``<node>: health`` DiagnosticStatus.
+:class:`~trb_ros.worker.WorkerStats`, the ``<full node name>: health`` DiagnosticStatus.
 """
 from __future__ import annotations
 

@@ -19,8 +19,10 @@ import sys
 import threading
 import time
 
+from diagnostic_msgs.msg import KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -153,8 +155,10 @@ class TRBSpectraNode(Node):
         self._worker = RecomputeWorker(
             self._publish_result, ModelPool(on_event=lambda text: self.get_logger().info(text)),
             on_error=lambda text: self.get_logger().error(text))
+        # /diagnostics on the steady clock: it keeps reporting with use_sim_time and no /clock
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = self.create_timer(self._settings.diagnostics.period_s,
-                                             self._publish_health)
+                                             self._publish_health, clock=self._steady)
         self._submit(self.get_clock().now().to_msg(), 'start-up')
 
     # -- parameters ------------------------------------------------------------------------
@@ -207,7 +211,7 @@ class TRBSpectraNode(Node):
             self._diag_timer.cancel()
             self.destroy_timer(self._diag_timer)
             self._diag_timer = self.create_timer(new_settings.diagnostics.period_s,
-                                                 self._publish_health)
+                                                 self._publish_health, clock=self._steady)
         if any(p.name.startswith('record.') for p in params):
             self._recording.configure(new_settings)
         if new_settings.model.math_threads != old.model.math_threads:
@@ -358,15 +362,24 @@ class TRBSpectraNode(Node):
         arr = TOPICS['/diagnostics'].message_class()()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [
-            self.health.status(name=f'{self.get_name()}: health',
+            self.health.status(name=f'{self.get_fully_qualified_name()}: health',
                                section_id=settings.section_id, stats=self._worker.stats,
                                speed_mps=self._speed,
                                pad_solver=pool.solver_for(core, settings.model.pad_solver),
                                eigen_state=pool.eigen_state, ready=self._ready,
                                stale_after_s=settings.diagnostics.period_s),
-            self._recording.status(f'{self.get_name()}: recorder', settings)]
+            self._recording.status(f'{self.get_fully_qualified_name()}: recorder', settings)]
+        arr.status[0].values.append(KeyValue(key='clock', value=self._clock_state()))
         self._pubs['/diagnostics'].publish(arr)
         self._recording.record('/diagnostics', arr)
+
+    def _clock_state(self) -> str:
+        """Say which clock stamps the outputs, and whether sim time has started."""
+        if self.get_parameter('use_sim_time').value:
+            if self.get_clock().now().nanoseconds == 0:
+                return 'sim time, no /clock received: stamps are 0'
+            return 'sim time'
+        return 'ros time'
 
     # -- recording -------------------------------------------------------------------------
     def _parameter_snapshot(self):
