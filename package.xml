@@ -19,6 +19,14 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- trb_ros.testing, the installed helper for launch-free node tests -->
+  <exec_depend>python3-pytest</exec_depend>
+  <!-- Runtime dependencies without a rosdep key in ros/rosdistro (rosdep/python.yaml at
+       8468e88, 2026-12-14), installed by pip from requirements.txt (pinned): mcap for
+       recording, review and replay; threadpoolctl for the maths-library threads; dask,
+       distributed and pyarrow for trb-sweep.
+       pip-only: mcap threadpoolctl dask distributed pyarrow -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

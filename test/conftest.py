@@ -57,7 +57,7 @@ def no_process_left_behind():
 @pytest.fixture
 def ros():
     """Give a fresh rclpy Context with an executor, torn down after the test."""
-    from ros_harness import RosHarness
+    from trb_ros.testing import RosHarness
     h = RosHarness()
     try:
         yield h
