@@ -136,6 +136,29 @@ def test_spectra_layout(result):
     np.testing.assert_array_equal(data[7], result.spectrum('FDS', 'bogie'))
 
 
+def test_float64_outputs_carry_the_stamp(result):
+    # Float64MultiArray has no header: a trailing size-1 dim 'stamp:<sec>.<nanosec>' carries
+    # the recompute's stamp; data, strides of the other dims and the decoded arrays unchanged
+    from builtin_interfaces.msg import Time
+    t = Time(sec=1234, nanosec=5)
+    for enc, dec in ((conv.band_levels_message, conv.band_levels_from_message),
+                     (conv.third_octave_message, conv.third_octave_from_message),
+                     (conv.spectra_message, conv.spectra_from_message)):
+        plain, stamped = enc(result), enc(result, stamp=t)
+        d = stamped.layout.dim
+        assert d[-1].label == 'stamp:1234.000000005' and d[-1].size == 1 and d[-1].stride == 1
+        assert [x.stride for x in d[:-1]] == [x.stride for x in plain.layout.dim]
+        assert list(stamped.data) == list(plain.data)
+        a, b = dec(plain), dec(stamped)
+        if isinstance(a, tuple):                          # band levels: (labels, rms)
+            assert b[0]['stamp'] == '1234.000000005' and 'stamp' not in a[0]
+            np.testing.assert_array_equal(a[1], b[1])
+        else:
+            assert (a.stamp, b.stamp) == ('', '1234.000000005')
+            arr = 'rms_m_s2' if hasattr(a, 'rms_m_s2') else 'acceleration_m_s2'
+            np.testing.assert_array_equal(getattr(a, arr), getattr(b, arr))
+
+
 def test_node_values_validation():
     base = {n: s.default for n, s in NODE_PARAMETER_SPECS.items()}
     bad = dict(base, **{'alarm.rail.warn_rms_m_s2': [1.0, 1.0, 1.0],

@@ -128,6 +128,11 @@ def test_speed_message_recomputes_with_its_stamp(ros, node):
     assert float(v['speed_mps']) == 15.0
     assert ros.spin_until(lambda: any(np.isclose(m.data[0], ref.bands.rms_m_s2[0, 0, 0])
                                       for m in probe.levels), 5)
+    # the Float64MultiArray outputs of that recompute carry its stamp (issue 12)
+    assert ros.spin_until(lambda: any(m.layout.dim[-1].label == 'stamp:1234.000005678'
+                                      for m in probe.levels), 5)
+    assert ros.spin_until(lambda: any(m.layout.dim[-1].label == 'stamp:1234.000005678'
+                                      for m in probe.spectra), 5)
     n = ref.frequency_hz.size
     target = ref.spectrum('CS', 'wheelset')
     assert ros.spin_until(lambda: any(np.allclose(np.array(m.data).reshape(11, n)[3], target,

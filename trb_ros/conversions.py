@@ -43,7 +43,7 @@ __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 
            'SpectraMessage', 'spectra_rows', 'third_octave_message', 'third_octave_from_message',
            'ThirdOctaveMessage', 'WEIGHTED_KEYS', 'alarm_levels', 'health_status',
            'status_values', 'parameter_value',
-           'stamp_text', 'check_stamp', 'BAND_STATUS_PREFIX']
+           'stamp_text', 'check_stamp', 'BAND_STATUS_PREFIX', 'STAMP_DIM']
 _FASTENER_KEYS = ('stiffness_n_per_m', 'loss_factor', 'reference_frequency_hz', 'slope',
                   'spacing_m')
 _CURVE_KEYS = ('measured_frequency_hz', 'measured_stiffness_n_per_m')
@@ -422,8 +422,20 @@ def bands_from_message(msg) -> BandsMessage:
                         messages=texts, hardware_id=hw)
 
 
-def _layout(dims):
-    """Build the layout of C-order dims [(label, size)], strides per std_msgs convention."""
+#: Name of the trailing size-1 dimension whose label carries the recompute's stamp.
+STAMP_DIM = 'stamp'
+
+
+def _layout(dims, stamp=None):
+    """
+    Build the layout of C-order dims [(label, size)], strides per std_msgs convention.
+
+    With ``stamp`` (a ``builtin_interfaces/Time``) a trailing dimension of size 1 labelled
+    ``stamp:<sec>.<nanosec>`` carries it: Float64MultiArray has no header, and this is the
+    stamp of the ``~/bands`` message of the same recompute.
+    """
+    if stamp is not None:
+        dims = [*dims, (f'{STAMP_DIM}:{stamp_text(stamp)}', 1)]
     layout = MultiArrayLayout()
     sizes = [s for _, s in dims]
     for k, (label, size) in enumerate(dims):
@@ -433,43 +445,58 @@ def _layout(dims):
     return layout
 
 
-def band_levels_message(result) -> Float64MultiArray:
+def band_levels_message(result, stamp=None) -> Float64MultiArray:
     """
     ``~/band_levels``: band RMS (m/s²), 3-D model × component × band, labelled dims.
 
-    Dimension labels: ``model:CS,FDS``, ``component:car_body,...``, ``band:low,medium,high``;
-    element [i, j, k] is at ``i*15 + j*3 + k``.
+    Dimension labels: ``model:CS,FDS``, ``component:car_body,...``, ``band:low,medium,high``
+    (and ``stamp:<sec>.<nanosec>``, size 1, with ``stamp``); element [i, j, k] is at
+    ``i*15 + j*3 + k``.
     """
     msg = Float64MultiArray()
     msg.layout = _layout([('model:' + ','.join(result.models), len(result.models)),
                           ('component:' + ','.join(result.components), len(result.components)),
-                          ('band:' + ','.join(result.band_names), len(result.band_names))])
+                          ('band:' + ','.join(result.band_names), len(result.band_names))],
+                         stamp)
     msg.data = result.bands.rms_m_s2.astype(float).ravel().tolist()
     return msg
 
 
 def _labelled_dims(msg):
-    """[(label name, [entries]), ...] and sizes of a labelled Float64MultiArray."""
+    """
+    [(label name, [entries]), ...], sizes and stamp text of a labelled Float64MultiArray.
+
+    A trailing ``stamp:`` dimension of size 1 is taken off the dims and sizes; its text
+    (``sec.nanosec``) is returned, '' when there is none.
+    """
     out = []
     for d in msg.layout.dim:
         name, _, entries = d.label.partition(':')
         out.append((name, entries.split(',') if entries else []))
-    return out, [int(d.size) for d in msg.layout.dim]
+    sizes = [int(d.size) for d in msg.layout.dim]
+    stamp = ''
+    if out and out[-1][0] == STAMP_DIM and sizes[-1] == 1:
+        stamp = ','.join(out.pop()[1])
+        sizes.pop()
+    return out, sizes, stamp
 
 
 def band_levels_from_message(msg):
     """
     Decode ``~/band_levels`` into ``(labels, rms)``.
 
-    ``labels`` is ``{'model': [...], 'component': [...], 'band': [...]}``, ``rms`` the array
+    ``labels`` is ``{'model': [...], 'component': [...], 'band': [...]}`` (and
+    ``'stamp': 'sec.nanosec'`` when the message carries one), ``rms`` the array
     (model, component, band) in m/s^2.
     """
-    dims, sizes = _labelled_dims(msg)
-    return (dict(dims),
-            np.asarray(msg.data, float)[msg.layout.data_offset:].reshape(sizes))
+    dims, sizes, stamp = _labelled_dims(msg)
+    labels = dict(dims)
+    if stamp:
+        labels[STAMP_DIM] = stamp
+    return (labels, np.asarray(msg.data, float)[msg.layout.data_offset:].reshape(sizes))
 
 
-def third_octave_message(result) -> Float64MultiArray:
+def third_octave_message(result, stamp=None) -> Float64MultiArray:
     """
     ``~/third_octave``: third-octave band RMS (m/s²), 3-D model × component × band.
 
@@ -483,7 +510,7 @@ def third_octave_message(result) -> Float64MultiArray:
     msg.layout = _layout([('model:' + ','.join(result.models), len(result.models)),
                           ('component:' + ','.join(result.components), len(result.components)),
                           ('band_hz:' + ','.join(f'{v:g}' for v in t.nominal_hz),
-                           len(t.nominal_hz))])
+                           len(t.nominal_hz))], stamp)
     msg.data = t.rms_m_s2.astype(float).ravel().tolist()
     return msg
 
@@ -501,6 +528,7 @@ class ThirdOctaveMessage:
     rms_m_s2: np.ndarray
     models: tuple
     components: tuple
+    stamp: str = ''
 
     @property
     def level_db(self) -> np.ndarray:
@@ -511,12 +539,12 @@ class ThirdOctaveMessage:
 
 def third_octave_from_message(msg) -> ThirdOctaveMessage:
     """Decode ``~/third_octave`` (the inverse of :func:`third_octave_message`)."""
-    dims, sizes = _labelled_dims(msg)
+    dims, sizes, stamp = _labelled_dims(msg)
     d = dict(dims)
     data = np.asarray(msg.data, float)[msg.layout.data_offset:].reshape(sizes)
     return ThirdOctaveMessage(nominal_hz=np.array([float(x) for x in d['band_hz']]),
                               rms_m_s2=data, models=tuple(d['model']),
-                              components=tuple(d['component']))
+                              components=tuple(d['component']), stamp=stamp)
 
 
 def spectra_rows(frequency_hz, acceleration_m_s2) -> np.ndarray:
@@ -525,21 +553,22 @@ def spectra_rows(frequency_hz, acceleration_m_s2) -> np.ndarray:
     return np.concatenate([f[None, :], np.asarray(acceleration_m_s2).reshape(-1, f.size)])
 
 
-def spectra_message(result) -> Float64MultiArray:
+def spectra_message(result, stamp=None) -> Float64MultiArray:
     """
     Build ``~/spectra``: 2-D, row 0 the frequency axis (Hz), then A(f) per row.
 
     One row per model × component (A(f) in m/s²), ordered CS/car_body, CS/bogie, ...,
     FDS/bridge.
 
-    Dimension labels: ``row:frequency_hz,CS/car_body_m_s2,...`` and ``frequency``.
+    Dimension labels: ``row:frequency_hz,CS/car_body_m_s2,...`` and ``frequency`` (and
+    ``stamp:<sec>.<nanosec>``, size 1, with ``stamp``).
     """
     rows = ['frequency_hz'] + [f'{m}/{c}_m_s2' for m in result.models
                                for c in result.components]
     data = spectra_rows(result.frequency_hz, result.acceleration_m_s2)
     msg = Float64MultiArray()
     msg.layout = _layout([('row:' + ','.join(rows), data.shape[0]),
-                          ('frequency', data.shape[1])])
+                          ('frequency', data.shape[1])], stamp)
     msg.data = data.ravel().tolist()
     return msg
 
@@ -557,6 +586,7 @@ class SpectraMessage:
     acceleration_m_s2: np.ndarray
     models: tuple
     components: tuple
+    stamp: str = ''
 
     def rows(self) -> np.ndarray:
         """Return the message's 2-D data: the frequency row, then one per model x component."""
@@ -565,13 +595,13 @@ class SpectraMessage:
 
 def spectra_from_message(msg) -> SpectraMessage:
     """Decode ``~/spectra`` (the inverse of :func:`spectra_message`)."""
-    dims, (rows, cols) = _labelled_dims(msg)
+    dims, (rows, cols), stamp = _labelled_dims(msg)
     labels = dims[0][1][1:]
     models = tuple(dict.fromkeys(lb.split('/')[0] for lb in labels))
     comps = tuple(dict.fromkeys(lb.split('/')[1][:-len('_m_s2')] for lb in labels))
     data = np.asarray(msg.data, float).reshape(rows, cols)
     return SpectraMessage(frequency_hz=data[0], acceleration_m_s2=data[1:].reshape(
-        len(models), len(comps), cols), models=models, components=comps)
+        len(models), len(comps), cols), models=models, components=comps, stamp=stamp)
 
 
 def health_status(*, name: str, section_id: str, level: int, message: str,

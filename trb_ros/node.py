@@ -333,9 +333,9 @@ class TRBSpectraNode(Node):
         msgs = {'~/bands': conv.bands_message(result, stamp=job.stamp,
                                               section_id=job.settings.section_id,
                                               limits=thresholds(job.settings)),
-                '~/band_levels': conv.band_levels_message(result),
-                '~/third_octave': conv.third_octave_message(result),
-                '~/spectra': conv.spectra_message(result)}
+                '~/band_levels': conv.band_levels_message(result, stamp=job.stamp),
+                '~/third_octave': conv.third_octave_message(result, stamp=job.stamp),
+                '~/spectra': conv.spectra_message(result, stamp=job.stamp)}
         for key, msg in msgs.items():
             if self._worker.stopping:
                 return
