@@ -114,6 +114,45 @@ def test_recorder_round_trip_two_readers(tmp_path):
         assert lv[3] == [3.0, 6.0]
 
 
+def test_retention_deletes_the_oldest_finished_files_first(tmp_path):
+    # issue 12: record.max_total_bytes keeps the recorder's files within a budget, the
+    # oldest finished first, never the open one, each deletion counted and reported; another
+    # section's files in the same directory are not touched
+    other = tmp_path / 'trb_other_20260101T000000_0.mcap'
+    other.write_bytes(b'x' * 50_000)
+    deleted = []
+    rec = McapRecorder(tmp_path, prefix='trb_me', max_file_bytes=20_000,
+                       max_total_bytes=60_000, chunk_size=4096, on_delete=deleted.append)
+    rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray',
+                    QoS(durability='transient_local', depth=1).to_metadata())
+    rng = np.random.default_rng(1)
+    t = time.time_ns()
+    for i in range(400):                          # incompressible data: about 8 kB a message
+        rec.write('/x/levels', Float64MultiArray(data=rng.random(1000).tolist()), t + i)
+        if i % 50 == 0:
+            time.sleep(0.02)                      # distinct modification times
+    rec.close()
+    st = rec.status()
+    assert st.dropped == 0 and len(st.files) > 8
+    left = sorted(tmp_path.glob('trb_me_*.mcap'))
+    assert sum(p.stat().st_size for p in left) <= 60_000 + 30_000   # budget + one file
+    assert st.deleted == len(deleted) == len(st.files) - len(left) > 0
+    # the oldest went first: what is left are the newest files, in order
+    assert set(map(str, left)) == set(st.files[-len(left):])
+    assert str(deleted[0]) == st.files[0] and st.last_deleted == str(deleted[-1])
+    assert other.exists()                         # not this recorder's file
+    # max_age_s: files older than the age go, however small the total
+    old = tmp_path / 'trb_me_19990101T000000_0.mcap'
+    old.write_bytes(b'y' * 10)
+    os.utime(old, (time.time() - 3600, time.time() - 3600))
+    rec2 = McapRecorder(tmp_path, prefix='trb_me', max_age_s=600.0)
+    rec2.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', '')
+    rec2.write('/x/levels', Float64MultiArray(data=[1.0]), time.time_ns())
+    rec2.close()
+    assert not old.exists() and rec2.status().deleted == 1
+    assert all(p.exists() for p in left)          # young files stay
+
+
 def test_rotation_by_size_and_by_duration(tmp_path):
     rec = McapRecorder(tmp_path / 'size', max_file_bytes=40_000, chunk_size=8_000)
     rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', QoS().to_metadata())
@@ -844,3 +883,30 @@ def test_six_coach_train_live_recorded_and_recomputed(ros, tmp_path):
     r = _run('review', f, '--recompute')
     assert r.returncode == 0, r.stderr
     assert '-> agreement' in r.stdout and 'DISAGREEMENT' not in r.stdout
+
+
+def test_node_retention_counts_deletions_in_diagnostics(ros, tmp_path):
+    rec_dir = tmp_path / 'rec'
+    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
+        Parameter('record.directory', value=str(rec_dir)),
+        Parameter('record.max_file_bytes', value=300_000),     # a new file every ~2 results
+        Parameter('record.max_total_bytes', value=700_000),
+        Parameter('diagnostics.period_s', value=0.2)]))
+    probe = ros.node('probe')
+    bands, rec_status = [], []
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
+                              LATCHED.profile())
+    probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: rec_status.extend(
+        {kv.key: kv.value for kv in s.values} for s in m.status
+        if s.name == '/trb_spectra: recorder'), 10)
+    sp = probe.create_publisher(TwistStamped, 'speed', 10)
+    assert ros.spin_until(lambda: bands and sp.get_subscription_count(), 30)
+    for i in range(10):
+        sp.publish(_twist(10.0 + i, 1100 + i))
+        assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 1100 + i, 15)
+    assert ros.spin_until(lambda: rec_status and int(rec_status[-1]['deleted_files']) > 0, 15)
+    assert rec_status[-1]['last_deleted'].startswith(str(rec_dir))
+    ros.executor.remove_node(node)
+    ros.nodes.remove(node)
+    node.destroy_node()
+    assert sum(p.stat().st_size for p in rec_dir.glob('*.mcap')) <= 700_000 + 300_000 + 200_000

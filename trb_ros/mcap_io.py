@@ -132,6 +132,8 @@ class RecorderStatus:
     files: list = field(default_factory=list)
     messages: int = 0
     dropped: int = 0
+    deleted: int = 0                # finished files removed by retention
+    last_deleted: str = ''
 
 
 @dataclass
@@ -159,6 +161,15 @@ class McapRecorder:
         Close the open chunk and fsync at least this often (s): the most a kill loses.
     parameters : callable returning dict, optional
         Snapshot written into each new file as the ``trb_parameters`` metadata record.
+    max_total_bytes : int
+        Retention: after each finished file, delete this recorder's oldest finished files
+        (``<prefix>_*.mcap`` in ``directory``, never the open one) while all of them hold
+        more than this (bytes); 0 = no limit.
+    max_age_s : float
+        Retention: delete this recorder's finished files last modified longer ago than this
+        (s); 0 = no limit.
+    on_delete : callable(path), optional
+        Called (in the writer thread) after each deletion, e.g. to log it.
     queue_size : int
         Messages waiting for the writer; beyond that they are dropped (counted), so a
         caller never blocks.
@@ -169,8 +180,11 @@ class McapRecorder:
 
     def __init__(self, directory, *, prefix='trb', max_file_bytes=0, max_file_duration_s=0.0,
                  flush_period_s=1.0, chunk_size=256 * 1024, parameters=None, queue_size=4000,
-                 opener=None):
+                 opener=None, max_total_bytes=0, max_age_s=0.0, on_delete=None):
         self.directory = Path(directory)
+        self.max_total_bytes = int(max_total_bytes)
+        self.max_age_s = float(max_age_s)
+        self._on_delete = on_delete or (lambda path: None)
         self.prefix = prefix
         self.max_file_bytes = int(max_file_bytes)
         self.max_file_duration_s = float(max_file_duration_s)
@@ -213,7 +227,8 @@ class McapRecorder:
         with self._lock:
             s = self._status
             return RecorderStatus(state=s.state, reason=s.reason, file=s.file,
-                                  files=list(s.files), messages=s.messages, dropped=s.dropped)
+                                  files=list(s.files), messages=s.messages, dropped=s.dropped,
+                                  deleted=s.deleted, last_deleted=s.last_deleted)
 
     def close(self, timeout=10.0):
         """Write what is queued, finish the current file (summary and index) and stop."""
@@ -372,6 +387,37 @@ class McapRecorder:
         os.fsync(f.stream.fileno())
         f.stream.close()
         self._set(state='idle', file='')
+        self._apply_retention()
+
+    def _apply_retention(self):
+        """Delete the oldest finished files beyond max_total_bytes / max_age_s."""
+        if self.max_total_bytes <= 0 and self.max_age_s <= 0:
+            return
+        open_path = self._file.path if self._file is not None else None
+        files = []
+        for p in self.directory.glob(f'{self.prefix}_*.mcap'):
+            try:
+                st = p.stat()
+            except OSError:
+                continue                         # gone meanwhile
+            files.append((st.st_mtime, p.name, p, st.st_size))
+        files.sort()                             # oldest first
+        total = sum(size for *_, size in files)
+        now = time.time()
+        for mtime, _, p, size in files:
+            if p == open_path:
+                continue
+            too_old = self.max_age_s > 0 and now - mtime > self.max_age_s
+            too_big = self.max_total_bytes > 0 and total > self.max_total_bytes
+            if not (too_old or too_big):
+                continue
+            try:
+                p.unlink()
+            except FileNotFoundError:
+                pass
+            total -= size
+            self._set(deleted=self._status.deleted + 1, last_deleted=str(p))
+            self._on_delete(p)
 
     def _bag_metadata(self, f) -> str:
         with self._lock:

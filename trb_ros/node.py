@@ -149,7 +149,10 @@ class TRBSpectraNode(Node):
                 ep = self.create_subscription(topic.message_class(), topic.name, handlers[key],
                                               topic.qos.profile(), raw=True)
             endpoints[key] = ep.topic_name
-        self._recording = Recording(endpoints, self._parameter_snapshot)
+        self._recording = Recording(
+            endpoints, self._parameter_snapshot,
+            on_delete=lambda path: self.get_logger().info(
+                f'recording retention: deleted {path} (record.max_total_bytes / max_age_s)'))
         self._recording.configure(self._settings)
 
         self._worker = RecomputeWorker(

@@ -99,6 +99,11 @@ class RecordSettings(_Group):
                                     '0 = no limit', low=0.0, high=1.0e+7)
     flush_period_s: float = _n(1.0, 's', 'Close the open chunk and fsync this often: the most '
                                'a crash loses', low=0.05, high=60.0)
+    max_total_bytes: int = _n(20 * 1000 ** 3, 'B', "Retention: delete this node's oldest "
+                              'finished files while its files in the directory hold more; '
+                              '0 = no limit', kind='int', low=0, high=2 ** 62)
+    max_age_s: float = _n(0.0, 's', "Retention: delete this node's finished files older than "
+                          'this (by modification time); 0 = no limit', low=0.0, high=1.0e+10)
     topics: tuple = _n(RECORDABLE_TOPICS, '', "Topics to record (the node's own, names as "
                        'given here)', kind='str_list', choices=RECORDABLE_TOPICS)
 

@@ -29,9 +29,10 @@ class Recording:
 
     """
 
-    def __init__(self, names: dict, parameters):
+    def __init__(self, names: dict, parameters, on_delete=None):
         self._names = dict(names)
         self._parameters = parameters
+        self._on_delete = on_delete
         self._recorder: McapRecorder | None = None
         self._keys: frozenset = frozenset()
 
@@ -52,7 +53,9 @@ class Recording:
         rec = McapRecorder(rs.directory, prefix=f'trb_{settings.section_id}',
                            max_file_bytes=rs.max_file_bytes,
                            max_file_duration_s=rs.max_file_duration_s,
-                           flush_period_s=rs.flush_period_s, parameters=self._parameters)
+                           flush_period_s=rs.flush_period_s, parameters=self._parameters,
+                           max_total_bytes=rs.max_total_bytes, max_age_s=rs.max_age_s,
+                           on_delete=self._on_delete)
         for key in rs.topics:
             rec.add_channel(self._names[key], TOPICS[key].type_name,
                             TOPICS[key].qos.to_metadata())
@@ -98,7 +101,8 @@ class Recording:
         values = {'directory': str(s.record.directory)}
         if st is not None:
             values.update(file=st.file, files=len(st.files), messages=st.messages,
-                          dropped=st.dropped, state=st.state)
+                          dropped=st.dropped, state=st.state, deleted_files=st.deleted,
+                          last_deleted=st.last_deleted)
         return conv.health_status(name=name, section_id=s.section_id, level=level,
                                   message=msg, values=values)
 
