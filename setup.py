@@ -35,6 +35,7 @@ setup(
             'trb-sweep-bench = trb_ros.tools.sweep_bench:main',
             'trb-calibrate = trb_ros.tools.calibrate:main',
             'trb-paper-figures = trb_ros.tools.paper_figures:main',
+            'trb-record-rate = trb_ros.tools.record_rate:main',
         ],
     },
 )

@@ -165,3 +165,14 @@ def test_a_non_finite_result_never_reaches_the_json(tmp_path, monkeypatch, capsy
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith('trb-spectra: error: non-finite spectra')
     assert 'CS/wheelset' in err[0] and not out.exists()
+
+
+def test_record_rate_script_runs():
+    # the data-rate measurement (a script; no rate is asserted here): a short run reports
+    # MB/min and the messages per topic, with spectra fewer than bands (record.spectra_period_s)
+    r = run('--duration', '4', '--json', tool='trb_ros.tools.record_rate')
+    assert r.returncode == 0, r.stderr[-2000:]
+    d = json.loads(r.stdout.strip().splitlines()[-1])
+    assert d['bytes'] > 0 and d['mb_per_min'] > 0 and d['speed_messages_sent'] >= 30
+    m = d['messages']
+    assert m['/trb_spectra/bands'] > m['/trb_spectra/spectra'] >= 1

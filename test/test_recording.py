@@ -17,7 +17,7 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64MultiArray
 from trb_ros.interface import LATCHED, QoS
@@ -338,7 +338,15 @@ def test_node_recording_read_by_two_readers(recorded):
         counts = {summary.channels[i].topic: n
                   for i, n in summary.statistics.channel_message_counts.items()}
         assert counts['/speed'] == 3 and counts['/fastener_params'] == 1
-        assert counts['/trb_spectra/bands'] == len(bands) == counts['/trb_spectra/spectra']
+        assert counts['/trb_spectra/bands'] == len(bands) == 6
+        # spectra: the first, and at each model change (pads at 600, roughness at 700), not
+        # at the speed-only recomputes within record.spectra_period_s (60 s)
+        assert counts['/trb_spectra/spectra'] == 3
+        from trb_ros.conversions import spectra_from_message
+        stamps = [spectra_from_message(deserialize_message(m.data, Float64MultiArray)).stamp
+                  for m in read_messages(files[0]).messages
+                  if m.topic == '/trb_spectra/spectra']
+        assert [x.split('.')[0] for x in stamps[1:]] == ['600', '700']
         dec = {}
         for _, c, _, m in reader.iter_decoded_messages():
             dec.setdefault(c.topic, []).append(m)
@@ -891,6 +899,7 @@ def test_node_retention_counts_deletions_in_diagnostics(ros, tmp_path):
         Parameter('record.directory', value=str(rec_dir)),
         Parameter('record.max_file_bytes', value=300_000),     # a new file every ~2 results
         Parameter('record.max_total_bytes', value=700_000),
+        Parameter('record.spectra_period_s', value=0.0),       # spectra at every recompute
         Parameter('diagnostics.period_s', value=0.2)]))
     probe = ros.node('probe')
     bands, rec_status = [], []

@@ -339,11 +339,13 @@ class TRBSpectraNode(Node):
                 '~/band_levels': conv.band_levels_message(result, stamp=job.stamp),
                 '~/third_octave': conv.third_octave_message(result, stamp=job.stamp),
                 '~/spectra': conv.spectra_message(result, stamp=job.stamp)}
+        record_spectra = self._recording.spectra_due(result.parameters)
         for key, msg in msgs.items():
             if self._worker.stopping:
                 return
             self._pubs[key].publish(msg)
-            self._recording.record(key, msg)      # each as soon as it is out
+            if key != '~/spectra' or record_spectra:
+                self._recording.record(key, msg)      # each as soon as it is out
 
     @property
     def last_result(self):

@@ -99,6 +99,10 @@ class RecordSettings(_Group):
                                     '0 = no limit', low=0.0, high=1.0e+7)
     flush_period_s: float = _n(1.0, 's', 'Close the open chunk and fsync this often: the most '
                                'a crash loses', low=0.05, high=60.0)
+    spectra_period_s: float = _n(60.0, 's', 'Record ~/spectra at most this often, and '
+                                 'whenever the model changes (anything but the speed); bands '
+                                 'are recorded at every recompute; 0 = every recompute',
+                                 low=0.0, high=1.0e+6)
     max_total_bytes: int = _n(20 * 1000 ** 3, 'B', "Retention: delete this node's oldest "
                               'finished files while its files in the directory hold more; '
                               '0 = no limit', kind='int', low=0, high=2 ** 62)

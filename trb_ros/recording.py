@@ -35,6 +35,8 @@ class Recording:
         self._on_delete = on_delete
         self._recorder: McapRecorder | None = None
         self._keys: frozenset = frozenset()
+        self._spectra_period_s = 0.0
+        self._last_spectra = None           # (monotonic time, model key) of the last recorded
 
     @property
     def recorder(self) -> McapRecorder | None:
@@ -60,7 +62,29 @@ class Recording:
             rec.add_channel(self._names[key], TOPICS[key].type_name,
                             TOPICS[key].qos.to_metadata())
         self._keys = frozenset(rs.topics)
+        self._spectra_period_s = rs.spectra_period_s
+        self._last_spectra = None            # every file starts with spectra
         self._recorder = rec
+
+    def spectra_due(self, params, now=None) -> bool:
+        """
+        Tell whether the ``~/spectra`` of a result of ``params`` (TRBParameters) is recorded.
+
+        Yes for the first, after ``record.spectra_period_s``, and whenever anything but the
+        speed changed since the last recorded one (pads, geometry, excitation, train); 0 =
+        always.  A yes is remembered as the last recorded.
+        """
+        now = time.monotonic() if now is None else now
+        flat = params.to_flat()
+        flat.pop('speed_mps')
+        key = tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
+                           for k, v in flat.items()))
+        last = self._last_spectra
+        due = (self._spectra_period_s <= 0 or last is None or key != last[1]
+               or now - last[0] >= self._spectra_period_s)
+        if due:
+            self._last_spectra = (now, key)
+        return due
 
     def record(self, key: str, data, info=None):
         """

@@ -53,8 +53,8 @@ class Session:
     t1_ns: int
     counts: dict
     bands: list
-    spectra: list               # (log_time_ns, ndarray rows x n)
-    third_octave: list          # (log_time_ns, ThirdOctaveMessage)
+    spectra: list               # (log_time_ns, ndarray rows x n, stamp text)
+    third_octave: list          # (log_time_ns, ThirdOctaveMessage, stamp text)
     speeds: list                # speeds seen on the input topic (m/s)
     fastener_inputs: int
     parameter_snapshot: dict
@@ -129,9 +129,10 @@ def _decode_into(m, cls, bands_topic, node_ns, bands, spectra, octaves, speeds, 
         bands.append(BandsRecord(m.log_time_ns, b.stamp, b.values, b.levels))
     elif m.topic == f'{node_ns}/spectra':
         sp = conv.spectra_from_message(deserialize(m.data, cls))
-        spectra.append((m.log_time_ns, sp.rows()))
+        spectra.append((m.log_time_ns, sp.rows(), sp.stamp))
     elif m.topic == f'{node_ns}/third_octave':
-        octaves.append((m.log_time_ns, conv.third_octave_from_message(deserialize(m.data, cls))))
+        t = conv.third_octave_from_message(deserialize(m.data, cls))
+        octaves.append((m.log_time_ns, t, t.stamp))
     elif m.type_name == TOPICS['speed'].type_name:
         try:
             speeds.append(conv.speed_from_twist(deserialize(m.data, cls)))
@@ -234,16 +235,21 @@ def _rel(recorded, new, scale=None) -> float:
     return float(np.max(d)) if np.all(np.isfinite(d)) else float('inf')
 
 
-def _published_after(queue, log_time_ns):
+def _published_after(queue, log_time_ns, stamp=''):
     """
-    Pop and return the message of the first (time, message) at or after ``log_time_ns``.
+    Pop and return the message of the recompute whose bands were logged at ``log_time_ns``.
 
-    The message of a recompute published right after its bands message; earlier ones are
-    dropped.  None when there is none.
+    ``queue`` holds (time, message, stamp text) in time order; entries before the bands are
+    dropped.  The first entry at or after it belongs to the same recompute when its stamp
+    equals the bands' ``stamp`` (recordings from before the stamps: when it is the next
+    one); otherwise that recompute's message was not recorded (``record.spectra_period_s``)
+    and None is returned, the entry staying for its own bands.
     """
     while queue and queue[0][0] < log_time_ns:
         queue.pop(0)
-    return queue.pop(0)[1] if queue else None
+    if not queue or (stamp and queue[0][2] and queue[0][2] != stamp):
+        return None
+    return queue.pop(0)[1]
 
 
 def recompute(s: Session) -> dict:
@@ -276,12 +282,12 @@ def recompute(s: Session) -> dict:
                     worst_w = float('inf')      # one side has VLz and the other not
                 for k, v in figs.items():
                     worst_w = max(worst_w, _rel(np.array([b.values[(m, c)][k]]), np.array([v])))
-        t = _published_after(octaves, b.log_time_ns)
+        t = _published_after(octaves, b.log_time_ns, b.stamp)
         if t is not None:
             ok = t.rms_m_s2.shape == res.third_octave.rms_m_s2.shape
             worst_t = max(worst_t, _rel(t.rms_m_s2, res.third_octave.rms_m_s2) if ok else np.inf)
             n_t += 1
-        data = _published_after(spectra, b.log_time_ns)
+        data = _published_after(spectra, b.log_time_ns, b.stamp)
         if data is not None:
             ref = conv.spectra_rows(res.frequency_hz, res.acceleration_m_s2)
             if data.shape == ref.shape:
@@ -311,7 +317,7 @@ def plot_session(s: Session, path, at_s=None):
     axes[len(COMPONENTS) - 1].set_xlabel('time since the start of the recording (s)')
     ax = axes[-1]
     if s.spectra:
-        times = np.array([(ts - s.t0_ns) / 1e9 for ts, _ in s.spectra])
+        times = np.array([(ts - s.t0_ns) / 1e9 for ts, *_ in s.spectra])
         k = len(times) - 1 if at_s is None else int(np.argmin(np.abs(times - at_s)))
         data = s.spectra[k][1]
         for r, label in enumerate([f'{m}/{c}' for m in MODELS for c in COMPONENTS], start=1):
