@@ -69,7 +69,7 @@ def test_reciprocity_of_flexibility_matrices():
         tb = rb.solve(1 / pad_stiffness(p.fastener, f, model))
         np.testing.assert_allclose(tb.beta_tb, np.swapaxes(tb.beta_tb, 1, 2), rtol=1e-8,
                                    atol=1e-8 * np.abs(tb.beta_tb).max())
-    H = m._s.vehicle[0][:, 6:, :]
+    H = m._s.vehicle[0]                 # β^V (and the diagonal β^c) of the cached stage
     np.testing.assert_allclose(H, np.swapaxes(H, 1, 2), rtol=1e-9, atol=0)
 
 

@@ -251,7 +251,19 @@ class TRBModel:
             M, C, K = vehicle_matrices(p.vehicle, share=share)
             H = vehicle_receptance(M, C, K, omega)            # (nf, 10, 4), one coach
             kc = contact_stiffness(p.vehicle) * (p.bridge.rails if self.lumped else 1)
-            self._s.vehicle = (H, kc, p.vehicle.coaches, p.analysis.coach)
+            n_w = 4 * p.vehicle.coaches
+            # coaches are not coupled to each other: β^V is block diagonal, a block of
+            # Eq. (3) per coach; plus β^c of Eq. (22)
+            wheels = np.diag(np.full(n_w, 1.0 / kc)).astype(complex)
+            beta_vc = np.broadcast_to(wheels, (f.size, n_w, n_w)).copy()
+            for c in range(p.vehicle.coaches):
+                beta_vc[:, 4 * c:4 * c + 4, 4 * c:4 * c + 4] += H[:, 6:, :]     # Eq. (3)
+            # the reported coach's responses per unit contact force (forces -P on its own
+            # wheels): car body, leading bogie, leading wheelset
+            j = 4 * (p.analysis.coach - 1)
+            coach_rows = np.zeros((f.size, 3, n_w), complex)
+            coach_rows[:, :, j:j + 4] = -H[:, [0, 2, 6], :]
+            self._s.vehicle = (beta_vc, coach_rows)
             self._s.keys['vehicle'] = key
             self._s.keys.pop('pads', None)
         return self._s.vehicle
@@ -260,26 +272,16 @@ class TRBModel:
         key = (self._s.keys['vehicle'], keys['pad'])
         if self._s.keys.get('pads') != key:
             f, omega, rb, _ = self._s.geometry
-            H, kc, n_coaches, coach = self._s.vehicle
+            beta_vc, coach_rows = self._s.vehicle
             scale = p.bridge.rails if self.lumped else 1
-            n_w = 4 * n_coaches
-            # coaches are not coupled to each other: β^V is block diagonal, a block of
-            # Eq. (3) per coach
-            beta_v = np.zeros((f.size, n_w, n_w), complex)
-            for c in range(n_coaches):
-                beta_v[:, 4 * c:4 * c + 4, 4 * c:4 * c + 4] = H[:, 6:, :]      # Eq. (3)
-            beta_c = np.eye(n_w) / kc                                         # Eq. (22)
             Kf = np.stack([pad_stiffness(p.fastener, f, m) * scale for m in MODELS], axis=1)
-            j = 4 * (coach - 1)                     # the reported coach's first wheel
             Y = []
             for tb in rb.solve_many(1.0 / Kf):                     # Eqs. (16), (17), (14a), (28)
-                total = beta_v + tb.beta_tb + beta_c[None]          # Eq. (25)
-                # responses per unit contact force: the reported coach (forces -P on its own
-                # wheels), rail and deck (+P of every wheel)
-                T = np.zeros((f.size, 5, n_w), complex)
-                T[:, :3, j:j + 4] = -H[:, [0, 2, 6], :]
-                T[:, 3] = tb.rail_out
-                T[:, 4] = tb.deck_out                                  # (nf, 5, n_w)
+                total = beta_vc + tb.beta_tb                        # Eq. (25)
+                # responses per unit contact force: the reported coach, rail and deck (+P of
+                # every wheel)
+                T = np.concatenate([coach_rows, tb.rail_out[:, None, :],
+                                    tb.deck_out[:, None, :]], axis=1)   # (nf, 5, n_w)
                 inv = np.linalg.inv(total)
                 Y.append((T @ inv, inv))
             self._s.pads = Y
