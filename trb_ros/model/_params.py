@@ -311,6 +311,18 @@ class Vehicle(_Group):
         return total * g / 8.0
 
 
+def required_approach_m(vehicle: Vehicle, spacing_m: float, span_m: float) -> float:
+    """
+    Shortest ``bridge.approach_length_m`` (m) that keeps every wheelset of ``vehicle``.
+
+    Every wheelset must lie at least three pad spacings inside the padded rail (deck plus an
+    approach each side); a negative value means any approach will do.
+    """
+    xs = vehicle.wheel_positions_m()
+    margin = 3 * spacing_m
+    return max(margin - min(xs), max(xs) - span_m + margin)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Rail(_Group):
     """CHN60 rail, per rail (Timoshenko beam of Eqs. 4-7)."""
@@ -525,8 +537,8 @@ class TRBParameters:
                 raise TypeError(f'{g} must be a {cls.__name__}')
         b, v, a = self.bridge, self.vehicle, self.analysis
         xs = v.wheel_positions_m()
-        margin = 3 * self.fastener.spacing_m        # every wheelset 3 pads inside the rail
-        need = max(margin - min(xs), max(xs) - b.span_m + margin)
+        margin = 3 * self.fastener.spacing_m
+        need = required_approach_m(v, self.fastener.spacing_m, b.span_m)
         if need > b.approach_length_m:
             raise ParameterError(
                 'bridge.approach_length_m', b.approach_length_m, f'>= {need:g} m',

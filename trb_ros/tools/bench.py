@@ -21,6 +21,7 @@ solver at the top level (with ``pad_solver``), and each solver's under ``solvers
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import statistics
@@ -31,6 +32,7 @@ import numpy as np
 
 from ._common import run_cli
 from ..model import PAD_SOLVERS, TRBModel, TRBParameters
+from ..model._params import required_approach_m
 from ..node_params import NODE_PARAMETER_SPECS
 from ..reference import fe_spectra
 
@@ -98,12 +100,9 @@ TRAIN_COACHES = (1, 3, 6)
 
 
 def train_approach_m(p, coaches: int) -> float:
-    """Shortest approach (m) that keeps a centred train of ``coaches`` 3 pads inside."""
-    v = p.vehicle
-    half = 0.5 * (coaches - 1) * v.coach_spacing_m + 0.5 * (v.bogie_centre_spacing_m
-                                                            + v.wheelbase_m)
-    lo, hi = v.position_m - half, v.position_m + half
-    return float(np.ceil(max(-lo, hi - p.bridge.span_m) + 3 * p.fastener.spacing_m))
+    """Shortest approach (whole m) that keeps every wheelset of ``coaches`` 3 pads inside."""
+    v = dataclasses.replace(p.vehicle, coaches=coaches)
+    return float(np.ceil(required_approach_m(v, p.fastener.spacing_m, p.bridge.span_m)))
 
 
 def _machine():
