@@ -107,9 +107,11 @@ class Health:
 
     def status(self, *, name: str, section_id: str, stats, speed_mps: float,
                pad_solver: str, eigen_state: str, now: float | None = None,
-               ready: tuple | None = None, stale_after_s: float = 1.0):
+               ready: tuple | None = None, stale_after_s: float = 1.0, clock: str = ''):
         """
         Render the ``<name>`` DiagnosticStatus.
+
+        ``clock`` says which clock stamps the outputs (the ``clock`` value; left out if '').
 
         ERROR after a failed recompute, WARN while holding or within
         :data:`REJECTION_WARN_S` of a rejection, else OK.
@@ -151,6 +153,8 @@ class Health:
             'pad_solver': pad_solver,
             'eigen_solver_state': eigen_state,
         }
+        if clock:
+            values['clock'] = clock
         if ready is not None and stats.first_result_at is not None:
             values.update(startup_first_result_s=ready[0] + stats.first_result_at - ready[1],
                           ready_first_result_s=stats.first_result_at - ready[1])

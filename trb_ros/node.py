@@ -19,7 +19,6 @@ import sys
 import threading
 import time
 
-from diagnostic_msgs.msg import KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -372,9 +371,9 @@ class TRBSpectraNode(Node):
                                speed_mps=self._speed,
                                pad_solver=pool.solver_for(core, settings.model.pad_solver),
                                eigen_state=pool.eigen_state, ready=self._ready,
-                               stale_after_s=settings.diagnostics.period_s),
+                               stale_after_s=settings.diagnostics.period_s,
+                               clock=self._clock_state()),
             self._recording.status(f'{self.get_fully_qualified_name()}: recorder', settings)]
-        arr.status[0].values.append(KeyValue(key='clock', value=self._clock_state()))
         self._pubs['/diagnostics'].publish(arr)
         self._recording.record('/diagnostics', arr)
 
