@@ -7,13 +7,18 @@ TOPICS`, full topic names from the node's endpoints.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 from . import conversions as conv
 from .interface import TOPICS
 from .mcap_io import McapRecorder
+from .model import TRBParameters
 
 __all__ = ['Recording']
+
+#: TRBParameters fields whose change is a model change: every group, all but the speed.
+_MODEL_GROUPS = tuple(f.name for f in dataclasses.fields(TRBParameters) if f.name != 'speed_mps')
 
 
 class Recording:
@@ -75,10 +80,8 @@ class Recording:
         always.  A yes is remembered as the last recorded.
         """
         now = time.monotonic() if now is None else now
-        flat = params.to_flat()
-        flat.pop('speed_mps')
-        key = tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
-                           for k, v in flat.items()))
+        # the parameter groups (frozen dataclasses: compared by value), all but the speed
+        key = tuple(getattr(params, g) for g in _MODEL_GROUPS)
         last = self._last_spectra
         due = (self._spectra_period_s <= 0 or last is None or key != last[1]
                or now - last[0] >= self._spectra_period_s)
