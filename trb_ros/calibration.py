@@ -161,6 +161,7 @@ class AnchorReading:
     peak_hz: float
     peak_m_s2: float
     window_m_s2: float          # largest value within WINDOW_HZ of the paper's frequency
+    outside_m_s2: float         # largest value elsewhere in PEAK_RANGE_HZ
 
     @property
     def amplitude_error(self) -> float:
@@ -199,22 +200,17 @@ def read_anchors(result) -> list:
         A = result.spectrum(a.model, a.component)[sel]
         i = int(np.argmax(A))
         win = np.abs(fs - a.frequency_hz) <= WINDOW_HZ + 1e-9
-        out.append(AnchorReading(a, float(fs[i]), float(A[i]), float(A[win].max())))
+        out.append(AnchorReading(a, float(fs[i]), float(A[i]), float(A[win].max()),
+                                 float(A[~win].max())))
     return out
 
 
-def residuals_of(readings, result) -> np.ndarray:
+def residuals_of(readings) -> np.ndarray:
     """Give the residual vector (amplitude, peak place per anchor) of a case's readings."""
-    f = result.frequency_hz
-    sel = (f >= PEAK_RANGE_HZ[0]) & (f <= PEAK_RANGE_HZ[1])
-    fs = f[sel]
     r = []
     for rd in readings:
-        A = result.spectrum(rd.anchor.model, rd.anchor.component)[sel]
-        win = np.abs(fs - rd.anchor.frequency_hz) <= WINDOW_HZ + 1e-9
-        outside = A[~win].max()
         r.append(np.log(rd.window_m_s2 / rd.anchor.amplitude_m_s2) / AMPLITUDE_UNIT)
-        r.append(max(0.0, np.log(outside / rd.window_m_s2)) / LOBE_UNIT)
+        r.append(max(0.0, np.log(rd.outside_m_s2 / rd.window_m_s2)) / LOBE_UNIT)
     return np.array(r)
 
 
@@ -302,17 +298,15 @@ def calibrate(base: TRBParameters | None = None, *, unknowns: tuple = UNKNOWNS,
 
     def evaluate(x):
         count[0] += 1
-        r = model.compute(grid_case.replace(**dict(zip(names, map(float, x)))))
-        return r, read_anchors(r)
+        return read_anchors(model.compute(grid_case.replace(**dict(zip(names, map(float, x))))))
 
     def fun(x):
-        r, rd = evaluate(x)
-        return residuals_of(rd, r)
+        return residuals_of(evaluate(x))
 
     best, scanned = None, []
     for x in itertools.product(*(u.grid_for(base) for u in unknowns)):
-        r, rd = evaluate(x)
-        cost = float(np.sum(residuals_of(rd, r) ** 2))
+        rd = evaluate(x)
+        cost = float(np.sum(residuals_of(rd) ** 2))
         scanned.append((x, cost, rd))
         if best is None or cost < best[0]:
             best = (cost, x)
@@ -322,8 +316,8 @@ def calibrate(base: TRBParameters | None = None, *, unknowns: tuple = UNKNOWNS,
             f'{n} = {v:g}' for n, v in zip(names, x0)))
     sol = least_squares(fun, x0, bounds=(lo, hi), x_scale=[u.scale for u in unknowns],
                         diff_step=1e-4, method='trf')
-    r, rd = evaluate(sol.x)
-    res = residuals_of(rd, r)
+    rd = evaluate(sol.x)
+    res = residuals_of(rd)
     if progress:
         progress(f'least squares: {sol.message} (cost {float(res @ res):.3f})')
     return CalibrationResult(values={n: float(v) for n, v in zip(names, sol.x)},
