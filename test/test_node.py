@@ -13,6 +13,7 @@ from std_msgs.msg import Float64MultiArray
 from trb_ros.interface import LATCHED
 from trb_ros.model import compute_spectra, TRBParameters
 from trb_ros.node import TRBSpectraNode
+from trb_ros.testing import start_node
 
 
 class Probe:
@@ -93,9 +94,7 @@ def _check_bands_equal_core(msg, params):
 
 def make_node(ros, tmp_path, **overrides):
     """Start the node under test, recording into the test's own directory."""
-    overrides.setdefault('record.directory', str(tmp_path / 'rec'))
-    return ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter(k, value=v) for k, v in overrides.items()]))
+    return start_node(ros, tmp_path / 'rec', **overrides)
 
 
 @pytest.fixture
