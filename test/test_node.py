@@ -12,7 +12,6 @@ from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64MultiArray
 from trb_ros.interface import LATCHED
 from trb_ros.model import compute_spectra, TRBParameters
-from trb_ros.node import TRBSpectraNode
 from trb_ros.testing import start_node
 
 
@@ -424,14 +423,8 @@ def test_bad_roughness_rejected_and_nothing_lost(ros, tmp_path, kv, reason):
 def test_namespaced_status_names_and_own_parameter_events(ros, tmp_path):
     # two sections in one process: each status carries its node's full name, and each
     # recording holds only its own node's parameter events
-    a = ros.add(TRBSpectraNode(context=ros.context, namespace='/line1/bridge_a',
-                               parameter_overrides=[
-                                   Parameter('record.directory', value=str(tmp_path / 'a')),
-                                   Parameter('diagnostics.period_s', value=0.2)]))
-    b = ros.add(TRBSpectraNode(context=ros.context, namespace='/line1/bridge_b',
-                               parameter_overrides=[
-                                   Parameter('record.directory', value=str(tmp_path / 'b')),
-                                   Parameter('diagnostics.period_s', value=0.2)]))
+    a = start_node(ros, tmp_path / 'a', '/line1/bridge_a', **{'diagnostics.period_s': 0.2})
+    b = start_node(ros, tmp_path / 'b', '/line1/bridge_b', **{'diagnostics.period_s': 0.2})
     probe = ros.node('probe')
     names = set()
     probe.create_subscription(DiagnosticArray, '/diagnostics',

@@ -22,7 +22,7 @@ from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64MultiArray
 from trb_ros.interface import LATCHED, QoS
 from trb_ros.mcap_io import McapRecorder, read_messages, RecordingError
-from trb_ros.node import TRBSpectraNode
+from trb_ros.testing import start_node
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -273,9 +273,8 @@ def test_killed_writer_loses_at_most_the_flush_period(tmp_path):
 @pytest.fixture
 def recorded(ros, tmp_path):
     """Record a short session in-process; return (files, bands, speeds sent, third octaves)."""
-    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter('record.directory', value=str(tmp_path / 'rec')),
-        Parameter('diagnostics.period_s', value=0.2)]))
+    node = start_node(ros, tmp_path / 'rec', **{
+        'diagnostics.period_s': 0.2})
     probe = ros.node('probe')
     bands, octaves = [], []
     probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
@@ -638,10 +637,9 @@ def test_recorder_faults_keep_the_node_computing(ros, tmp_path, fault):
     if fault == 'unwritable directory':
         target = tmp_path / 'a_file'
         target.write_text('not a directory')
-    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter('record.directory', value=str(target)),
-        Parameter('record.flush_period_s', value=0.1),
-        Parameter('diagnostics.period_s', value=0.1)]))
+    node = start_node(ros, target, **{
+        'record.flush_period_s': 0.1,
+        'diagnostics.period_s': 0.1})
     probe = ros.node('probe')
     diag, bands = [], []
     probe.create_subscription(DiagnosticArray, '/diagnostics', diag.append, 10)
@@ -731,10 +729,9 @@ def test_truncated_files(tmp_path, recorded):
 
 
 def test_node_rotates_files_by_duration(ros, tmp_path):
-    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter('record.directory', value=str(tmp_path)),
-        Parameter('record.max_file_duration_s', value=1.0),
-        Parameter('diagnostics.period_s', value=0.1)]))
+    node = start_node(ros, tmp_path, **{
+        'record.max_file_duration_s': 1.0,
+        'diagnostics.period_s': 0.1})
     ros.spin_for(3.5)
     ros.executor.remove_node(node)
     ros.nodes.remove(node)
@@ -819,8 +816,7 @@ def test_a_full_disk_leaves_no_empty_files(tmp_path):
 
 def test_only_the_nodes_own_parameter_events_are_recorded(ros, tmp_path):
     from rcl_interfaces.msg import ParameterEvent
-    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter('record.directory', value=str(tmp_path / 'rec'))]))
+    node = start_node(ros, tmp_path / 'rec')
     other = ros.node('other_node')
     other.declare_parameter('gain', 1.0)
     spoof = other.create_publisher(ParameterEvent, '/parameter_events', 10)
@@ -846,8 +842,7 @@ def test_only_the_nodes_own_parameter_events_are_recorded(ros, tmp_path):
 
 
 def test_record_directory_is_read_only_after_start_up(ros, tmp_path):
-    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter('record.directory', value=str(tmp_path / 'rec'))]))
+    node = start_node(ros, tmp_path / 'rec')
     r = node.set_parameters([Parameter('record.directory', value='/etc')])[0]
     assert not r.successful and 'record.directory is read-only after start-up' in r.reason
     assert node.get_parameter('record.directory').value == str(tmp_path / 'rec')
@@ -863,10 +858,9 @@ def test_six_coach_train_live_recorded_and_recomputed(ros, tmp_path):
             'excitation.track_irregularity': 'german_low',
             'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
             'analysis.band_edges_hz': [2.0, 10.0, 60.0, 200.0]}
-    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter('record.directory', value=str(tmp_path / 'rec')),
-        Parameter('model.pad_solver', value='sweep'),
-        *[Parameter(k, value=v) for k, v in case.items()]]))
+    node = start_node(ros, tmp_path / 'rec', **{
+        'model.pad_solver': 'sweep',
+        **case})
     probe = ros.node('probe')
     bands = []
     probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
@@ -895,12 +889,11 @@ def test_six_coach_train_live_recorded_and_recomputed(ros, tmp_path):
 
 def test_node_retention_counts_deletions_in_diagnostics(ros, tmp_path):
     rec_dir = tmp_path / 'rec'
-    node = ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter('record.directory', value=str(rec_dir)),
-        Parameter('record.max_file_bytes', value=300_000),     # a new file every ~2 results
-        Parameter('record.max_total_bytes', value=700_000),
-        Parameter('record.spectra_period_s', value=0.0),       # spectra at every recompute
-        Parameter('diagnostics.period_s', value=0.2)]))
+    node = start_node(ros, rec_dir, **{
+        'record.max_file_bytes': 300_000,     # a new file every ~2 results
+        'record.max_total_bytes': 700_000,
+        'record.spectra_period_s': 0.0,       # spectra at every recompute
+        'diagnostics.period_s': 0.2})
     probe = ros.node('probe')
     bands, rec_status = [], []
     probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
