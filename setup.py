@@ -26,6 +26,8 @@ setup(
             'trb-spectra = trb_ros.tools.spectra_cli:main',
             'trb-bench = trb_ros.tools.bench:main',
             'trb_spectra_node = trb_ros.node:main',
+            'trb_spectra_fleet = trb_ros.fleet:main',
+            'trb-fleet-bench = trb_ros.tools.fleet_bench:main',
             'trb-demo = trb_ros.tools.demo:main',
             'trb-latency = trb_ros.tools.latency:main',
             'trb-startup-bench = trb_ros.tools.startup_bench:main',

@@ -31,11 +31,12 @@ from . import conversions as conv
 from .health import Health, truncate
 from .interface import NODE_NAME, TOPICS
 from .model import check_cost, PARAMETER_SPECS, ParameterError, TRBParameters
-from .node_params import NODE_PARAMETER_SPECS, NodeSettings, thresholds
+from .node_params import NODE_PARAMETER_SPECS, startup_settings, thresholds
 from .recording import Recording
-from .worker import Job, limit_math_threads, ModelPool, process_age_s, RecomputeWorker
+from .worker import (ComputeShare, Job, limit_math_threads, ModelPool, process_age_s,
+                     RecomputeWorker)
 
-__all__ = ['TRBSpectraNode', 'StartupError', 'main']
+__all__ = ['TRBSpectraNode', 'StartupError', 'parameter_overrides', 'main']
 
 ALL_SPECS = {**PARAMETER_SPECS, **NODE_PARAMETER_SPECS}
 #: How long a stopping node waits for a compute under way before it abandons it (s).
@@ -77,6 +78,36 @@ def _py(value):
     return list(value)
 
 
+def parameter_overrides(values) -> list:
+    """
+    Give ``parameter_overrides`` for the node from ``{dotted name: value}``.
+
+    Each value is typed by its parameter's spec (an integer for a double becomes a double,
+    an empty list an empty list of that spec's type), so that what a YAML file or a test
+    gives loads as the parameter file would.
+    """
+    types = {'float': Parameter.Type.DOUBLE, 'float_list': Parameter.Type.DOUBLE_ARRAY,
+             'str_list': Parameter.Type.STRING_ARRAY}
+    out = []
+    for name, value in values.items():
+        kind = getattr(ALL_SPECS.get(name), 'kind', None)
+        try:
+            if kind == 'float' and isinstance(value, int) and not isinstance(value, bool):
+                value = float(value)
+            elif kind == 'float_list' and isinstance(value, (list, tuple)):
+                value = [float(v) for v in value]
+            elif kind == 'str_list' and isinstance(value, (list, tuple)) and \
+                    all(isinstance(v, str) for v in value):
+                value = list(value)
+            else:
+                kind = None
+        except (TypeError, ValueError):
+            kind = None
+        out.append(Parameter(name, types[kind], value) if kind in types else
+                   Parameter(name, value=value))   # as given: the node reports a bad one
+    return out
+
+
 class InputParameter(Parameter):
     """
     A parameter change asked for by an input message.
@@ -104,7 +135,16 @@ class TRBSpectraNode(Node):
     :data:`trb_ros.node_params.NODE_PARAMETER_SPECS` is declared with a descriptor.
     """
 
-    def __init__(self, **kwargs):
+    def __init__(self, *, compute_share: ComputeShare | None = None, **kwargs):
+        """
+        Declare the parameters, make the endpoints, start the first compute.
+
+        ``compute_share`` is shared with the other nodes of a fleet
+        (:class:`trb_ros.worker.ComputeShare`: identical geometries solved once, a bound on
+        recomputes at once); ``kwargs`` go to ``rclpy.node.Node`` (``context``,
+        ``namespace``, ``parameter_overrides``, ``cli_args``).  Raises StartupError (one line)
+        for parameters the node cannot start with.
+        """
         self._ready = (process_age_s(), time.monotonic())     # for the start-up figures
         super().__init__(NODE_NAME, **kwargs)
         for name, spec in ALL_SPECS.items():
@@ -118,11 +158,7 @@ class TRBSpectraNode(Node):
             if values[n] is None and spec.kind.endswith('_list'):
                 values[n] = []
         try:
-            self._core = TRBParameters.from_flat(
-                {n: v for n, v in values.items() if n in PARAMETER_SPECS})
-            self._settings = NodeSettings.from_flat(
-                {n: v for n, v in values.items() if n in NODE_PARAMETER_SPECS})
-            check_cost(self._core, self._settings.model.max_memory_bytes)
+            self._core, self._settings = startup_settings(values)
         except ParameterError as e:
             raise StartupError(truncate(str(e))) from None
         limit_math_threads(self._settings.model.math_threads)
@@ -155,7 +191,8 @@ class TRBSpectraNode(Node):
         self._recording.configure(self._settings)
 
         self._worker = RecomputeWorker(
-            self._publish_result, ModelPool(on_event=lambda text: self.get_logger().info(text)),
+            self._publish_result, ModelPool(on_event=lambda text: self.get_logger().info(text),
+                                            share=compute_share),
             on_error=lambda text: self.get_logger().error(text))
         # /diagnostics on the steady clock: it keeps reporting with use_sim_time and no /clock
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -397,6 +434,10 @@ class TRBSpectraNode(Node):
     def recorder(self):
         """Give the McapRecorder in use (None when recording is disabled)."""
         return self._recording.recorder
+
+    def request_stop(self):
+        """Stop computing after the compute under way, without waiting (a fleet stops all)."""
+        self._worker.request_stop()
 
     def destroy_node(self, timeout: float = 10.0):
         """

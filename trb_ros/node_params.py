@@ -23,7 +23,8 @@ from .model._coupling import PAD_SOLVERS
 from .model._params import _Group, _p, _spec_of, ParameterError, ParamSpec
 from .model._response import COMPONENTS
 
-__all__ = ['NODE_PARAMETER_SPECS', 'NodeSettings', 'validate_node_values', 'thresholds',
+__all__ = ['NODE_PARAMETER_SPECS', 'NodeSettings', 'validate_node_values', 'startup_settings',
+           'thresholds',
            'Thresholds',
            'RECORDABLE_TOPICS']
 
@@ -252,6 +253,22 @@ def validate_node_values(values: Mapping[str, Any]) -> NodeSettings:
     Raises ParameterError naming the first bad one.
     """
     return NodeSettings.from_flat(values)
+
+
+def startup_settings(values: Mapping[str, Any]):
+    """
+    Check a node's start-up values as the node does; return (TRBParameters, NodeSettings).
+
+    ``values`` holds model and node-only parameters by dotted name (missing ones take their
+    defaults).  Raises ParameterError naming the first bad one, or the one that drives a
+    case over ``model.max_memory_bytes``.
+    """
+    from .model import check_cost, PARAMETER_SPECS, TRBParameters
+    core = TRBParameters.from_flat({n: v for n, v in values.items() if n in PARAMETER_SPECS})
+    settings = NodeSettings.from_flat({n: v for n, v in values.items()
+                                       if n in NODE_PARAMETER_SPECS})
+    check_cost(core, settings.model.max_memory_bytes)
+    return core, settings
 
 
 @dataclass(frozen=True)

@@ -30,9 +30,9 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
 
-__all__ = ['RosHarness', 'start_node', 'TIMEOUT_SCALE', 'trb_ros_harness', 'trb_spectra_node']
+__all__ = ['RosHarness', 'start_node', 'start_fleet', 'TIMEOUT_SCALE', 'trb_ros_harness',
+           'trb_spectra_node']
 
 #: Every wait on a condition gets this many times its deadline.
 TIMEOUT_SCALE = float(os.environ.get('TRB_TEST_TIMEOUT_SCALE', '3'))
@@ -100,11 +100,31 @@ def start_node(ros: RosHarness, record_dir, namespace: str | None = None, **para
     ``parameters`` are dotted names (``**{'fastener.slope': 0.2}``); ``record.directory``
     defaults to ``record_dir`` so that a test never writes into the working directory.
     """
-    from .node import TRBSpectraNode
+    from .node import parameter_overrides, TRBSpectraNode
     parameters.setdefault('record.directory', str(record_dir))
     kw = {'namespace': namespace} if namespace else {}
-    return ros.add(TRBSpectraNode(context=ros.context, parameter_overrides=[
-        Parameter(k, value=v) for k, v in parameters.items()], **kw))
+    return ros.add(TRBSpectraNode(context=ros.context,
+                                  parameter_overrides=parameter_overrides(parameters), **kw))
+
+
+def start_fleet(ros: RosHarness, record_dir, sections, workers: int | None = None):
+    """
+    Start a fleet in ``ros``'s Context: one node per section, recording under ``record_dir``.
+
+    ``sections`` is a :class:`trb_ros.sections.SectionsFile` or a list of
+    :class:`trb_ros.sections.Section`; each section records into
+    ``record_dir/<section_id>`` unless it sets ``record.directory``.  Returns the
+    :class:`trb_ros.fleet.TRBSpectraFleet` (its nodes are spun and destroyed by ``ros``).
+    """
+    from .fleet import TRBSpectraFleet
+    from .sections import SectionsFile
+    if not isinstance(sections, SectionsFile):
+        sections = SectionsFile(sections=tuple(sections))
+    fleet = TRBSpectraFleet(sections.resolve(record_root=record_dir), context=ros.context,
+                            workers=workers or sections.workers or None)
+    for node in fleet.nodes:
+        ros.add(node)
+    return fleet
 
 
 @pytest.fixture

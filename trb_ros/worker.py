@@ -15,18 +15,80 @@ and ``/diagnostics`` say which it was.
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 import math
+import os
 import threading
 import time
 from typing import Callable
 
 from .conversions import stamp_text
-from .model import estimate_cost, TRBModel, TRBParameters
+from .model import estimate_cost, GeometryCache, TRBModel, TRBParameters
 from .model._coupling import ComputeAborted
 
-__all__ = ['Job', 'WorkerStats', 'ModelPool', 'RecomputeWorker', 'limit_math_threads',
-           'process_age_s']
+__all__ = ['Job', 'WorkerStats', 'ModelPool', 'RecomputeWorker', 'ComputeShare',
+           'available_cores', 'limit_math_threads', 'process_age_s']
+
+
+def available_cores() -> int:
+    """Return the number of cores this process may run on (its CPU affinity)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):       # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class ComputeShare:
+    """
+    What the nodes of one process share: solved geometries and a bound on parallel work.
+
+    Parameters
+    ----------
+    slots : int, optional
+        Recomputes running at once, over all the nodes given this share (each node still
+        computes one at a time, on its latest inputs); default :func:`available_cores`.
+    builds : int
+        Background 'eigen' builds running at once (several seconds of both cores each).
+
+    Attributes
+    ----------
+    geometries : GeometryCache
+        Identical geometries are solved once (:class:`trb_ros.model.GeometryCache`).
+    active, peak_active : int
+        Recomputes running now, and the most that ever ran at once.
+
+    """
+
+    def __init__(self, slots: int | None = None, builds: int = 1):
+        self.slots = int(slots) if slots else available_cores()
+        if self.slots < 1 or builds < 1:
+            raise ValueError(f'slots = {slots!r}, builds = {builds!r}: allowed: >= 1')
+        self.geometries = GeometryCache()
+        self._compute = threading.BoundedSemaphore(self.slots)
+        self._build = threading.BoundedSemaphore(int(builds))
+        self._count = threading.Lock()
+        self.active = 0
+        self.peak_active = 0
+
+    @contextmanager
+    def compute_slot(self):
+        """Hold one of the ``slots`` for a recompute (waits while all are taken)."""
+        with self._compute:
+            with self._count:
+                self.active += 1
+                self.peak_active = max(self.peak_active, self.active)
+            try:
+                yield
+            finally:
+                with self._count:
+                    self.active -= 1
+
+    @contextmanager
+    def build_slot(self):
+        """Hold one of the ``builds`` for a background eigen build."""
+        with self._build:
+            yield
 
 
 def process_age_s() -> float:
@@ -101,13 +163,18 @@ class ModelPool:
     background : bool
         Build the eigen solution in a background thread (False: in the caller, for tests
         and one-shot use).
+    share : ComputeShare, optional
+        Shared with the other pools of the process: identical geometries are solved once,
+        and eigen builds wait for a build slot.  None: a share of its own.
 
     """
 
-    def __init__(self, on_event: Callable[[str], None] | None = None, background: bool = True):
+    def __init__(self, on_event: Callable[[str], None] | None = None, background: bool = True,
+                 share: ComputeShare | None = None):
         self._on_event = on_event or (lambda text: None)
         self._background = background
-        self._sweep = TRBModel(pad_solver='sweep')
+        self.share = share or ComputeShare(slots=1)
+        self._sweep = self._model('sweep')
         self._eigen: TRBModel | None = None
         self._eigen_key = None
         self._wanted = None                 # (geometry key, params) to build 'eigen' for
@@ -116,6 +183,10 @@ class ModelPool:
         self._stop = False
         self._builder = None
         self.eigen_state = 'not requested'
+
+    def _model(self, pad_solver, abort=None) -> TRBModel:
+        return TRBModel(pad_solver=pad_solver, abort=abort,
+                        geometry_cache=self.share.geometries)
 
     def solver_for(self, params: TRBParameters, pad_solver: str) -> str:
         """Tell the solver that would serve ``params`` now ('sweep' or 'eigen')."""
@@ -198,9 +269,12 @@ class ModelPool:
             if self._wanted is None:
                 return
             key, params = self._wanted
-        model = TRBModel(pad_solver='eigen', abort=lambda: self._stop or not self._is_wanted(key))
+        model = self._model('eigen', abort=lambda: self._stop or not self._is_wanted(key))
         try:
-            model.compute(params)
+            with self.share.build_slot():
+                if self._stop or not self._is_wanted(key):
+                    return
+                model.compute(params)
         except ComputeAborted:
             return                          # stopping, or the geometry changed meanwhile
         except Exception as e:              # noqa: BLE001 - the sweep keeps serving
@@ -219,7 +293,7 @@ class ModelPool:
             self._wanted = None
             if ok:
                 self._eigen, self._eigen_key = model, key
-                self._sweep = TRBModel(pad_solver='sweep')     # free the sweep's arrays
+                self._sweep = self._model('sweep')     # free (our hold on) the sweep's arrays
                 self.eigen_state = 'ready'
             else:
                 self._unavailable.add(key)
@@ -296,10 +370,11 @@ class RecomputeWorker:
                     return
                 job, self._job = self._job, None
             t0 = time.monotonic()
-            self.stats.computing_since = t0
             try:
-                result, solver = self.pool.compute(job.params, job.settings.model.pad_solver,
-                                                   job.settings.model.max_memory_bytes)
+                with self.pool.share.compute_slot():    # waits while the process's are taken
+                    t0 = self.stats.computing_since = time.monotonic()
+                    result, solver = self.pool.compute(job.params, job.settings.model.pad_solver,
+                                                       job.settings.model.max_memory_bytes)
                 result.check_finite()              # never publish NaN or inf
                 if self._stop:
                     return
@@ -325,11 +400,15 @@ class RecomputeWorker:
             if st.first_result_at is None:
                 st.first_result_at = t1
 
-    def close(self, timeout: float = 10.0):
-        """Stop after the compute under way (if any); stop the pool's builder too."""
+    def request_stop(self):
+        """Ask the thread to stop after the compute under way, without waiting."""
         with self._cond:
             self._stop = True
             self._cond.notify()
+
+    def close(self, timeout: float = 10.0):
+        """Stop after the compute under way (if any); stop the pool's builder too."""
+        self.request_stop()
         if self._thread.is_alive():
             self._thread.join(timeout)
         self.pool.close(0.0 if self._thread.is_alive() else timeout)

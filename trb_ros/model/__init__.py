@@ -8,7 +8,8 @@ Inputs
     :class:`Bridge`, :class:`Excitation`, :class:`Analysis`), :data:`PARAMETER_SPECS`,
     :func:`load_parameter_file`, :class:`ParameterError`.
 Model
-    :class:`TRBModel` (cached stages), :func:`compute_spectra`, :class:`SpectraResult`,
+    :class:`TRBModel` (cached stages), :class:`GeometryCache` (stages shared by models),
+    :func:`compute_spectra`, :class:`SpectraResult`,
     :class:`BandTable`, :func:`band_summary`, :data:`PAD_SOLVERS`,
     :class:`NonFiniteResult`; what a case costs before it runs: :func:`estimate_cost`,
     :func:`check_cost`, :class:`CostEstimate`.
@@ -24,10 +25,11 @@ from ._pads import MODELS
 from ._paramfile import FileFormatError, load_parameter_file, read_parameter_file
 from ._params import (Analysis, Bridge, Excitation, Fastener, PARAMETER_SPECS, ParameterError,
                       ParamSpec, Rail, TRBParameters, Vehicle)
-from ._response import COMPONENTS, compute_spectra, NonFiniteResult, SpectraResult, TRBModel
+from ._response import (COMPONENTS, compute_spectra, GeometryCache, NonFiniteResult,
+                        SpectraResult, TRBModel)
 
 __all__ = ['BANDS', 'BandTable', 'band_summary', 'FileFormatError', 'load_parameter_file',
            'read_parameter_file', 'MODELS', 'PAD_SOLVERS', 'PARAMETER_SPECS', 'Analysis', 'Bridge',
            'Excitation', 'Fastener', 'ParameterError', 'ParamSpec', 'Rail', 'TRBParameters',
            'Vehicle', 'COMPONENTS', 'SpectraResult', 'TRBModel', 'compute_spectra',
-           'NonFiniteResult', 'CostEstimate', 'estimate_cost', 'check_cost']
+           'NonFiniteResult', 'GeometryCache', 'CostEstimate', 'estimate_cost', 'check_cost']

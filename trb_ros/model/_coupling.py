@@ -459,6 +459,7 @@ class RailBridge:
                 self.eigen_condition = self.solver.condition
         if self.solver is None:
             self.solver = SweepPadSolver(self.blocks, waves)
+        self._abort = None          # only the set-up is abortable; a shared solution keeps none
 
     @property
     def pad_solver(self) -> str:

@@ -16,6 +16,8 @@ speed/excitation.  A new speed reuses everything but the last stage.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import threading
+import weakref
 
 import numpy as np
 
@@ -30,7 +32,8 @@ from ._params import TRBParameters
 from ._rail import rail_waves
 from ._vehicle import vehicle_matrices, vehicle_receptance
 
-__all__ = ['COMPONENTS', 'SpectraResult', 'TRBModel', 'compute_spectra', 'NonFiniteResult']
+__all__ = ['COMPONENTS', 'SpectraResult', 'TRBModel', 'compute_spectra', 'NonFiniteResult',
+           'GeometryCache']
 
 #: Response components, in the order used on every component axis.
 COMPONENTS = ('car_body', 'bogie', 'wheelset', 'rail', 'bridge')
@@ -174,11 +177,75 @@ class SpectraResult:
 @dataclass
 class _Stages:
     keys: dict = field(default_factory=dict)
-    geometry: object = None
+    geometry: object = None         # (f, omega, RailBridge, bridge frequencies)
+    shared: object = None           # the _Geometry these come from (keeps a cache entry alive)
     vehicle: object = None
     pads: object = None
     octaves: object = None          # ThirdOctaveWeights of the geometry's grid
     band_plan: object = None        # BandPlan of its grid and band edges
+
+
+class _Geometry:
+    """The speed- and pad-independent stage of one geometry: read-only once built."""
+
+    __slots__ = ('stage', 'octaves', 'band_plan', '__weakref__')
+
+    def __init__(self, stage, octaves, band_plan):
+        self.stage, self.octaves, self.band_plan = stage, octaves, band_plan
+
+
+class GeometryCache:
+    """
+    Geometry stages shared by several :class:`TRBModel` (thread-safe).
+
+    Models that are given the same cache and meet an identical geometry (the same
+    ``stage_keys()['geometry']``, pad solver and ``lumped``) share its rail-bridge solution
+    (the banded factors or the eigensolutions, the largest arrays and the costliest set-up)
+    instead of each computing it: the first one builds it, a model asking meanwhile waits
+    for that build.  The stage is read-only once built, so sharing it cannot change any
+    model's results; every later stage (vehicle, pads, speed) stays each model's own.  An
+    entry lives as long as a model uses it (weak references): nothing is kept for a
+    geometry no model has any more.
+
+    Attributes
+    ----------
+    builds, hits : int
+        Geometry stages built, and requests answered by one already built.
+
+    """
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._entries = weakref.WeakValueDictionary()
+        self._building: dict = {}           # key -> the lock its builder holds
+        self.builds = 0
+        self.hits = 0
+
+    def __len__(self) -> int:
+        """Give the number of geometries held (used by at least one model)."""
+        with self._lock:
+            return len(self._entries)
+
+    def get(self, key, build):
+        """Return the entry of ``key``, calling ``build()`` once if there is none."""
+        with self._lock:
+            entry = self._entries.get(key)
+            if entry is not None:
+                self.hits += 1
+                return entry
+            gate = self._building.setdefault(key, threading.Lock())
+        with gate:                          # one builder per key; the others wait here
+            with self._lock:
+                entry = self._entries.get(key)
+                if entry is not None:
+                    self.hits += 1
+                    return entry
+            entry = build()                 # an exception (ComputeAborted) stores nothing
+            with self._lock:
+                self._entries[key] = entry
+                self._building.pop(key, None)
+                self.builds += 1
+            return entry
 
 
 class TRBModel:
@@ -202,6 +269,9 @@ class TRBModel:
     abort : callable returning bool, optional
         Checked between frequency chunks of the 'eigen' set-up; True stops it with
         ``ComputeAborted`` (the model keeps nothing of it).
+    geometry_cache : GeometryCache, optional
+        Share the geometry stage with the other models given the same cache (several
+        bridge sections of one geometry in one process); None: the model's own.
 
     Examples
     --------
@@ -211,9 +281,11 @@ class TRBModel:
 
     """
 
-    def __init__(self, *, lumped: bool = False, pad_solver: str = 'sweep', abort=None):
+    def __init__(self, *, lumped: bool = False, pad_solver: str = 'sweep', abort=None,
+                 geometry_cache: GeometryCache | None = None):
         self.lumped = lumped
         self._abort = abort
+        self._cache = geometry_cache
         self.pad_solver = check_pad_solver(pad_solver)
         self._s = _Stages()
 
@@ -226,22 +298,28 @@ class TRBModel:
     def _geometry(self, p: TRBParameters, keys):
         key = keys['geometry']
         if self._s.keys.get('geometry') != key:
-            f = p.analysis.frequencies_hz()
-            omega = 2 * np.pi * f
-            n_r = p.bridge.rails
-            scale = float(n_r) if self.lumped else 1.0
-            waves = rail_waves(p.rail, omega, stiffness_scale=scale)
-            modes = bridge_modes(p.bridge, MODE_CUTOFF_FACTOR * p.analysis.f_max_hz,
-                                 rails=1 if self.lumped else None)
-            x_p, deck = pad_positions_m(p)
-            rb = RailBridge(waves, modes, x_p, deck, p.vehicle.wheel_positions_m(),
-                            p.analysis.output_position_m, omega, pad_solver=self.pad_solver,
-                            abort=self._abort)
-            self._s.geometry = (f, omega, rb, modes.natural_frequencies_hz(p.analysis.f_max_hz))
-            self._s.octaves = ThirdOctaveWeights.for_grid(f)
-            self._s.band_plan = band_plan(f, p.analysis.band_edges_hz)
+            g = (self._build_geometry(p) if self._cache is None else
+                 self._cache.get((key, self.pad_solver, self.lumped),
+                                 lambda: self._build_geometry(p)))
+            self._s.shared = g
+            self._s.geometry, self._s.octaves, self._s.band_plan = g.stage, g.octaves, g.band_plan
             self._s.keys = {'geometry': key}
         return self._s.geometry
+
+    def _build_geometry(self, p: TRBParameters) -> _Geometry:
+        f = p.analysis.frequencies_hz()
+        omega = 2 * np.pi * f
+        n_r = p.bridge.rails
+        scale = float(n_r) if self.lumped else 1.0
+        waves = rail_waves(p.rail, omega, stiffness_scale=scale)
+        modes = bridge_modes(p.bridge, MODE_CUTOFF_FACTOR * p.analysis.f_max_hz,
+                             rails=1 if self.lumped else None)
+        x_p, deck = pad_positions_m(p)
+        rb = RailBridge(waves, modes, x_p, deck, p.vehicle.wheel_positions_m(),
+                        p.analysis.output_position_m, omega, pad_solver=self.pad_solver,
+                        abort=self._abort)
+        return _Geometry((f, omega, rb, modes.natural_frequencies_hz(p.analysis.f_max_hz)),
+                         ThirdOctaveWeights.for_grid(f), band_plan(f, p.analysis.band_edges_hz))
 
     def _vehicle(self, p: TRBParameters, keys):
         key = (self._s.keys['geometry'], keys['vehicle'])

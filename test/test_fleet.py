@@ -1,0 +1,316 @@
+"""Many sections in one process: the sections file, shared geometry, the fleet (issue 12)."""
+import gc
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from trb_ros.conversions import fastener_message, twist_message
+from trb_ros.interface import LATCHED, TOPICS
+from trb_ros.mcap_io import read_messages
+from trb_ros.model import GeometryCache, TRBModel, TRBParameters
+from trb_ros.sections import Section, SectionsError, SectionsFile
+from trb_ros.testing import start_fleet
+from trb_ros.worker import ComputeShare
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
+FLEET_EXE = Path(sys.executable).with_name('trb_spectra_fleet')
+SWEEP = {'model.pad_solver': 'sweep'}       # no background eigen builds: a quicker test
+
+
+# -- the sections file (no ROS) -------------------------------------------------------------
+def test_sections_file_round_trip_and_resolve(tmp_path):
+    spec = SectionsFile(base='nanchang_metro.yaml', workers=2, directory=tmp_path, sections=(
+        Section(namespace='/line1/bridge_017',
+                parameters={'section_id': 'b17', 'fastener.stiffness_n_per_m': 3.0e+7,
+                            'excitation.measured_wavelength_m': [0.1, 1.0],
+                            'excitation.measured_level_db': [0.0, 10.0]},
+                remap={'speed': '/line1/train/speed'}),
+        Section(namespace='/line1/bridge_018')))
+    (tmp_path / 'nanchang_metro.yaml').write_text(CONFIG.read_text())
+    spec.write(tmp_path / 'line.yaml')
+    back = SectionsFile.read(tmp_path / 'line.yaml')
+    assert back.sections == spec.sections and back.base == spec.base and back.workers == 2
+    a, b = SectionsFile(base=spec.base, directory=tmp_path, sections=spec.sections[:1] + (
+        Section(namespace='/line1/bridge_018'),)).resolve()
+    # the section's values over the base file's: the base (config/nanchang_metro.yaml) says
+    # record.directory: trb_recordings and 4.0e+7 N/m pads
+    assert a.parameters['fastener.stiffness_n_per_m'] == 3.0e+7
+    assert b.parameters['fastener.stiffness_n_per_m'] == 4.0e+7
+    assert (a.section_id, b.section_id) == ('b17', 'bridge_018')    # default: last name
+    assert a.parameters['record.directory'] == str(Path('trb_recordings') / 'b17')
+    assert b.parameters['record.directory'] == str(Path('trb_recordings') / 'bridge_018')
+    assert a.node_name == '/line1/bridge_017/trb_spectra'
+    assert a.ros_arguments() == ['--ros-args', '-r', 'speed:=/line1/train/speed']
+    assert b.ros_arguments() == []
+
+
+@pytest.mark.parametrize('sections, expected', [
+    ([{'namespace': '/a/b1'},
+      {'namespace': '/a/b2', 'parameters': {'fastener.stifness_n_per_m': 3.0e+7}}],
+     "section 2 (/a/b2): unknown parameter 'fastener.stifness_n_per_m'; did you mean "
+     "'fastener.stiffness_n_per_m'?"),
+    ([{'namespace': '/a/b1', 'parameters': {'fastener.loss_factor': 1.5}}],
+     'section 1 (/a/b1): fastener.loss_factor = 1.5 is out of range; allowed: [0, 1)'),
+    ([{'namespace': '/a/b1', 'parameters': {'input.min_speed_mps': -1.0}}],
+     'section 1 (/a/b1): input.min_speed_mps = -1 is out of range; allowed: [0, 150] m/s'),
+    ([{'namespace': '/a/b1'}, {'namespace': '/a/b1'}],
+     "section 2 (/a/b1): namespace /a/b1 is section 1's too"),
+    ([{'namespace': '/a/b1'}, {'namespace': '/c/b1'}],
+     "section 2 (/c/b1): section_id 'b1' is section 1's too"),
+    ([{'namespace': 'a/b1'}], "section 1 (a/b1): namespace 'a/b1'; allowed: /name"),
+    ([{'namespace': '/a/1b'}], "section 1 (/a/1b): namespace '/a/1b'"),
+    ([{'namespace': '/a/b', 'parameters': {'section_id': '../up'}}],
+     "section 1 (/a/b): section_id = '../up'; allowed"),
+    ([{'namespace': '/a/b', 'remap': {'speed': 'bad topic'}}],
+     "section 1 (/a/b): remap 'speed': 'bad topic'"),
+    ([{'namespace': '/a/b', 'parameters': {'analysis.df_hz': 0.001}}],
+     'section 1 (/a/b): analysis.df_hz = 0.001 makes the case too large'),   # check_cost
+])
+def test_a_bad_section_is_one_line_naming_it(tmp_path, sections, expected):
+    spec = SectionsFile.from_yaml(
+        SectionsFile(sections=tuple(Section(**s) for s in sections)).to_yaml(), tmp_path)
+    with pytest.raises(SectionsError) as e:
+        spec.resolve()
+    text = str(e.value)
+    assert text.startswith(expected) and '\n' not in text, text
+
+
+@pytest.mark.parametrize('text, expected', [
+    ('sections: []', 'x.yaml: 0 sections; allowed: 1 to 1000'),
+    ('section: []', 'x.yaml: expected a mapping with "sections: [...]"'),
+    ('sections: [{namespace: /a}]\nbases: x', "x.yaml: unknown key 'bases'"),
+    ('sections: [{namespace: /a, params: {}}]', "x.yaml: section 1 (/a): unknown key 'params'"),
+    ('workers: -1\nsections: [{namespace: /a}]', 'x.yaml: workers = -1; allowed'),
+    ('sections: [{namespace: /a}]\nbase: missing.yaml', 'base: '),
+    ('sections: [{namespace: /a, parameters: [1]}]', 'x.yaml: section 1 (/a): parameters'),
+])
+def test_a_bad_sections_file_is_one_line(tmp_path, text, expected):
+    path = tmp_path / 'x.yaml'
+    path.write_text(text)
+    with pytest.raises(SectionsError) as e:
+        SectionsFile.read(path).resolve()
+    assert expected in str(e.value) and '\n' not in str(e.value), str(e.value)
+    assert str(e.value).startswith('base: ') or str(e.value).startswith(str(path))
+
+
+# -- shared geometry (no ROS) ---------------------------------------------------------------
+def test_identical_geometries_share_one_solve_and_nothing_else():
+    cache = GeometryCache()
+    a, b = TRBModel(geometry_cache=cache), TRBModel(geometry_cache=cache)
+    p = TRBParameters()
+    ra, rb_ = a.compute(p), b.compute(p)
+    assert (cache.builds, cache.hits) == (1, 1)
+    assert a._s.geometry[2] is b._s.geometry[2]            # one rail-bridge solution
+    alone = TRBModel().compute(p)                           # a model of its own
+    assert np.array_equal(ra.acceleration_m_s2, alone.acceleration_m_s2)
+    assert np.array_equal(rb_.acceleration_m_s2, alone.acceleration_m_s2)
+    # a pad change and a speed change in a leave b's next result exactly as it was
+    a.compute(p.replace(**{'fastener.stiffness_n_per_m': 2.0e+7}))
+    a.compute(p.replace(speed_mps=25.0))
+    assert np.array_equal(b.compute(p).acceleration_m_s2, alone.acceleration_m_s2)
+    # another geometry is its own entry; an entry goes with its last model
+    c = TRBModel(geometry_cache=cache)
+    c.compute(p.replace(**{'bridge.span_m': 24.0}))
+    assert cache.builds == 2 and len(cache) == 2
+    del c
+    gc.collect()
+    assert len(cache) == 1
+
+
+def test_a_geometry_asked_for_by_two_threads_is_built_once():
+    cache = GeometryCache()
+    models = [TRBModel(geometry_cache=cache) for _ in range(3)]
+    threads = [threading.Thread(target=m.compute, args=(TRBParameters(),)) for m in models]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    assert (cache.builds, cache.hits) == (1, 2)
+    assert models[0]._s.geometry[2] is models[2]._s.geometry[2]
+
+
+def test_the_compute_share_bounds_parallel_work():
+    share = ComputeShare(slots=2)
+    inside, peak, lock = [0], [0], threading.Lock()
+
+    def work():
+        with share.compute_slot():
+            with lock:
+                inside[0] += 1
+                peak[0] = max(peak[0], inside[0])
+            time.sleep(0.05)
+            with lock:
+                inside[0] -= 1
+    threads = [threading.Thread(target=work) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(30)
+    assert peak[0] == 2 and share.peak_active == 2 and share.active == 0
+    with pytest.raises(ValueError, match='slots = 0'):
+        ComputeShare(slots=0, builds=0)
+
+
+# -- the fleet in one Context --------------------------------------------------------------
+def _bands_sub(ros, probe, topic, got):
+    probe.create_subscription(DiagnosticArray, topic, got.append, LATCHED.profile())
+
+
+def test_a_fleet_shares_geometry_and_keeps_sections_apart(ros, tmp_path):
+    sections = [Section(namespace='/line1/bridge_a', parameters=dict(SWEEP),
+                        remap={'speed': '/line1/train/speed'}),
+                Section(namespace='/line1/bridge_b', parameters=dict(SWEEP),
+                        remap={'speed': '/line1/train/speed'}),
+                Section(namespace='/line1/bridge_c',
+                        parameters={**SWEEP, 'bridge.span_m': 24.0})]
+    fleet = start_fleet(ros, tmp_path, sections, workers=2)
+    a, b, c = fleet.nodes
+    assert [n.get_fully_qualified_name() for n in fleet.nodes] == [
+        '/line1/bridge_a/trb_spectra', '/line1/bridge_b/trb_spectra',
+        '/line1/bridge_c/trb_spectra']
+    assert ros.spin_until(lambda: all(n.last_result is not None for n in fleet.nodes), 60)
+    # a and b have one geometry: it was solved once; c's is its own
+    assert fleet.share.geometries.builds == 2 and fleet.share.geometries.hits == 1
+    # each records into <record_dir>/<section_id>, and has its own diagnostics names
+    assert [n.get_parameter('record.directory').value for n in fleet.nodes] == [
+        str(tmp_path / s) for s in ('bridge_a', 'bridge_b', 'bridge_c')]
+    probe = ros.node('fleet_probe')
+    diags, bands_a, bands_b = [], [], []
+    probe.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+    _bands_sub(ros, probe, '/line1/bridge_a/trb_spectra/bands', bands_a)
+    _bands_sub(ros, probe, '/line1/bridge_b/trb_spectra/bands', bands_b)
+    names = set()
+    assert ros.spin_until(lambda: names.update(
+        st.name for d in diags for st in d.status) or len(names) >= 6, 30), names
+    assert {f'/line1/bridge_{x}/trb_spectra: {k}' for x in 'abc'
+            for k in ('health', 'recorder')} <= names
+    assert ros.spin_until(lambda: bands_a and bands_b, 30)
+    assert bands_a[-1].status[0].hardware_id == 'bridge_a'
+    # a pad change in a: a recomputes, b's results stay as they were
+    b_before = b.last_result
+    fp = probe.create_publisher(TOPICS['fastener_params'].message_class(),
+                                '/line1/bridge_a/fastener_params',
+                                TOPICS['fastener_params'].qos.profile())
+    assert ros.spin_until(lambda: fp.get_subscription_count(), 20)
+    fp.publish(fastener_message(probe.get_clock().now().to_msg(),
+                                stiffness_n_per_m=2.5e+7))
+    assert ros.spin_until(lambda: a.last_result.parameters.fastener.stiffness_n_per_m == 2.5e+7,
+                          30)
+    ros.spin_for(0.5)
+    assert b.last_result is b_before
+    ref = TRBModel().compute(a.last_result.parameters)        # a model of its own
+    assert np.array_equal(a.last_result.acceleration_m_s2, ref.acceleration_m_s2)
+    # one speed feed remapped to a and b: both recompute at that speed, c does not
+    sp = probe.create_publisher(TOPICS['speed'].message_class(), '/line1/train/speed',
+                                TOPICS['speed'].qos.profile())
+    assert ros.spin_until(lambda: sp.get_subscription_count() == 2, 20)
+    c_before = c.last_result
+
+    def sped():
+        sp.publish(twist_message(21.5, probe.get_clock().now().to_msg()))
+        return all(n.last_result.parameters.speed_mps == 21.5 for n in (a, b))
+    assert ros.spin_until(sped, 30)
+    assert c.last_result is c_before
+    ref_b = TRBModel().compute(TRBParameters().replace(speed_mps=21.5))
+    assert np.array_equal(b.last_result.acceleration_m_s2, ref_b.acceleration_m_s2)
+
+
+def test_a_slow_section_does_not_stall_the_others(ros, tmp_path):
+    # "slow": a frequency step of 0.03 Hz (6633 frequencies) costs several seconds
+    slow = {**SWEEP, 'analysis.df_hz': 0.03, 'model.max_memory_bytes': 2 << 30}
+    fleet = start_fleet(ros, tmp_path, [Section(namespace='/s/slow', parameters=slow),
+                                        Section(namespace='/s/fast', parameters=dict(SWEEP))],
+                        workers=2)
+    s, f = fleet.nodes
+    assert ros.spin_until(lambda: f.last_result is not None, 60)
+    probe = ros.node('slow_probe')
+    sp = probe.create_publisher(TOPICS['speed'].message_class(), '/s/fast/speed',
+                                TOPICS['speed'].qos.profile())
+    assert ros.spin_until(lambda: sp.get_subscription_count(), 20)
+    answered_while_slow_computed = []
+
+    def fast_answers():
+        sp.publish(twist_message(23.0, probe.get_clock().now().to_msg()))
+        if f.last_result.parameters.speed_mps == 23.0:
+            answered_while_slow_computed.append(s.last_result is None)
+            return True
+        return False
+    assert ros.spin_until(fast_answers, 30)
+    assert answered_while_slow_computed == [True], 'the fast section waited for the slow one'
+    assert ros.spin_until(lambda: s.last_result is not None, 120)
+    assert fleet.share.peak_active <= 2
+
+
+# -- the fleet as users run it ------------------------------------------------------------
+def _write_line(tmp_path, n=2, **extra):
+    spec = SectionsFile(base=str(CONFIG), directory=tmp_path, sections=tuple(
+        Section(namespace=f'/line1/bridge_{i:03d}', parameters={**SWEEP, **extra})
+        for i in range(n)))
+    path = tmp_path / 'line.yaml'
+    spec.write(path)
+    return path
+
+
+def _start(path, cwd, *extra):
+    out = tempfile.TemporaryFile('w+')
+    p = subprocess.Popen([str(FLEET_EXE), '--sections', str(path), *extra], cwd=cwd,
+                         stdout=out, stderr=out, text=True, env=os.environ.copy())
+    p.out = out
+    return p
+
+
+def test_sigterm_stops_every_section_with_its_recording_finished(ros, tmp_path):
+    path = _write_line(tmp_path, n=3)
+    proc = _start(path, tmp_path)
+    probe = ros.node('fleet_watcher')
+    got = {i: [] for i in range(3)}
+    for i in range(3):
+        probe.create_subscription(DiagnosticArray, f'/line1/bridge_{i:03d}/trb_spectra/bands',
+                                  got[i].append, LATCHED.profile())
+    healthy = set()
+    probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: healthy.update(
+        st.name for st in m.status if st.name.endswith(': health')), 10)
+    try:
+        assert ros.spin_until(lambda: all(got.values()) and len(healthy) == 3, 60), healthy
+        assert [got[i][0].status[0].hardware_id for i in range(3)] == [
+            f'bridge_{i:03d}' for i in range(3)]
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        proc.out.seek(0)
+        text = proc.out.read()
+    assert proc.returncode == 0 and 'Traceback' not in text, text[-2000:]
+    for i in range(3):           # base record.directory (trb_recordings) / section_id
+        files = list((tmp_path / 'trb_recordings' / f'bridge_{i:03d}').glob('*.mcap'))
+        assert len(files) == 1
+        rec = read_messages(files[0])
+        assert not rec.truncated                  # summary and index written
+        assert {'/line1/bridge_%03d/trb_spectra/bands' % i, '/diagnostics'} <= {
+            m.topic for m in rec.messages}
+
+
+def test_a_bad_section_stops_start_up_with_one_line(tmp_path):
+    path = _write_line(tmp_path, n=2)
+    path.write_text(path.read_text().replace(
+        'namespace: /line1/bridge_001\n  parameters:\n',
+        'namespace: /line1/bridge_001\n  parameters:\n    fastener.loss_factor: 1.5\n'))
+    proc = subprocess.run([str(FLEET_EXE), '--sections', str(path)], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        'trb_spectra_fleet: error: section 2 (/line1/bridge_001): fastener.loss_factor = 1.5 '
+        'is out of range; allowed: [0, 1)']
+    assert not (tmp_path / 'trb_recordings').exists()          # no node started

@@ -1,0 +1,306 @@
+"""
+The fleet's sections file: one ``trb_spectra`` node per bridge section (no rclpy here).
+
+``trb_spectra_fleet --sections FILE.yaml`` reads it::
+
+    base: nanchang_metro.yaml           # a node parameter file (optional; relative to FILE)
+    workers: 2                          # optional: recomputes at once over all sections
+    sections:
+      - namespace: /line1/bridge_017
+        parameters: {section_id: bridge_017, fastener.stiffness_n_per_m: 3.0e+7}
+        remap: {speed: /line1/train/speed}     # optional, as --ros-args -r would
+      - namespace: /line1/bridge_018
+        parameters: {section_id: bridge_018}
+
+Parameter names are dotted, as in a parameter file.  A section's parameters override the
+base file's, which override the defaults.  ``section_id`` defaults to the namespace's last
+name, and ``record.directory`` (unless the section sets it) to
+``<record.directory of the base>/<section_id>``.
+
+:class:`SectionsFile` is the file as a struct, with its reader (:meth:`SectionsFile.read`,
+:meth:`SectionsFile.from_yaml`) and writer (:meth:`SectionsFile.to_yaml`) side by side;
+:meth:`SectionsFile.resolve` checks every section as the node would at start-up and gives
+each one's complete parameters (:class:`ResolvedSection`), or raises :class:`SectionsError`
+with one line naming the section and the parameter.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import difflib
+from pathlib import Path, PurePosixPath
+import re
+from typing import Any, Mapping
+
+import yaml
+
+from .model import FileFormatError, PARAMETER_SPECS, ParameterError, read_parameter_file
+from .model._paramfile import MAX_FILE_BYTES, safe_load_bounded
+from .node_params import NODE_PARAMETER_SPECS, startup_settings
+
+__all__ = ['Section', 'SectionsFile', 'ResolvedSection', 'SectionsError', 'MAX_SECTIONS']
+
+#: The most sections one fleet process hosts.
+MAX_SECTIONS = 1000
+#: Parameters a section may set: the node's own, and rclpy's ``use_sim_time``.
+_KNOWN = {**PARAMETER_SPECS, **NODE_PARAMETER_SPECS}
+_EXTRA = ('use_sim_time',)
+_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+_SECTION_ID = re.compile(r'[A-Za-z0-9_][A-Za-z0-9_.-]*')
+_TOPIC = re.compile(r'~?/?[A-Za-z_{}~][A-Za-z0-9_/{}~]*')
+
+
+class SectionsError(ValueError):
+    """A sections file that cannot start: one line naming the file, the section and why."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Section:
+    """
+    One section as written in the file.
+
+    Attributes
+    ----------
+    namespace : str
+        ROS namespace of its node (``/line1/bridge_017``).
+    parameters : dict
+        Dotted parameter names and values, over the base file's.
+    remap : dict
+        ``{from: to}`` topic remappings of its node (``{'speed': '/line1/train/speed'}``).
+
+    """
+
+    namespace: str
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    remap: Mapping[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ResolvedSection:
+    """
+    One section ready to start: checked, with its complete parameters.
+
+    Attributes
+    ----------
+    index : int
+        Position in the file (1 for the first).
+    namespace, section_id : str
+    parameters : dict
+        Every parameter its node is given (base file, section, ``section_id`` and
+        ``record.directory`` filled in), dotted names.
+    remap : dict
+
+    """
+
+    index: int
+    namespace: str
+    section_id: str
+    parameters: Mapping[str, Any]
+    remap: Mapping[str, str]
+
+    @property
+    def label(self) -> str:
+        """Name the section in messages: ``section 2 (/line1/bridge_018)``."""
+        return f'section {self.index} ({self.namespace})'
+
+    @property
+    def node_name(self) -> str:
+        """Give the fully qualified node name (``/line1/bridge_018/trb_spectra``)."""
+        from .interface import NODE_NAME
+        return f'{self.namespace.rstrip("/")}/{NODE_NAME}'
+
+    def ros_arguments(self) -> list:
+        """Give the node's own command-line arguments (its remappings)."""
+        args = []
+        for src, dst in self.remap.items():
+            args += ['-r', f'{src}:={dst}']
+        return ['--ros-args'] + args if args else []
+
+
+@dataclass(frozen=True, kw_only=True)
+class SectionsFile:
+    """
+    A fleet's sections file.
+
+    Attributes
+    ----------
+    sections : tuple of Section
+    base : str or None
+        Node parameter file under every section, as written (relative to ``directory``).
+    workers : int
+        Recomputes at once over all sections; 0 = the cores this process may use.
+    directory : Path
+        Where the file is (``base`` is relative to it).
+
+    """
+
+    sections: tuple = ()
+    base: str | None = None
+    workers: int = 0
+    directory: Path = Path('.')
+
+    # -- decoder ---------------------------------------------------------------------------
+    @classmethod
+    def read(cls, path) -> 'SectionsFile':
+        """Read a sections file; :class:`SectionsError` for one that is not one."""
+        p = Path(path)
+        try:
+            if p.stat().st_size > MAX_FILE_BYTES:
+                raise SectionsError(f'{p}: {p.stat().st_size} bytes; allowed: at most '
+                                    f'{MAX_FILE_BYTES} for a sections file')
+            text = p.read_text()
+        except FileNotFoundError:
+            raise SectionsError(f'{p}: no such sections file') from None
+        except (OSError, UnicodeDecodeError) as e:
+            raise SectionsError(f'{p}: cannot read: {e}') from None
+        return cls.from_yaml(text, p.parent, what=str(p))
+
+    @classmethod
+    def from_yaml(cls, text: str, directory='.', what: str = 'sections file') -> 'SectionsFile':
+        """Decode the text of a sections file (``directory``: where ``base`` is relative to)."""
+        try:
+            doc = safe_load_bounded(text, what)
+        except FileFormatError as e:
+            raise SectionsError(str(e)) from None
+        if not isinstance(doc, dict) or not isinstance(doc.get('sections'), list):
+            raise SectionsError(f'{what}: expected a mapping with "sections: [...]" (and '
+                                'optionally "base:" and "workers:")')
+        unknown = sorted(set(map(str, doc)) - {'base', 'workers', 'sections'})
+        if unknown:
+            raise SectionsError(f'{what}: unknown key {unknown[0]!r}; allowed: base, workers, '
+                                'sections')
+        base = doc.get('base')
+        if base is not None and (not isinstance(base, str) or not base):
+            raise SectionsError(f'{what}: base = {base!r}; allowed: the path of a node '
+                                'parameter file')
+        workers = doc.get('workers', 0)
+        if isinstance(workers, bool) or not isinstance(workers, int) or not 0 <= workers <= 256:
+            raise SectionsError(f'{what}: workers = {workers!r}; allowed: an integer in '
+                                '[1, 256] (0 or absent: the cores)')
+        items = doc['sections']
+        if not 1 <= len(items) <= MAX_SECTIONS:
+            raise SectionsError(f'{what}: {len(items)} sections; allowed: 1 to {MAX_SECTIONS}')
+        sections = []
+        for i, item in enumerate(items, 1):
+            label = f'{what}: section {i}'
+            if not isinstance(item, dict) or not isinstance(item.get('namespace'), str):
+                raise SectionsError(f'{label}: expected "namespace: /..." (with optional '
+                                    '"parameters:" and "remap:")')
+            label = f'{label} ({item["namespace"]})'
+            extra = sorted(set(map(str, item)) - {'namespace', 'parameters', 'remap'})
+            if extra:
+                raise SectionsError(f'{label}: unknown key {extra[0]!r}; allowed: namespace, '
+                                    'parameters, remap')
+            params, remap = item.get('parameters') or {}, item.get('remap') or {}
+            if not isinstance(params, dict) or not all(isinstance(k, str) for k in params):
+                raise SectionsError(f'{label}: parameters must map dotted names to values')
+            if not isinstance(remap, dict) or not all(
+                    isinstance(k, str) and isinstance(v, str) for k, v in remap.items()):
+                raise SectionsError(f'{label}: remap must map topic names to topic names')
+            sections.append(Section(namespace=item['namespace'], parameters=dict(params),
+                                    remap=dict(remap)))
+        return cls(sections=tuple(sections), base=base, workers=workers,
+                   directory=Path(directory))
+
+    # -- encoder ---------------------------------------------------------------------------
+    def to_yaml(self) -> str:
+        """Encode as the text :meth:`from_yaml` reads back."""
+        doc: dict = {}
+        if self.base is not None:
+            doc['base'] = str(self.base)
+        if self.workers:
+            doc['workers'] = int(self.workers)
+        doc['sections'] = []
+        for s in self.sections:
+            item: dict = {'namespace': s.namespace}
+            if s.parameters:
+                item['parameters'] = {k: list(v) if isinstance(v, tuple) else v
+                                      for k, v in s.parameters.items()}
+            if s.remap:
+                item['remap'] = dict(s.remap)
+            doc['sections'].append(item)
+        return yaml.safe_dump(doc, sort_keys=False, default_flow_style=False)
+
+    def write(self, path):
+        """Write :meth:`to_yaml` to ``path``."""
+        Path(path).write_text(self.to_yaml())
+
+    # -- checks ----------------------------------------------------------------------------
+    def resolve(self, record_root=None) -> list:
+        """
+        Check every section as its node would at start-up; give its complete parameters.
+
+        ``record_root`` replaces the base file's ``record.directory`` as the directory of
+        the sections' record directories (a test's temporary directory).
+
+        Returns
+        -------
+        list of ResolvedSection, in file order.
+
+        Raises
+        ------
+        SectionsError
+            One line naming the section and the parameter (or the base file).
+
+        """
+        base: dict = {}
+        if self.base is not None:
+            path = self.directory / self.base
+            try:
+                base = read_parameter_file(path, node_name='trb_spectra')
+            except (FileFormatError, ParameterError) as e:
+                raise SectionsError(f'base: {e}') from None
+            _check_names(base, f'base {path}')
+        base_dir = str(record_root if record_root is not None else base.get(
+            'record.directory', NODE_PARAMETER_SPECS['record.directory'].default))
+        out, seen_ns, seen_id = [], {}, {}
+        for i, s in enumerate(self.sections, 1):
+            label = f'section {i} ({s.namespace})'
+            _check_namespace(s.namespace, label)
+            if s.namespace in seen_ns:
+                raise SectionsError(f'{label}: namespace {s.namespace} is section '
+                                    f"{seen_ns[s.namespace]}'s too; allowed: one section per "
+                                    'namespace')
+            seen_ns[s.namespace] = i
+            _check_names(s.parameters, label)
+            for src, dst in s.remap.items():
+                for name in (src, dst):
+                    if not _TOPIC.fullmatch(name):
+                        raise SectionsError(f'{label}: remap {src!r}: {dst!r}: {name!r} is not '
+                                            'a topic name')
+            values = {**base, **s.parameters}
+            sid = values.get('section_id')
+            if 'section_id' not in s.parameters:
+                sid = PurePosixPath(s.namespace).name or 'root'
+            if not isinstance(sid, str) or not _SECTION_ID.fullmatch(sid) or \
+                    sid in ('.', '..'):
+                raise SectionsError(f'{label}: section_id = {sid!r}; allowed: letters, digits, '
+                                    "'_', '.', '-' (it names its record directory)")
+            if sid in seen_id:
+                raise SectionsError(f"{label}: section_id {sid!r} is section {seen_id[sid]}'s "
+                                    'too; allowed: one section per section_id')
+            seen_id[sid] = i
+            values['section_id'] = sid
+            if 'record.directory' not in s.parameters:
+                values['record.directory'] = str(Path(base_dir) / sid)
+            try:
+                startup_settings({k: v for k, v in values.items() if k in _KNOWN})
+            except ParameterError as e:
+                raise SectionsError(f'{label}: {e}') from None
+            out.append(ResolvedSection(index=i, namespace=s.namespace, section_id=sid,
+                                       parameters=values, remap=dict(s.remap)))
+        return out
+
+
+def _check_names(values: Mapping, label: str):
+    for name in values:
+        if name not in _KNOWN and name not in _EXTRA:
+            close = difflib.get_close_matches(name, list(_KNOWN), n=1, cutoff=0.6)
+            hint = f"; did you mean '{close[0]}'?" if close else ''
+            raise SectionsError(f"{label}: unknown parameter '{name}'{hint}")
+
+
+def _check_namespace(ns, label):
+    tokens = ns.split('/')
+    if not ns.startswith('/') or ns == '/' or not all(_NAME.fullmatch(t) for t in tokens[1:]):
+        raise SectionsError(f'{label}: namespace {ns!r}; allowed: /name[/name...] with names '
+                            'of letters, digits and _, not starting with a digit')
