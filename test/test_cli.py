@@ -170,9 +170,20 @@ def test_a_non_finite_result_never_reaches_the_json(tmp_path, monkeypatch, capsy
 def test_record_rate_script_runs():
     # the data-rate measurement (a script; no rate is asserted here): a short run reports
     # MB/min and the messages per topic, with spectra fewer than bands (record.spectra_period_s)
-    r = run('--duration', '4', '--json', tool='trb_ros.tools.record_rate')
+    r = run('--duration', '4', '--timetable', '120,30,18', '--json',
+            tool='trb_ros.tools.record_rate')
     assert r.returncode == 0, r.stderr[-2000:]
     d = json.loads(r.stdout.strip().splitlines()[-1])
-    assert d['bytes'] > 0 and d['mb_per_min'] > 0 and d['speed_messages_sent'] >= 30
-    m = d['messages']
+    t, idle, line = d['train'], d['no_train'], d['line']
+    assert t['bytes'] > 0 and t['mb_per_min'] > 0 and t['speed_messages_sent'] >= 30
+    m = t['messages']
     assert m['/trb_spectra/bands'] > m['/trb_spectra/spectra'] >= 1
+    # no train (0 m/s, below input.min_speed_mps): the start-up result only, a slower growth
+    assert idle['messages']['/trb_spectra/bands'] == 1 and idle['mb_per_min'] < t['mb_per_min']
+    # the line: 18 h x 30/120 = 270 min a day with a train, the rest without
+    assert line['train_min_per_day'] == pytest.approx(270.0)
+    assert line['mb_per_day'] == pytest.approx(270 * t['mb_per_min'] + 1170 * idle['mb_per_min'])
+    bad = run('--timetable', '10,20,5', tool='trb_ros.tools.record_rate')
+    assert bad.returncode == 2 and bad.stderr.strip().splitlines() == [
+        "trb-record-rate: error: --timetable '10,20,5': expected HEADWAY_S,CROSSING_S,HOURS "
+        'with 0 < CROSSING_S <= HEADWAY_S and HOURS in [0, 24]']

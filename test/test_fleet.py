@@ -16,9 +16,9 @@ from trb_ros.conversions import fastener_message, twist_message
 from trb_ros.interface import LATCHED, TOPICS
 from trb_ros.mcap_io import read_messages
 from trb_ros.model import GeometryCache, TRBModel, TRBParameters
-from trb_ros.sections import Section, SectionsError, SectionsFile
+from trb_ros.sections import record_budget_warnings, Section, SectionsError, SectionsFile
 from trb_ros.testing import start_fleet
-from trb_ros.worker import ComputeShare
+from trb_ros.worker import ComputeShare, ModelPool
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
@@ -102,28 +102,49 @@ def test_a_bad_sections_file_is_one_line(tmp_path, text, expected):
     assert str(e.value).startswith('base: ') or str(e.value).startswith(str(path))
 
 
+def test_record_budgets_over_the_disk_are_a_warning():
+    def line(**p):
+        return SectionsFile(sections=tuple(
+            Section(namespace=f'/l/b{i}', parameters=p) for i in range(3))).resolve()
+    # the default 200 GB each: 600 GB on a 500 GB disk
+    (w,) = record_budget_warnings(line(), disk_bytes=lambda d: 500e9)
+    assert w == ('record.max_total_bytes of the 3 sections recording on the disk of '
+                 f'{Path("trb_recordings") / "b0"} add up to 600 GB, more than its 500 GB: set '
+                 'record.max_total_bytes to at most 167 GB (e.g. in the base file)')
+    assert record_budget_warnings(line(), disk_bytes=lambda d: 1000e9) == []
+    assert 'add up to no limit' in record_budget_warnings(
+        line(**{'record.max_total_bytes': 0}), disk_bytes=lambda d: 1e15)[0]
+    assert record_budget_warnings(line(**{'record.enabled': False}),
+                                  disk_bytes=lambda d: 1.0) == []
+
+
 # -- shared geometry (no ROS) ---------------------------------------------------------------
 def test_identical_geometries_share_one_solve_and_nothing_else():
     cache = GeometryCache()
     a, b = TRBModel(geometry_cache=cache), TRBModel(geometry_cache=cache)
     p = TRBParameters()
     ra, rb_ = a.compute(p), b.compute(p)
-    assert (cache.builds, cache.hits) == (1, 1)
-    assert a._s.geometry[2] is b._s.geometry[2]            # one rail-bridge solution
+    # one rail-bridge solution, and (same coach, same pads) one pad stage
+    assert cache.builds == {'geometry': 1, 'pads': 1} and cache.hits == cache.builds
+    assert a._s.geometry[2] is b._s.geometry[2] and a._s.pads is b._s.pads
     alone = TRBModel().compute(p)                           # a model of its own
     assert np.array_equal(ra.acceleration_m_s2, alone.acceleration_m_s2)
     assert np.array_equal(rb_.acceleration_m_s2, alone.acceleration_m_s2)
     # a pad change and a speed change in a leave b's next result exactly as it was
-    a.compute(p.replace(**{'fastener.stiffness_n_per_m': 2.0e+7}))
+    soft = a.compute(p.replace(**{'fastener.stiffness_n_per_m': 2.0e+7}))
+    assert cache.builds['pads'] == 2 and a._s.pads is not b._s.pads
+    assert np.array_equal(soft.acceleration_m_s2, TRBModel().compute(
+        p.replace(**{'fastener.stiffness_n_per_m': 2.0e+7})).acceleration_m_s2)
     a.compute(p.replace(speed_mps=25.0))
     assert np.array_equal(b.compute(p).acceleration_m_s2, alone.acceleration_m_s2)
     # another geometry is its own entry; an entry goes with its last model
     c = TRBModel(geometry_cache=cache)
     c.compute(p.replace(**{'bridge.span_m': 24.0}))
-    assert cache.builds == 2 and len(cache) == 2
+    assert cache.builds == {'geometry': 2, 'pads': 3}
+    assert len(cache) == 4          # two geometries, the pads of a and b, and of c
     del c
     gc.collect()
-    assert len(cache) == 1
+    assert len(cache) == 2
 
 
 def test_a_geometry_asked_for_by_two_threads_is_built_once():
@@ -134,8 +155,26 @@ def test_a_geometry_asked_for_by_two_threads_is_built_once():
         t.start()
     for t in threads:
         t.join(120)
-    assert (cache.builds, cache.hits) == (1, 2)
+    assert cache.builds == {'geometry': 1, 'pads': 1}
+    assert cache.hits == {'geometry': 2, 'pads': 2}
     assert models[0]._s.geometry[2] is models[2]._s.geometry[2]
+
+
+def test_a_pool_adopts_the_eigen_solution_another_pool_built():
+    share = ComputeShare(slots=2)
+    first = ModelPool(background=False, share=share)
+    second = ModelPool(background=False, share=share)
+    p = TRBParameters()
+    assert first.compute(p, 'eigen')[1] == 'sweep'      # then builds eigen in the caller
+    assert first.eigen_state == 'ready'
+    built = dict(share.geometries.builds)
+    result, solver = second.compute(p, 'eigen')
+    assert solver == 'eigen' and second.eigen_state == 'ready'
+    assert share.geometries.builds == built                  # nothing built for it
+    assert np.array_equal(result.acceleration_m_s2,
+                          first.compute(p, 'eigen')[0].acceleration_m_s2)
+    alone = TRBModel(pad_solver='eigen').compute(p)
+    assert np.array_equal(result.acceleration_m_s2, alone.acceleration_m_s2)
 
 
 def test_the_compute_share_bounds_parallel_work():
@@ -179,7 +218,8 @@ def test_a_fleet_shares_geometry_and_keeps_sections_apart(ros, tmp_path):
         '/line1/bridge_c/trb_spectra']
     assert ros.spin_until(lambda: all(n.last_result is not None for n in fleet.nodes), 60)
     # a and b have one geometry: it was solved once; c's is its own
-    assert fleet.share.geometries.builds == 2 and fleet.share.geometries.hits == 1
+    assert fleet.share.geometries.builds == {'geometry': 2, 'pads': 2}
+    assert fleet.share.geometries.hits == {'geometry': 1, 'pads': 1}
     # each records into <record_dir>/<section_id>, and has its own diagnostics names
     assert [n.get_parameter('record.directory').value for n in fleet.nodes] == [
         str(tmp_path / s) for s in ('bridge_a', 'bridge_b', 'bridge_c')]

@@ -153,6 +153,30 @@ def test_retention_deletes_the_oldest_finished_files_first(tmp_path):
     assert all(p.exists() for p in left)          # young files stay
 
 
+def test_diagnostics_are_recorded_every_period_and_at_every_change(tmp_path):
+    # record.diagnostics_period_s = 10: a 1 Hz report is recorded at 0, 10, 20 s, and at 13 s,
+    # where a status turns WARN, and at 14 s, where it is OK again
+    from trb_ros.node_params import NodeSettings
+    from trb_ros.recording import Recording
+    rec = Recording({'/diagnostics': '/diagnostics'}, lambda: {})
+    rec.configure(NodeSettings().replace(**{'record.directory': str(tmp_path),
+                                            'record.topics': ('/diagnostics',),
+                                            'record.diagnostics_period_s': 10.0}))
+
+    def report(level, message='ok'):
+        return DiagnosticArray(status=[DiagnosticStatus(name='/n: health', level=level,
+                                                        message=message)])
+    due = [t for t in range(25) if rec.diagnostics_due(
+        report(DiagnosticStatus.WARN if t == 13 else DiagnosticStatus.OK,
+               'holding' if t == 13 else 'ok'), now=100.0 + t)]
+    assert due == [0, 10, 13, 14, 24]
+    rec.configure(NodeSettings().replace(**{'record.directory': str(tmp_path),
+                                            'record.topics': ('/diagnostics',),
+                                            'record.diagnostics_period_s': 0.0}))
+    assert all(rec.diagnostics_due(report(DiagnosticStatus.OK), now=200.0) for _ in range(3))
+    rec.close()
+
+
 def test_rotation_by_size_and_by_duration(tmp_path):
     rec = McapRecorder(tmp_path / 'size', max_file_bytes=40_000, chunk_size=8_000)
     rec.add_channel('/x/levels', 'std_msgs/msg/Float64MultiArray', QoS().to_metadata())
@@ -604,8 +628,9 @@ def _wait_for_recorded(path, topic, timeout=60):
 
 
 def test_sigkill_leaves_recoverable_chunks(tmp_path):
+    # /diagnostics every 0.1 s, each one recorded: a steady stream up to the kill
     p = _node_proc(tmp_path, '-p', 'record.flush_period_s:=0.2',
-                   '-p', 'diagnostics.period_s:=0.1')
+                   '-p', 'diagnostics.period_s:=0.1', '-p', 'record.diagnostics_period_s:=0.0')
     (f,) = _wait_for_file(tmp_path)
     _wait_for_recorded(f, '/trb_spectra/bands')      # the start-up results are in the file
     time.sleep(1.0)
@@ -731,7 +756,7 @@ def test_truncated_files(tmp_path, recorded):
 def test_node_rotates_files_by_duration(ros, tmp_path):
     node = start_node(ros, tmp_path, **{
         'record.max_file_duration_s': 1.0,
-        'diagnostics.period_s': 0.1})
+        'diagnostics.period_s': 0.1, 'record.diagnostics_period_s': 0.0})
     ros.spin_for(3.5)
     ros.executor.remove_node(node)
     ros.nodes.remove(node)

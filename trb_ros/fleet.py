@@ -34,7 +34,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from .health import truncate
 from .node import _check_params_files, parameter_overrides, StartupError, STOP_TIMEOUT_S
 from .node import TRBSpectraNode
-from .sections import SectionsError, SectionsFile
+from .sections import record_budget_warnings, SectionsError, SectionsFile
 from .worker import ComputeShare
 
 __all__ = ['TRBSpectraFleet', 'main']
@@ -124,6 +124,8 @@ def main(args=None) -> int:
     except SectionsError as e:
         print(f'trb_spectra_fleet: error: {truncate(str(e), 300)}', file=sys.stderr)
         return 2
+    for line in record_budget_warnings(sections):
+        print(f'trb_spectra_fleet: warning: {line}', file=sys.stderr)
     problem = _check_params_files(argv)
     if problem:
         print(f'trb_spectra_fleet: error: {problem}', file=sys.stderr)

@@ -412,7 +412,8 @@ class TRBSpectraNode(Node):
                                clock=self._clock_state()),
             self._recording.status(f'{self.get_fully_qualified_name()}: recorder', settings)]
         self._pubs['/diagnostics'].publish(arr)
-        self._recording.record('/diagnostics', arr)
+        if self._recording.diagnostics_due(arr):
+            self._recording.record('/diagnostics', arr)
 
     def _clock_state(self) -> str:
         """Say which clock stamps the outputs, and whether sim time has started."""

@@ -104,11 +104,17 @@ class RecordSettings(_Group):
                                  'whenever the model changes (anything but the speed); bands '
                                  'are recorded at every recompute; 0 = every recompute',
                                  low=0.0, high=1.0e+6)
-    max_total_bytes: int = _n(20 * 1000 ** 3, 'B', "Retention: delete this node's oldest "
-                              'finished files while its files in the directory hold more; '
+    diagnostics_period_s: float = _n(10.0, 's', 'Record /diagnostics at most this often, and '
+                                     'whenever a status level or message changes (it is '
+                                     'published every diagnostics.period_s); 0 = every report',
+                                     low=0.0, high=1.0e+6)
+    max_total_bytes: int = _n(200 * 1000 ** 3, 'B', "Retention: delete this node's oldest "
+                              'finished files while its files in the directory hold more; the '
+                              'default holds a year of a 10 Hz feed on a metro line (README); '
                               '0 = no limit', kind='int', low=0, high=2 ** 62)
-    max_age_s: float = _n(0.0, 's', "Retention: delete this node's finished files older than "
-                          'this (by modification time); 0 = no limit', low=0.0, high=1.0e+10)
+    max_age_s: float = _n(366 * 86400.0, 's', "Retention: delete this node's finished files "
+                          'older than this (by modification time; default a year); 0 = no '
+                          'limit', low=0.0, high=1.0e+10)
     topics: tuple = _n(RECORDABLE_TOPICS, '', "Topics to record (the node's own, names as "
                        'given here)', kind='str_list', choices=RECORDABLE_TOPICS)
 

@@ -42,6 +42,8 @@ class Recording:
         self._keys: frozenset = frozenset()
         self._spectra_period_s = 0.0
         self._last_spectra = None           # (monotonic time, model key) of the last recorded
+        self._diagnostics_period_s = 0.0
+        self._last_diagnostics = None       # (monotonic time, levels key) of the last recorded
 
     @property
     def recorder(self) -> McapRecorder | None:
@@ -69,6 +71,8 @@ class Recording:
         self._keys = frozenset(rs.topics)
         self._spectra_period_s = rs.spectra_period_s
         self._last_spectra = None            # every file starts with spectra
+        self._diagnostics_period_s = rs.diagnostics_period_s
+        self._last_diagnostics = None
         self._recorder = rec
 
     def spectra_due(self, params, now=None) -> bool:
@@ -87,6 +91,23 @@ class Recording:
                or now - last[0] >= self._spectra_period_s)
         if due:
             self._last_spectra = (now, key)
+        return due
+
+    def diagnostics_due(self, array, now=None) -> bool:
+        """
+        Tell whether a ``/diagnostics`` DiagnosticArray the node publishes is recorded.
+
+        Yes for the first, after ``record.diagnostics_period_s``, and whenever a status's
+        level or message changed since the last recorded one (a rejection, an error, a
+        recorder failure are recorded when they happen); 0 = always.
+        """
+        now = time.monotonic() if now is None else now
+        key = tuple((st.name, bytes(st.level), st.message) for st in array.status)
+        last = self._last_diagnostics
+        due = (self._diagnostics_period_s <= 0 or last is None or key != last[1]
+               or now - last[0] >= self._diagnostics_period_s)
+        if due:
+            self._last_diagnostics = (now, key)
         return due
 
     def record(self, key: str, data, info=None):

@@ -37,7 +37,8 @@ from .model import FileFormatError, PARAMETER_SPECS, ParameterError, read_parame
 from .model._paramfile import MAX_FILE_BYTES, safe_load_bounded
 from .node_params import NODE_PARAMETER_SPECS, startup_settings
 
-__all__ = ['Section', 'SectionsFile', 'ResolvedSection', 'SectionsError', 'MAX_SECTIONS']
+__all__ = ['Section', 'SectionsFile', 'ResolvedSection', 'SectionsError', 'MAX_SECTIONS',
+           'record_budget_warnings']
 
 #: The most sections one fleet process hosts.
 MAX_SECTIONS = 1000
@@ -289,6 +290,44 @@ class SectionsFile:
             out.append(ResolvedSection(index=i, namespace=s.namespace, section_id=sid,
                                        parameters=values, remap=dict(s.remap)))
         return out
+
+
+def record_budget_warnings(sections, disk_bytes=None) -> list:
+    """
+    Say where the sections' recording budgets add up to more than their disk.
+
+    Each node keeps up to its ``record.max_total_bytes`` (0: no limit); a fleet of N sections
+    on one disk needs N budgets.  ``disk_bytes(directory)`` gives a disk's size (default:
+    ``os.statvfs`` of the nearest existing directory).  Returns one line per disk.
+    """
+    import os
+
+    def size_of(d):
+        p = Path(d).absolute()
+        while not p.exists() and p != p.parent:
+            p = p.parent
+        st = os.statvfs(p)
+        return st.f_blocks * st.f_frsize, st.f_fsid
+    disks: dict = {}
+    for s in sections:
+        if not s.parameters.get('record.enabled', True):
+            continue
+        budget = int(s.parameters.get('record.max_total_bytes', NODE_PARAMETER_SPECS[
+            'record.max_total_bytes'].default))
+        d = s.parameters['record.directory']
+        size, disk = (disk_bytes(d), 'disk') if disk_bytes else size_of(d)
+        entry = disks.setdefault(disk, [size, 0, 0, d])
+        entry[1] += 1
+        entry[2] = float('inf') if budget == 0 else entry[2] + budget
+    out = []
+    for size, n, total, d in disks.values():
+        if total > size:
+            amount = 'no limit' if total == float('inf') else f'{total / 1e9:g} GB'
+            out.append(f'record.max_total_bytes of the {n} sections recording on the disk of '
+                       f'{d} add up to {amount}, more than its {size / 1e9:.0f} GB: set '
+                       f'record.max_total_bytes to at most {size / n / 1e9:.3g} GB (e.g. in '
+                       'the base file)')
+    return out
 
 
 def _check_names(values: Mapping, label: str):

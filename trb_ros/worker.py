@@ -213,6 +213,9 @@ class ModelPool:
         if pad_solver == 'eigen':
             with self._cond:
                 eigen = self._eigen if self._eigen_key == key else None
+            pin = None                          # holds a shared entry until the model does
+            if eigen is None:
+                eigen, pin = self._adopt_shared_eigen(key)
             if eigen is not None:
                 return eigen.compute(params), 'eigen'
             self._drop_stale(key)                   # a build for another geometry stops
@@ -221,6 +224,21 @@ class ModelPool:
             return result, 'sweep'
         self._cancel_eigen()
         return self._sweep.compute(params), 'sweep'
+
+    def _adopt_shared_eigen(self, key):
+        """Give (model, entry) of the eigen solution another pool has built, or (None, None)."""
+        entry = self.share.geometries.peek('geometry', (key, 'eigen', False))
+        if entry is None or entry.stage[2].pad_solver != 'eigen':
+            return None, None
+        model = self._model('eigen')        # its geometry stage comes from the share
+        with self._cond:
+            if self._wants(key):
+                self._wanted = None         # no build of our own: it is there
+            self._eigen, self._eigen_key = model, key
+            self._sweep = self._model('sweep')
+            self.eigen_state = 'ready'
+        self._on_event('pad solver: eigen (shared with a section of the same geometry)')
+        return model, entry
 
     # -- the background build --------------------------------------------------------------
     def _request_eigen(self, key, params):

@@ -178,39 +178,49 @@ class SpectraResult:
 class _Stages:
     keys: dict = field(default_factory=dict)
     geometry: object = None         # (f, omega, RailBridge, bridge frequencies)
-    shared: object = None           # the _Geometry these come from (keeps a cache entry alive)
+    shared: object = None           # the _Entry of the geometry (keeps a cache entry alive)
+    shared_pads: object = None      # the _Entry of the pads
     vehicle: object = None
     pads: object = None
     octaves: object = None          # ThirdOctaveWeights of the geometry's grid
     band_plan: object = None        # BandPlan of its grid and band edges
 
 
-class _Geometry:
-    """The speed- and pad-independent stage of one geometry: read-only once built."""
+class _Entry:
+    """One shared stage (read-only once built); weak-referenceable."""
 
     __slots__ = ('stage', 'octaves', 'band_plan', '__weakref__')
 
-    def __init__(self, stage, octaves, band_plan):
+    def __init__(self, stage, octaves=None, band_plan=None):
         self.stage, self.octaves, self.band_plan = stage, octaves, band_plan
+
+
+#: The stages a :class:`GeometryCache` shares.
+SHARED_STAGES = ('geometry', 'pads')
 
 
 class GeometryCache:
     """
-    Geometry stages shared by several :class:`TRBModel` (thread-safe).
+    Stages shared by several :class:`TRBModel` of identical geometry (thread-safe).
 
-    Models that are given the same cache and meet an identical geometry (the same
-    ``stage_keys()['geometry']``, pad solver and ``lumped``) share its rail-bridge solution
-    (the banded factors or the eigensolutions, the largest arrays and the costliest set-up)
-    instead of each computing it: the first one builds it, a model asking meanwhile waits
-    for that build.  The stage is read-only once built, so sharing it cannot change any
-    model's results; every later stage (vehicle, pads, speed) stays each model's own.  An
-    entry lives as long as a model uses it (weak references): nothing is kept for a
-    geometry no model has any more.
+    Models given the same cache share
+
+    - ``'geometry'``: for an identical geometry (``stage_keys()['geometry']``, pad solver,
+      ``lumped``), its rail-bridge solution: the banded factors or the eigensolutions, the
+      largest arrays and the costliest set-up;
+    - ``'pads'``: for an identical geometry, coach and pads as well, the pad stage (the
+      responses per unit contact force of both pad models): a fleet of identical sections
+      solves its pads once.
+
+    The first model to need an entry builds it; a model asking meanwhile waits for that
+    build.  Entries are read-only once built, so sharing them cannot change any model's
+    results: a model whose pads or speed change computes its own next stage and leaves the
+    others' as they were.  An entry lives as long as a model uses it (weak references).
 
     Attributes
     ----------
-    builds, hits : int
-        Geometry stages built, and requests answered by one already built.
+    builds, hits : dict
+        ``{stage: count}`` of entries built, and of requests answered by one already built.
 
     """
 
@@ -218,33 +228,39 @@ class GeometryCache:
         self._lock = threading.Lock()
         self._entries = weakref.WeakValueDictionary()
         self._building: dict = {}           # key -> the lock its builder holds
-        self.builds = 0
-        self.hits = 0
+        self.builds = dict.fromkeys(SHARED_STAGES, 0)
+        self.hits = dict.fromkeys(SHARED_STAGES, 0)
 
     def __len__(self) -> int:
-        """Give the number of geometries held (used by at least one model)."""
+        """Give the number of entries held (used by at least one model)."""
         with self._lock:
             return len(self._entries)
 
-    def get(self, key, build):
-        """Return the entry of ``key``, calling ``build()`` once if there is none."""
+    def peek(self, stage: str, key):
+        """Return the ``stage`` entry of ``key`` if one is held, else None (builds nothing)."""
+        with self._lock:
+            return self._entries.get((stage, key))
+
+    def get(self, stage: str, key, build):
+        """Return the ``stage`` entry of ``key``, calling ``build()`` once if there is none."""
+        key = (stage, key)
         with self._lock:
             entry = self._entries.get(key)
             if entry is not None:
-                self.hits += 1
+                self.hits[stage] += 1
                 return entry
             gate = self._building.setdefault(key, threading.Lock())
         with gate:                          # one builder per key; the others wait here
             with self._lock:
                 entry = self._entries.get(key)
                 if entry is not None:
-                    self.hits += 1
+                    self.hits[stage] += 1
                     return entry
             entry = build()                 # an exception (ComputeAborted) stores nothing
             with self._lock:
                 self._entries[key] = entry
                 self._building.pop(key, None)
-                self.builds += 1
+                self.builds[stage] += 1
             return entry
 
 
@@ -299,14 +315,14 @@ class TRBModel:
         key = keys['geometry']
         if self._s.keys.get('geometry') != key:
             g = (self._build_geometry(p) if self._cache is None else
-                 self._cache.get((key, self.pad_solver, self.lumped),
+                 self._cache.get('geometry', (key, self.pad_solver, self.lumped),
                                  lambda: self._build_geometry(p)))
             self._s.shared = g
             self._s.geometry, self._s.octaves, self._s.band_plan = g.stage, g.octaves, g.band_plan
             self._s.keys = {'geometry': key}
         return self._s.geometry
 
-    def _build_geometry(self, p: TRBParameters) -> _Geometry:
+    def _build_geometry(self, p: TRBParameters) -> _Entry:
         f = p.analysis.frequencies_hz()
         omega = 2 * np.pi * f
         n_r = p.bridge.rails
@@ -318,8 +334,8 @@ class TRBModel:
         rb = RailBridge(waves, modes, x_p, deck, p.vehicle.wheel_positions_m(),
                         p.analysis.output_position_m, omega, pad_solver=self.pad_solver,
                         abort=self._abort)
-        return _Geometry((f, omega, rb, modes.natural_frequencies_hz(p.analysis.f_max_hz)),
-                         ThirdOctaveWeights.for_grid(f), band_plan(f, p.analysis.band_edges_hz))
+        return _Entry((f, omega, rb, modes.natural_frequencies_hz(p.analysis.f_max_hz)),
+                      ThirdOctaveWeights.for_grid(f), band_plan(f, p.analysis.band_edges_hz))
 
     def _vehicle(self, p: TRBParameters, keys):
         key = (self._s.keys['geometry'], keys['vehicle'])
@@ -349,22 +365,28 @@ class TRBModel:
     def _pads(self, p: TRBParameters, keys):
         key = (self._s.keys['vehicle'], keys['pad'])
         if self._s.keys.get('pads') != key:
-            f, omega, rb, _ = self._s.geometry
-            beta_vc, coach_rows = self._s.vehicle
-            scale = p.bridge.rails if self.lumped else 1
-            Kf = np.stack([pad_stiffness(p.fastener, f, m) * scale for m in MODELS], axis=1)
-            Y = []
-            for tb in rb.solve_many(1.0 / Kf):                     # Eqs. (16), (17), (14a), (28)
-                total = beta_vc + tb.beta_tb                        # Eq. (25)
-                # responses per unit contact force: the reported coach, rail and deck (+P of
-                # every wheel)
-                T = np.concatenate([coach_rows, tb.rail_out[:, None, :],
-                                    tb.deck_out[:, None, :]], axis=1)   # (nf, 5, n_w)
-                inv = np.linalg.inv(total)
-                Y.append((T @ inv, inv))
-            self._s.pads = Y
+            e = (self._build_pads(p) if self._cache is None else
+                 self._cache.get('pads', (key, self.pad_solver, self.lumped),
+                                 lambda: self._build_pads(p)))
+            self._s.shared_pads, self._s.pads = e, e.stage
             self._s.keys['pads'] = key
         return self._s.pads
+
+    def _build_pads(self, p: TRBParameters) -> _Entry:
+        f, omega, rb, _ = self._s.geometry
+        beta_vc, coach_rows = self._s.vehicle
+        scale = p.bridge.rails if self.lumped else 1
+        Kf = np.stack([pad_stiffness(p.fastener, f, m) * scale for m in MODELS], axis=1)
+        Y = []
+        for tb in rb.solve_many(1.0 / Kf):                     # Eqs. (16), (17), (14a), (28)
+            total = beta_vc + tb.beta_tb                        # Eq. (25)
+            # responses per unit contact force: the reported coach, rail and deck (+P of
+            # every wheel)
+            T = np.concatenate([coach_rows, tb.rail_out[:, None, :],
+                                tb.deck_out[:, None, :]], axis=1)   # (nf, 5, n_w)
+            inv = np.linalg.inv(total)
+            Y.append((T @ inv, inv))
+        return _Entry(Y)
 
     # -- public ----------------------------------------------------------------------------
     def compute(self, params: TRBParameters) -> SpectraResult:

@@ -84,6 +84,9 @@ def run_measurement(prog: str, body, argv=None) -> int:
         return body(argv) or 0
     except KeyboardInterrupt:
         return 130
+    except UsageError as e:
+        print(f'{prog}: error: {e}', file=sys.stderr)
+        return 2
     except RuntimeError as e:
         print(f'{prog}: error: {e}', file=sys.stderr)
         return 1

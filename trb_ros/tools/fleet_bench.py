@@ -202,6 +202,8 @@ def _main(argv):
     print('| sections | geometries | run as | start-up to every first `~/bands` | '
           'resident memory | per section | speed -> bands p50 / p99 | answered |')
     print('|---|---|---|---|---|---|---|---|')
+    # warm the file cache first: the first process of a run would pay for it alone
+    subprocess.run([sys.executable, '-c', 'import trb_ros.fleet'], check=True)
     results, one_peak = [], None
     for n, distinct in cases:
         for mode in modes:

@@ -2,13 +2,21 @@
 ``trb-record-rate``: how fast the node's recording grows, for a 10 Hz speed feed.
 
     trb-record-rate [--duration S] [--speed-hz HZ] [--fastener-period S] [--set name=value ...]
+                    [--timetable HEADWAY_S,CROSSING_S,HOURS]
 
 Starts the node in-process (``trb_ros.testing``) with its default parameters (or ``--set``
-node parameters, e.g. ``record.spectra_period_s=0``), recording into a temporary directory;
-feeds speeds at ``--speed-hz`` (a random walk between 10 and 25 m/s, so that every message
-recomputes) and a fastener update every ``--fastener-period`` seconds, for ``--duration``
-seconds of wall time; then finishes the file and prints MB per minute and per day, the
-messages per topic, and how long ``record.max_total_bytes`` holds at that rate.
+node parameters, e.g. ``record.spectra_period_s=0``), recording into a temporary directory,
+and measures two feeds of ``--duration`` seconds of wall time each, at ``--speed-hz``:
+
+- *train*: a train on the section: speeds in a random walk between 10 and 25 m/s (so that
+  every message recomputes: the worst case) and a fastener update every
+  ``--fastener-period`` seconds;
+- *no train*: the speed sensor reports 0 m/s (below ``input.min_speed_mps``: no recompute).
+
+It prints MB per minute and per day of each, the messages per topic, and, for a line with a
+train every HEADWAY_S seconds occupying the section's feed for CROSSING_S seconds during
+HOURS hours a day (default 180,20,19: a metro line at a 3-minute headway), MB per day and GB
+per year at that mix, against ``record.max_total_bytes``.
 """
 from __future__ import annotations
 
@@ -18,11 +26,26 @@ import sys
 import tempfile
 import time
 
-from ._common import parse_set, run_measurement
+from ._common import parse_set, run_measurement, UsageError
 
 
-def measure(duration_s=60.0, speed_hz=10.0, fastener_period_s=10.0, overrides=None) -> dict:
-    """Return the recording's growth (bytes, MB/min, MB/day) and message counts."""
+#: Seconds of feed before the measurement starts (the start-up results are flushed by then).
+WARM_UP_S = 3.0
+
+
+def _size(directory) -> int:
+    from pathlib import Path
+    return sum(p.stat().st_size for p in Path(directory).glob('*.mcap'))
+
+
+def measure(duration_s=60.0, speed_hz=10.0, fastener_period_s=10.0, overrides=None,
+            train: bool = True) -> dict:
+    """
+    Return the recording's growth (bytes, MB/min, MB/day) and the messages per topic.
+
+    The growth is measured on disk over ``duration_s`` after :data:`WARM_UP_S` s of feed;
+    the counts are of the whole file (start-up included).
+    """
     import numpy as np
     from pathlib import Path
 
@@ -45,32 +68,38 @@ def measure(duration_s=60.0, speed_hz=10.0, fastener_period_s=10.0, overrides=No
         v, k, sent = 17.0, 0, 0
         t0 = time.monotonic()
         next_speed, next_fast = t0, t0 + fastener_period_s
-        while time.monotonic() - t0 < duration_s:
+        # the rate is the growth of the files on disk between two moments of the feed, the
+        # first after a warm-up (the start-up results and the parameters are left out)
+        warm = t0 + WARM_UP_S
+        size0 = t_size0 = None
+        while time.monotonic() - t0 < duration_s + WARM_UP_S:
             now = time.monotonic()
+            if size0 is None and now >= warm:
+                size0, t_size0 = _size(d), now
             if now >= next_speed:
-                v = float(np.clip(v + rng.normal(0.0, 0.3), 10.0, 25.0))
+                v = float(np.clip(v + rng.normal(0.0, 0.3), 10.0, 25.0)) if train else 0.0
                 sp.publish(twist_message(v, probe.get_clock().now().to_msg()))
                 sent += 1
                 next_speed += 1.0 / speed_hz
-            if now >= next_fast:
+            if train and now >= next_fast:
                 k += 1
                 fp.publish(fastener_message(probe.get_clock().now().to_msg(),
                                             stiffness_n_per_m=3.5e7 + 1.0e6 * (k % 5)))
                 next_fast += fastener_period_s
             ros.executor.spin_once(timeout_sec=0.005)
-        elapsed = time.monotonic() - t0
+        elapsed = time.monotonic() - t_size0
+        grown = _size(d) - size0
         budget = node.get_parameter('record.max_total_bytes').value
         ros.executor.remove_node(node)
         ros.nodes.remove(node)
         node.destroy_node()                              # finishes the file
         files = sorted(Path(d).glob('*.mcap'))
-        size = sum(p.stat().st_size for p in files)
         counts: dict = {}
         for f in files:
             for m in read_messages(f).messages:
                 counts[m.topic] = counts.get(m.topic, 0) + 1
-    per_min = size / elapsed * 60.0
-    return {'duration_s': elapsed, 'speed_messages_sent': sent, 'bytes': size,
+    per_min = grown / elapsed * 60.0
+    return {'duration_s': elapsed, 'speed_messages_sent': sent, 'bytes': grown,
             'mb_per_min': per_min / 1e6, 'mb_per_day': per_min * 1440 / 1e6,
             'messages': counts, 'max_total_bytes': budget,
             'budget_days': (budget / (per_min * 1440)) if budget and per_min else None}
@@ -84,19 +113,43 @@ def _main(argv):
                     help='seconds between fastener updates (10)')
     ap.add_argument('--set', action='append', default=[], metavar='name=value',
                     help='a node parameter, e.g. record.spectra_period_s=0 (repeatable)')
+    ap.add_argument('--timetable', default='180,20,19', metavar='HEADWAY_S,CROSSING_S,HOURS',
+                    help='a train every HEADWAY_S s on the feed for CROSSING_S s, HOURS a day')
     ap.add_argument('--json', action='store_true', help='print a JSON object on the last line')
     args = ap.parse_args(argv)
-    r = measure(args.duration, args.speed_hz, args.fastener_period, parse_set(args.set))
-    print(f'trb-record-rate: {r["duration_s"]:.1f} s, {r["speed_messages_sent"]} speed '
-          f'messages at {args.speed_hz:g} Hz: {r["bytes"] / 1e6:.2f} MB, '
-          f'{r["mb_per_min"]:.3f} MB/min, {r["mb_per_day"]:.0f} MB/day')
-    for t, n in sorted(r['messages'].items()):
-        print(f'  {t:<32} {n:7d} messages')
-    if r['budget_days'] is not None:
-        print(f'  record.max_total_bytes = {r["max_total_bytes"] / 1e9:g} GB holds '
-              f'{r["budget_days"]:.0f} days at this rate')
+    try:
+        headway, crossing, hours = (float(x) for x in args.timetable.split(','))
+        if not (0 < crossing <= headway and 0 <= hours <= 24):
+            raise ValueError
+    except ValueError:
+        raise UsageError(f'--timetable {args.timetable!r}: expected HEADWAY_S,CROSSING_S,HOURS '
+                         'with 0 < CROSSING_S <= HEADWAY_S and HOURS in [0, 24]') from None
+    out = {}
+    for label, train in (('train', True), ('no train', False)):
+        r = out[label] = measure(args.duration, args.speed_hz, args.fastener_period,
+                                 parse_set(args.set), train=train)
+        print(f'trb-record-rate: {label}: {r["duration_s"]:.1f} s, {r["speed_messages_sent"]} '
+              f'speed messages at {args.speed_hz:g} Hz: {r["bytes"] / 1e6:.2f} MB, '
+              f'{r["mb_per_min"]:.3f} MB/min, {r["mb_per_day"]:.0f} MB/day')
+        for t, n in sorted(r['messages'].items()):
+            print(f'  {t:<32} {n:7d} messages')
+    # minutes a day with a train on the feed, and without
+    busy = hours * 60.0 * crossing / headway
+    mb_day = out['train']['mb_per_min'] * busy + out['no train']['mb_per_min'] * (1440 - busy)
+    budget = out['train']['max_total_bytes']
+    line = {'headway_s': headway, 'crossing_s': crossing, 'hours': hours,
+            'train_min_per_day': busy, 'mb_per_day': mb_day, 'gb_per_year': mb_day * 0.365,
+            'max_total_bytes': budget,
+            'budget_days': budget / (mb_day * 1e6) if budget and mb_day else None}
+    print(f'line: a train every {headway:g} s for {crossing:g} s, {hours:g} h a day '
+          f'({busy:.0f} min a day with a train): {mb_day:.0f} MB/day, '
+          f'{line["gb_per_year"]:.1f} GB/year')
+    if line['budget_days'] is not None:
+        print(f'  record.max_total_bytes = {budget / 1e9:g} GB holds {line["budget_days"]:.0f} '
+              f'days of it; of the train feed alone, '
+              f'{budget / (out["train"]["mb_per_day"] * 1e6):.1f} days')
     if args.json:
-        print(json.dumps(r))
+        print(json.dumps({'train': out['train'], 'no_train': out['no train'], 'line': line}))
     return 0
 
 
