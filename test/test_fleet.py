@@ -72,6 +72,8 @@ def test_sections_file_round_trip_and_resolve(tmp_path):
      "section 1 (/a/b): section_id = '../up'; allowed"),
     ([{'namespace': '/a/b', 'remap': {'speed': 'bad topic'}}],
      "section 1 (/a/b): remap 'speed': 'bad topic'"),
+    ([{'namespace': '/a/b1'}, {'namespace': '/a/b2', 'parameters': {'model.math_threads': 2}}],
+     "section 2 (/a/b2): model.math_threads = 2 differs from section 1's"),
     ([{'namespace': '/a/b', 'parameters': {'analysis.df_hz': 0.001}}],
      'section 1 (/a/b): analysis.df_hz = 0.001 makes the case too large'),   # check_cost
 ])
@@ -116,6 +118,18 @@ def test_record_budgets_over_the_disk_are_a_warning():
         line(**{'record.max_total_bytes': 0}), disk_bytes=lambda d: 1e15)[0]
     assert record_budget_warnings(line(**{'record.enabled': False}),
                                   disk_bytes=lambda d: 1.0) == []
+
+
+def test_the_shipped_example_is_readmes_and_starts():
+    example = ROOT / 'config' / 'fleets' / 'line1_example.yaml'
+    readme = (ROOT / 'README.md').read_text()
+    block = readme.split('<!-- begin fleet example: config/fleets/line1_example.yaml -->\n')[1]
+    block = block.split('<!-- end fleet example -->')[0]
+    assert block == '```yaml\n' + example.read_text() + '```\n'
+    a, b, c = SectionsFile.read(example).resolve()
+    assert (a.parameters['fastener.stiffness_n_per_m'], b.parameters['fastener.stiffness_n_per_m'],
+            c.parameters['bridge.span_m']) == (3.0e+7, 4.0e+7, 24.0)
+    assert {s.remap['speed'] for s in (a, b, c)} == {'/line1/train/speed'}
 
 
 # -- shared geometry (no ROS) ---------------------------------------------------------------
@@ -291,9 +305,10 @@ def test_a_slow_section_does_not_stall_the_others(ros, tmp_path):
 
 
 # -- the fleet as users run it ------------------------------------------------------------
-def _write_line(tmp_path, n=2, **extra):
+def _write_line(tmp_path, n=2, remap=None, **extra):
     spec = SectionsFile(base=str(CONFIG), directory=tmp_path, sections=tuple(
-        Section(namespace=f'/line1/bridge_{i:03d}', parameters={**SWEEP, **extra})
+        Section(namespace=f'/line1/bridge_{i:03d}', parameters={**SWEEP, **extra},
+                remap=remap or {})
         for i in range(n)))
     path = tmp_path / 'line.yaml'
     spec.write(path)
@@ -309,20 +324,33 @@ def _start(path, cwd, *extra):
 
 
 def test_sigterm_stops_every_section_with_its_recording_finished(ros, tmp_path):
-    path = _write_line(tmp_path, n=3)
+    # 12 sections on one speed feed: sections start while others compute (a fleet once
+    # deadlocked there, in threadpoolctl; see limit_math_threads)
+    n = 12
+    path = _write_line(tmp_path, n=n, remap={'speed': '/line1/train/speed'})
     proc = _start(path, tmp_path)
     probe = ros.node('fleet_watcher')
-    got = {i: [] for i in range(3)}
-    for i in range(3):
+    got = {i: [] for i in range(n)}
+    for i in range(n):
         probe.create_subscription(DiagnosticArray, f'/line1/bridge_{i:03d}/trb_spectra/bands',
                                   got[i].append, LATCHED.profile())
     healthy = set()
     probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: healthy.update(
-        st.name for st in m.status if st.name.endswith(': health')), 10)
+        st.name for st in m.status if st.name.endswith(': health')), 50)
+    sp = probe.create_publisher(TOPICS['speed'].message_class(), '/line1/train/speed',
+                                TOPICS['speed'].qos.profile())
     try:
-        assert ros.spin_until(lambda: all(got.values()) and len(healthy) == 3, 60), healthy
-        assert [got[i][0].status[0].hardware_id for i in range(3)] == [
-            f'bridge_{i:03d}' for i in range(3)]
+        assert ros.spin_until(lambda: all(got.values()) and len(healthy) == n, 120), healthy
+        assert [got[i][0].status[0].hardware_id for i in range(n)] == [
+            f'bridge_{i:03d}' for i in range(n)]
+        assert ros.spin_until(lambda: sp.get_subscription_count() == n, 30)
+
+        def all_at_19():            # one speed message: every section answers at 19 m/s
+            sp.publish(twist_message(19.0, probe.get_clock().now().to_msg()))
+            ros.spin_for(0.5)
+            return all(float({kv.key: kv.value for kv in got[i][-1].status[0].values}.get(
+                'speed_mps', 'nan')) == 19.0 for i in range(n))
+        assert ros.spin_until(all_at_19, 60)
     finally:
         proc.send_signal(signal.SIGTERM)
         try:
@@ -333,7 +361,7 @@ def test_sigterm_stops_every_section_with_its_recording_finished(ros, tmp_path):
         proc.out.seek(0)
         text = proc.out.read()
     assert proc.returncode == 0 and 'Traceback' not in text, text[-2000:]
-    for i in range(3):           # base record.directory (trb_recordings) / section_id
+    for i in range(n):           # base record.directory (trb_recordings) / section_id
         files = list((tmp_path / 'trb_recordings' / f'bridge_{i:03d}').glob('*.mcap'))
         assert len(files) == 1
         rec = read_messages(files[0])

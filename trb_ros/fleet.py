@@ -34,8 +34,9 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from .health import truncate
 from .node import _check_params_files, parameter_overrides, StartupError, STOP_TIMEOUT_S
 from .node import TRBSpectraNode
+from .node_params import NODE_PARAMETER_SPECS
 from .sections import record_budget_warnings, SectionsError, SectionsFile
-from .worker import ComputeShare
+from .worker import ComputeShare, limit_math_threads
 
 __all__ = ['TRBSpectraFleet', 'main']
 
@@ -63,6 +64,10 @@ class TRBSpectraFleet:
         self.share = ComputeShare(slots=workers or None)
         self.nodes: list = []
         self.sections = list(sections)
+        # process-wide, and set before any section computes (see limit_math_threads)
+        if self.sections:
+            limit_math_threads(int(self.sections[0].parameters.get(
+                'model.math_threads', NODE_PARAMETER_SPECS['model.math_threads'].default)))
         for s in self.sections:
             try:
                 node = TRBSpectraNode(context=context, namespace=s.namespace,

@@ -287,6 +287,12 @@ class SectionsFile:
                 startup_settings({k: v for k, v in values.items() if k in _KNOWN})
             except ParameterError as e:
                 raise SectionsError(f'{label}: {e}') from None
+            threads = values.get('model.math_threads', _KNOWN['model.math_threads'].default)
+            if out and threads != out[0].parameters.get('model.math_threads',
+                                                        _KNOWN['model.math_threads'].default):
+                raise SectionsError(f'{label}: model.math_threads = {threads!r} differs from '
+                                    f"section 1's; allowed: one value (the maths library's "
+                                    'threads are per process): set it in the base file')
             out.append(ResolvedSection(index=i, namespace=s.namespace, section_id=sid,
                                        parameters=values, remap=dict(s.remap)))
         return out

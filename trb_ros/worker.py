@@ -104,20 +104,35 @@ def process_age_s() -> float:
         return math.nan
 
 
+_math_lock = threading.Lock()
+_math_applied: list = []            # [(n, threadpool_info)] of the last change, per process
+
+
 def limit_math_threads(n: int):
     """
     Size the maths library's thread pools (OpenBLAS, MKL, OpenMP) for this process.
 
     ``n`` = 0 leaves the library default (one thread per core).  Returns what threadpoolctl
     reports after the change (a list of dicts), or None when it is not installed.
+
+    The limit is process-wide, and a call with the limit already in force does nothing:
+    threadpoolctl walks the loaded libraries under the dynamic loader's lock with the GIL
+    held in a callback, which deadlocks against a thread that holds the GIL while it waits
+    for that lock (a compute importing an extension module).  A fleet sets it once, before
+    its first section computes; every section then finds it in force.
     """
-    try:
-        from threadpoolctl import threadpool_info, threadpool_limits
-    except ImportError:                    # pragma: no cover - pinned in requirements.txt
-        return None
-    if n > 0:
-        threadpool_limits(limits=int(n))
-    return threadpool_info()
+    with _math_lock:
+        if _math_applied and _math_applied[-1][0] == n:
+            return _math_applied[-1][1]
+        try:
+            from threadpoolctl import threadpool_info, threadpool_limits
+        except ImportError:                # pragma: no cover - pinned in requirements.txt
+            return None
+        if n > 0:
+            threadpool_limits(limits=int(n))
+        info = threadpool_info()
+        _math_applied[:] = [(n, info)]
+        return info
 
 
 @dataclass(frozen=True)

@@ -141,7 +141,10 @@ def run_case(mode, n, distinct=False, pad_solver='eigen', speeds=20, period_s=1.
                 done = [v for v in states.values() if v and v != 'building']
                 return len(done) >= n and sp.get_subscription_count() >= n
             if not ros.spin_until(settled, timeout_s):
-                raise RuntimeError(f'{mode} {n}: not settled: {states}')
+                raise RuntimeError(f'{mode} {n}: not settled in {timeout_s:g} s: '
+                                   f'{len(states)} health reports, '
+                                   f'{sp.get_subscription_count()} speed subscribers, states '
+                                   f'{sorted(set(states.values()))}')
             ros.spin_for(2.0)
             rss = sum(_rss_mb(p.pid) for p in procs)
             sent = {}
@@ -193,6 +196,8 @@ def _main(argv):
     ap.add_argument('--pad-solver', default='eigen', choices=('eigen', 'sweep'))
     ap.add_argument('--speeds', type=int, default=20, help='speed messages per case')
     ap.add_argument('--period', type=float, default=1.0, help='s between speed messages')
+    ap.add_argument('--timeout', type=float, default=900.0,
+                    help='s to wait for start-up and for settling, per case')
     ap.add_argument('--json', action='store_true', help='print a JSON list on the last line')
     args = ap.parse_args(argv)
     cases = [(int(n), False) for n in args.sizes.split(',') if n.strip()]
@@ -217,7 +222,8 @@ def _main(argv):
                     results.append(r)
                     print(_row(r), flush=True)
                     continue
-            r = run_case(mode, n, distinct, args.pad_solver, args.speeds, args.period)
+            r = run_case(mode, n, distinct, args.pad_solver, args.speeds, args.period,
+                         args.timeout)
             if mode == 'separate' and n == 1:
                 one_peak = r['rss_total_mb'] * 1.15     # margin over the settled figure
             results.append(r)
