@@ -8,7 +8,7 @@ import trb_ros.model as model
 def test_core_never_imports_rclpy():
     code = ('import sys, trb_ros.model, trb_ros.reference, trb_ros.conversions, '
             'trb_ros.node_params, trb_ros.tools.spectra_cli, trb_ros.interface, '
-            'trb_ros.worker, trb_ros.health, trb_ros.recording; '
+            'trb_ros.worker, trb_ros.health, trb_ros.recording, trb_ros.sections; '
             'print(sorted(m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosbags")))')
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr

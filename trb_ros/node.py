@@ -25,7 +25,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from . import conversions as conv
 from .health import Health, truncate
@@ -267,6 +267,8 @@ class TRBSpectraNode(Node):
         try:
             return deserialize_message(data, TOPICS[key].message_class())
         except Exception as e:          # noqa: BLE001 - any malformed CDR, never fatal
+            if not self.context.ok():
+                return None             # shutting down: rclpy cannot convert any more
             line = self.health.malformed(key, len(data), f'{type(e).__name__}: {e}')
             if line:
                 self.get_logger().warning(line)
@@ -379,9 +381,10 @@ class TRBSpectraNode(Node):
         for key, msg in msgs.items():
             if self._worker.stopping:
                 return
-            self._pubs[key].publish(msg)
+            data = serialize_message(msg)     # once: published raw, recorded as published
+            self._pubs[key].publish(data)
             if key != '~/spectra' or record_spectra:
-                self._recording.record(key, msg)      # each as soon as it is out
+                self._recording.record(key, data)      # each as soon as it is out
 
     @property
     def last_result(self):
