@@ -12,6 +12,8 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy
 from trb_ros.conversions import fastener_message, twist_message
 from trb_ros.interface import LATCHED, TOPICS
 from trb_ros.mcap_io import read_messages
@@ -351,6 +353,13 @@ def test_sigterm_stops_every_section_with_its_recording_finished(ros, tmp_path):
             return all(float({kv.key: kv.value for kv in got[i][-1].status[0].values}.get(
                 'speed_mps', 'nan')) == 19.0 for i in range(n))
         assert ros.spin_until(all_at_19, 60)
+        # as a lone node: latched outputs, and the parameter services (ros2 param get)
+        (pub,) = probe.get_publishers_info_by_topic('/line1/bridge_003/trb_spectra/bands')
+        assert pub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        client = AsyncParameterClient(probe, '/line1/bridge_003/trb_spectra')
+        assert client.wait_for_services(20)
+        (value,) = ros.call(client.get_parameters(['section_id'])).values
+        assert value.string_value == 'bridge_003'
     finally:
         proc.send_signal(signal.SIGTERM)
         try:
