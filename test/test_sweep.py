@@ -191,3 +191,31 @@ def test_stopped_sweep_keeps_what_finished(monkeypatch, tmp_path):
     table, meta = read_parquet(out)
     assert meta['complete'] is False and meta['points_done'] == 4 and meta['points'] == 8
     assert table.num_rows == 4 * 10
+
+
+def test_figure_table_is_figures_for_every_model_and_component():
+    # the sweep's rows come from figure_table: it must say exactly what figures() says
+    from trb_ros.model import COMPONENTS, compute_spectra, MODELS, TRBParameters
+    r = compute_spectra(TRBParameters().replace(speed_mps=17.5))
+    names, table = r.figure_table()
+    assert table.shape == (len(MODELS), len(COMPONENTS), len(names))
+    for i, m in enumerate(MODELS):
+        for j, c in enumerate(COMPONENTS):
+            assert dict(zip(names, table[i, j].tolist())) == r.figures(m, c)
+
+
+def test_a_task_in_two_threads_gives_the_rows_of_one():
+    # groups of equal pads run in threads on models that share the geometry: the same rows,
+    # in the same order, bit for bit, as one model computing every point in turn
+    import math
+    from trb_ros.model import TRBParameters
+    from trb_ros.sweep import run_task
+    pts = [(i, {'fastener.stiffness_n_per_m': k, 'speed_mps': v})
+           for i, (k, v) in enumerate([(3.0e+7, 15.0), (3.0e+7, 20.0), (5.0e+7, 15.0),
+                                       (5.0e+7, 20.0), (4.0e+7, 18.0)])]
+    base = TRBParameters().to_flat()
+    one, two = run_task(base, pts, threads=1), run_task(base, pts, threads=2)
+    assert [r['point'] for r in two] == [r['point'] for r in one] == [
+        i for i in range(5) for _ in range(10)]
+    assert all(not math.isnan(r['medium_rms_m_s2']) for r in one)
+    assert two == one

@@ -209,31 +209,59 @@ def _describe(values: dict) -> str:
 
 def run_task(base_flat: dict, points: list, *, pad_solver: str = 'sweep', threads: int = 1):
     """
-    Compute ``points`` ([(index, {name: value})]) on one warm model; return their rows.
+    Compute ``points`` ([(index, {name: value})]) of one geometry on warm models; give rows.
 
-    A point that fails gives rows with NaN figures and the reason in ``error``.
+    The points are split into groups of equal pads and coach (their speeds differ); with
+    ``threads`` > 1 that many threads compute groups at once, each on a model of its own
+    that shares the geometry's solution (:class:`~trb_ros.model.GeometryCache`), so one
+    thread's pad solve (numpy, without the GIL) runs beside another's speed updates.  The
+    maths library gets one thread each, so threads never exceed ``threads``.  Every
+    model's arithmetic is the same as on one model: the rows do not depend on ``threads``.
+    Rows come in the order of ``points``.  A point that fails gives rows with NaN figures
+    and the reason in ``error``.
     """
-    from .model import TRBModel
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .model import GeometryCache, TRBModel
     from .worker import limit_math_threads
-    limit_math_threads(threads)
+    threads = max(1, int(threads))
+    limit_math_threads(1)
     base = TRBParameters.from_flat(base_flat)
-    model = TRBModel(pad_solver=pad_solver)
-    rows = []
-    for index, values in points:
+    cache = GeometryCache()
+    groups: dict = {}
+    for index, values in points:            # equal pads and coach: one pad solve
+        key = tuple((k, repr(v)) for k, v in values.items()
+                    if PARAMETER_SPECS[k].stage != 'speed')
+        groups.setdefault(key, []).append((index, values))
+    out: dict = {}
+
+    def run_group(members):
+        model = TRBModel(pad_solver=pad_solver, geometry_cache=cache)
+        for index, values in members:
+            try:
+                r = model.compute(base.replace(**values)).check_finite()
+                names, table = r.figure_table()
+                figs = {(m, c): dict(zip(names, table[i, j].tolist()))
+                        for i, m in enumerate(MODELS) for j, c in enumerate(COMPONENTS)}
+                error = ''
+            except Exception as e:      # noqa: BLE001 - reported per point, never a hang
+                figs, error = {}, f'{type(e).__name__}: {e}'.splitlines()[0][:300]
+                model = TRBModel(pad_solver=pad_solver, geometry_cache=cache)  # nothing reused
+            out[index] = [{'point': index, **values, 'model': m, 'component': c,
+                           **{k: float(figs.get((m, c), {}).get(k, math.nan))
+                              for k in FIGURE_COLUMNS},
+                           'error': error} for m in MODELS for c in COMPONENTS]
+    if threads == 1 or len(groups) == 1:
+        for members in groups.values():
+            run_group(members)
+    else:
+        ex = ThreadPoolExecutor(min(threads, len(groups)), thread_name_prefix='trb-sweep')
         try:
-            r = model.compute(base.replace(**values)).check_finite()
-            figs = {(m, c): r.figures(m, c) for m in MODELS for c in COMPONENTS}
-            error = ''
-        except Exception as e:          # noqa: BLE001 - reported per point, never a hang
-            figs, error = {}, f'{type(e).__name__}: {e}'.splitlines()[0][:300]
-            model = TRBModel(pad_solver=pad_solver)       # nothing half-built is reused
-        for m in MODELS:
-            for c in COMPONENTS:
-                f = figs.get((m, c), {})
-                rows.append({'point': index, **values, 'model': m, 'component': c,
-                             **{k: float(f.get(k, math.nan)) for k in FIGURE_COLUMNS},
-                             'error': error})
-    return rows
+            for f in [ex.submit(run_group, m) for m in groups.values()]:
+                f.result()
+        finally:                            # Ctrl-C: the groups not started are dropped
+            ex.shutdown(wait=True, cancel_futures=True)
+    return [row for index, _ in points for row in out[index]]
 
 
 @dataclass

@@ -136,6 +136,29 @@ class SpectraResult:
         out.update(self.weighted_figures(model, component))
         return out
 
+    def figure_table(self):
+        """
+        Every figure of :meth:`figures`, for all models and components at once.
+
+        Returns
+        -------
+        names : tuple of str
+            The keys of :meth:`figures`, in its order.
+        values : ndarray, shape (model, component, figure)
+            ``values[i, j, k]`` is ``figures(models[i], components[j])[names[k]]``.
+
+        """
+        b = self.bands
+        per_band = np.stack([b.rms_m_s2, b.peak_m_s2, b.peak_hz, b.level_db], axis=-1)
+        names = [f'{band}_{q}' for band in self.band_names
+                 for q in ('rms_m_s2', 'peak_m_s2', 'peak_hz', 'level_db')]
+        values = [per_band.reshape(per_band.shape[:2] + (-1,))]
+        w = self.third_octave.weighted
+        if w is not None:
+            names += ['vlz_max_db', 'vlz_db', 'wk_rms_m_s2']
+            values.append(np.stack([w.vlz_max_db, w.vlz_db, w.wk_rms_m_s2], axis=-1))
+        return tuple(names), np.concatenate(values, axis=-1).astype(float)
+
     def weighted_figures(self, model: str, component: str) -> dict:
         """``{'vlz_max_db', 'vlz_db', 'wk_rms_m_s2'}`` of one model and component ({} if none)."""
         w = self.third_octave.weighted
