@@ -24,16 +24,15 @@ before any node starts.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 
 from .health import truncate
-from .node import _check_params_files, parameter_overrides, StartupError, STOP_TIMEOUT_S
-from .node import TRBSpectraNode
+from .node import parameter_overrides, spin_until_stopped, start_ros, StartupError
+from .node import STOP_TIMEOUT_S, TRBSpectraNode
 from .node_params import NODE_PARAMETER_SPECS
 from .sections import record_budget_warnings, SectionsError, SectionsFile
 from .worker import ComputeShare, limit_math_threads
@@ -131,16 +130,7 @@ def main(args=None) -> int:
         return 2
     for line in record_budget_warnings(sections):
         print(f'trb_spectra_fleet: warning: {line}', file=sys.stderr)
-    problem = _check_params_files(argv)
-    if problem:
-        print(f'trb_spectra_fleet: error: {problem}', file=sys.stderr)
-        return 2
-    try:
-        rclpy.init(args=argv)
-    except Exception as e:              # noqa: BLE001 - e.g. rcl cannot parse --ros-args
-        text = ' '.join(str(e).split()) or type(e).__name__
-        print(f'trb_spectra_fleet: error: cannot start ROS (bad --ros-args?): '
-              f'{truncate(text, 300)}', file=sys.stderr)
+    if start_ros('trb_spectra_fleet', argv, 'bad --ros-args?'):
         return 2
     try:
         fleet = TRBSpectraFleet(sections, workers=opts.workers or spec.workers or None)
@@ -149,22 +139,8 @@ def main(args=None) -> int:
         rclpy.try_shutdown()
         return 2
     executor = fleet.add_to(SingleThreadedExecutor())
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():                  # a callback failing during shutdown is shutdown
-            raise
-    finally:
-        fleet.destroy(timeout=STOP_TIMEOUT_S)
-        if fleet.compute_abandoned:
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(0)                 # a compute thread in C code must not hold us up
-        executor.shutdown()
-        rclpy.try_shutdown()
-    return 0
+    return spin_until_stopped(executor.spin, lambda: fleet.destroy(timeout=STOP_TIMEOUT_S),
+                              lambda: fleet.compute_abandoned, close=executor.shutdown)
 
 
 if __name__ == '__main__':

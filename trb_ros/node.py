@@ -36,7 +36,8 @@ from .recording import Recording
 from .worker import (ComputeShare, Job, limit_math_threads, ModelPool, process_age_s,
                      RecomputeWorker)
 
-__all__ = ['TRBSpectraNode', 'StartupError', 'parameter_overrides', 'main']
+__all__ = ['TRBSpectraNode', 'StartupError', 'parameter_overrides', 'start_ros', 'spin_until_stopped',
+           'main']
 
 ALL_SPECS = {**PARAMETER_SPECS, **NODE_PARAMETER_SPECS}
 #: How long a stopping node waits for a compute under way before it abandons it (s).
@@ -487,18 +488,58 @@ def _check_params_files(argv) -> str:
     return ''
 
 
-def main(args=None) -> int:
-    """Console entry point ``trb_spectra_node`` (``ros2 run trb_ros trb_spectra_node``)."""
+def start_ros(prog: str, args, hint: str) -> int:
+    """
+    Check ``args``' parameter files, then start rclpy with them; return 0, or 2 after one line.
+
+    ``hint`` says in that line what a bad argument may be (``bad --ros-args?``).
+    """
     problem = _check_params_files(sys.argv if args is None else args)
     if problem:
-        print(f'trb_spectra_node: error: {problem}', file=sys.stderr)
+        print(f'{prog}: error: {problem}', file=sys.stderr)
         return 2
     try:
         rclpy.init(args=args)
     except Exception as e:              # noqa: BLE001 - e.g. rcl cannot parse --params-file
         text = ' '.join(str(e).split()) or type(e).__name__
-        print(f'trb_spectra_node: error: cannot start ROS (bad --ros-args or parameter file?): '
-              f'{truncate(text, 300)}', file=sys.stderr)
+        print(f'{prog}: error: cannot start ROS ({hint}): {truncate(text, 300)}',
+              file=sys.stderr)
+        return 2
+    return 0
+
+
+def spin_until_stopped(spin, stop, abandoned, close=lambda: None) -> int:
+    """
+    Run ``spin()`` until SIGINT/SIGTERM or shutdown; then ``stop()`` and shut rclpy down.
+
+    ``stop`` finishes the nodes (their recordings); when ``abandoned()`` says a compute
+    could not be left, the process exits at once (a compute thread in C code must not hold
+    it up), else ``close()`` and ``rclpy.try_shutdown()``.  Returns the exit status, 0.
+    """
+    try:
+        spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # a signal shuts the context down asynchronously: a callback that was running may
+        # then fail to publish.  That is shutdown, not an error; anything else is.
+        if rclpy.ok():
+            raise
+    finally:
+        # stop means stop: within 2 s at any moment, the recording finished, exit 0
+        stop()
+        if abandoned():
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0)
+        close()
+        rclpy.try_shutdown()
+    return 0
+
+
+def main(args=None) -> int:
+    """Console entry point ``trb_spectra_node`` (``ros2 run trb_ros trb_spectra_node``)."""
+    if start_ros('trb_spectra_node', args, 'bad --ros-args or parameter file?'):
         return 2
     try:
         node = TRBSpectraNode()
@@ -506,24 +547,9 @@ def main(args=None) -> int:
         print(f'trb_spectra_node: error: {e}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        # a signal shuts the context down asynchronously: a callback that was running may
-        # then fail to publish.  That is shutdown, not an error; anything else is.
-        if node.context.ok():
-            raise
-    finally:
-        # stop means stop: within 2 s at any moment, the recording finished, exit 0
-        node.destroy_node(timeout=STOP_TIMEOUT_S)
-        if node.compute_abandoned:
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(0)                 # a compute thread in C code must not hold us up
-        rclpy.try_shutdown()
-    return 0
+    return spin_until_stopped(lambda: rclpy.spin(node),
+                              lambda: node.destroy_node(timeout=STOP_TIMEOUT_S),
+                              lambda: node.compute_abandoned)
 
 
 if __name__ == '__main__':
