@@ -34,7 +34,7 @@ from typing import Any, Mapping
 import yaml
 
 from .model import FileFormatError, PARAMETER_SPECS, ParameterError, read_parameter_file
-from .model._paramfile import MAX_FILE_BYTES, safe_load_bounded
+from .model._paramfile import read_text_bounded, safe_load_bounded
 from .node_params import NODE_PARAMETER_SPECS, startup_settings
 
 __all__ = ['Section', 'SectionsFile', 'ResolvedSection', 'SectionsError', 'MAX_SECTIONS',
@@ -145,14 +145,9 @@ class SectionsFile:
         """Read a sections file; :class:`SectionsError` for one that is not one."""
         p = Path(path)
         try:
-            if p.stat().st_size > MAX_FILE_BYTES:
-                raise SectionsError(f'{p}: {p.stat().st_size} bytes; allowed: at most '
-                                    f'{MAX_FILE_BYTES} for a sections file')
-            text = p.read_text()
-        except FileNotFoundError:
-            raise SectionsError(f'{p}: no such sections file') from None
-        except (OSError, UnicodeDecodeError) as e:
-            raise SectionsError(f'{p}: cannot read: {e}') from None
+            text = read_text_bounded(p, 'sections file')
+        except FileFormatError as e:
+            raise SectionsError(str(e)) from None
         return cls.from_yaml(text, p.parent, what=str(p))
 
     @classmethod

@@ -89,6 +89,24 @@ def flatten_parameters(tree: dict, prefix: str = '') -> dict[str, Any]:
     return out
 
 
+def read_text_bounded(path, kind: str) -> str:
+    """
+    Read a text file of at most :data:`MAX_FILE_BYTES`; FileFormatError in one line if not.
+
+    ``kind`` names the file in the message (``'parameter file'``, ``'sections file'``).
+    """
+    p = Path(path)
+    try:
+        if p.stat().st_size > MAX_FILE_BYTES:
+            raise FileFormatError(f'{p}: {p.stat().st_size} bytes; allowed: at most '
+                                  f'{MAX_FILE_BYTES} for a {kind}')
+        return p.read_text()
+    except FileNotFoundError:
+        raise FileFormatError(f'{p}: no such {kind}') from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise FileFormatError(f'{p}: cannot read: {e}') from None
+
+
 def read_parameter_file(path, node_name: str | None = None) -> dict[str, Any]:
     """
     Flat ``{name: value}`` of one node's ``ros__parameters`` in a ROS 2 parameter file.
@@ -97,16 +115,7 @@ def read_parameter_file(path, node_name: str | None = None) -> dict[str, Any]:
     file must hold exactly one node.
     """
     p = Path(path)
-    try:
-        if p.stat().st_size > MAX_FILE_BYTES:
-            raise FileFormatError(f'{p}: {p.stat().st_size} bytes; allowed: at most '
-                                  f'{MAX_FILE_BYTES} for a parameter file')
-        text = p.read_text()
-    except FileNotFoundError:
-        raise FileFormatError(f'{p}: no such parameter file') from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise FileFormatError(f'{p}: cannot read: {e}') from None
-    doc = safe_load_bounded(text, str(p))
+    doc = safe_load_bounded(read_text_bounded(p, 'parameter file'), str(p))
     if not isinstance(doc, dict) or not doc:
         raise FileFormatError(f'{p}: expected "<node>: ros__parameters: {{...}}"')
     nodes = {k: v for k, v in doc.items() if isinstance(v, dict) and 'ros__parameters' in v}
