@@ -21,6 +21,28 @@ __all__ = ['Recording']
 _MODEL_GROUPS = tuple(f.name for f in dataclasses.fields(TRBParameters) if f.name != 'speed_mps')
 
 
+class _EveryOrOnChange:
+    """
+    Say when to record: at most every ``period_s`` (s), and whenever the key changes.
+
+    Yes for the first key, after ``period_s``, and whenever the key differs from the last
+    yes's; ``period_s`` <= 0: always.  A yes is remembered as the last.
+    """
+
+    def __init__(self, period_s: float):
+        self.period_s = period_s
+        self._last = None               # (monotonic time, key) of the last yes
+
+    def due(self, key, now=None) -> bool:
+        now = time.monotonic() if now is None else now
+        last = self._last
+        due = (self.period_s <= 0 or last is None or key != last[1]
+               or now - last[0] >= self.period_s)
+        if due:
+            self._last = (now, key)
+        return due
+
+
 class Recording:
     """
     Records the node's topics per its settings.
@@ -40,10 +62,8 @@ class Recording:
         self._on_delete = on_delete
         self._recorder: McapRecorder | None = None
         self._keys: frozenset = frozenset()
-        self._spectra_period_s = 0.0
-        self._last_spectra = None           # (monotonic time, model key) of the last recorded
-        self._diagnostics_period_s = 0.0
-        self._last_diagnostics = None       # (monotonic time, levels key) of the last recorded
+        self._spectra = _EveryOrOnChange(0.0)
+        self._diagnostics = _EveryOrOnChange(0.0)
 
     @property
     def recorder(self) -> McapRecorder | None:
@@ -69,10 +89,8 @@ class Recording:
             rec.add_channel(self._names[key], TOPICS[key].type_name,
                             TOPICS[key].qos.to_metadata())
         self._keys = frozenset(rs.topics)
-        self._spectra_period_s = rs.spectra_period_s
-        self._last_spectra = None            # every file starts with spectra
-        self._diagnostics_period_s = rs.diagnostics_period_s
-        self._last_diagnostics = None
+        self._spectra = _EveryOrOnChange(rs.spectra_period_s)   # every file starts with spectra
+        self._diagnostics = _EveryOrOnChange(rs.diagnostics_period_s)
         self._recorder = rec
 
     def spectra_due(self, params, now=None) -> bool:
@@ -83,15 +101,8 @@ class Recording:
         speed changed since the last recorded one (pads, geometry, excitation, train); 0 =
         always.  A yes is remembered as the last recorded.
         """
-        now = time.monotonic() if now is None else now
         # the parameter groups (frozen dataclasses: compared by value), all but the speed
-        key = tuple(getattr(params, g) for g in _MODEL_GROUPS)
-        last = self._last_spectra
-        due = (self._spectra_period_s <= 0 or last is None or key != last[1]
-               or now - last[0] >= self._spectra_period_s)
-        if due:
-            self._last_spectra = (now, key)
-        return due
+        return self._spectra.due(tuple(getattr(params, g) for g in _MODEL_GROUPS), now)
 
     def diagnostics_due(self, array, now=None) -> bool:
         """
@@ -101,14 +112,8 @@ class Recording:
         level or message changed since the last recorded one (a rejection, an error, a
         recorder failure are recorded when they happen); 0 = always.
         """
-        now = time.monotonic() if now is None else now
-        key = tuple((st.name, bytes(st.level), st.message) for st in array.status)
-        last = self._last_diagnostics
-        due = (self._diagnostics_period_s <= 0 or last is None or key != last[1]
-               or now - last[0] >= self._diagnostics_period_s)
-        if due:
-            self._last_diagnostics = (now, key)
-        return due
+        return self._diagnostics.due(
+            tuple((st.name, bytes(st.level), st.message) for st in array.status), now)
 
     def record(self, key: str, data, info=None):
         """
