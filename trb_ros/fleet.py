@@ -33,7 +33,6 @@ from rclpy.executors import SingleThreadedExecutor
 from .health import truncate
 from .node import parameter_overrides, spin_until_stopped, start_ros, StartupError
 from .node import STOP_TIMEOUT_S, TRBSpectraNode
-from .node_params import NODE_PARAMETER_SPECS
 from .sections import record_budget_warnings, SectionsError, SectionsFile
 from .worker import ComputeShare, limit_math_threads
 
@@ -65,8 +64,7 @@ class TRBSpectraFleet:
         self.sections = list(sections)
         # process-wide, and set before any section computes (see limit_math_threads)
         if self.sections:
-            limit_math_threads(int(self.sections[0].parameters.get(
-                'model.math_threads', NODE_PARAMETER_SPECS['model.math_threads'].default)))
+            limit_math_threads(self.sections[0].settings.model.math_threads)
         for s in self.sections:
             try:
                 node = TRBSpectraNode(context=context, namespace=s.namespace,

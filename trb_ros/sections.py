@@ -89,6 +89,8 @@ class ResolvedSection:
         Every parameter its node is given (base file, section, ``section_id`` and
         ``record.directory`` filled in), dotted names.
     remap : dict
+    settings : NodeSettings
+        Its node-only settings as the node will read them (``settings.record.directory``).
 
     """
 
@@ -97,6 +99,7 @@ class ResolvedSection:
     section_id: str
     parameters: Mapping[str, Any]
     remap: Mapping[str, str]
+    settings: Any
 
     @property
     def label(self) -> str:
@@ -279,17 +282,17 @@ class SectionsFile:
             if 'record.directory' not in s.parameters:
                 values['record.directory'] = str(Path(base_dir) / sid)
             try:
-                startup_settings({k: v for k, v in values.items() if k in _KNOWN})
+                _, settings = startup_settings({k: v for k, v in values.items() if k in _KNOWN})
             except ParameterError as e:
                 raise SectionsError(f'{label}: {e}') from None
-            threads = values.get('model.math_threads', _KNOWN['model.math_threads'].default)
-            if out and threads != out[0].parameters.get('model.math_threads',
-                                                        _KNOWN['model.math_threads'].default):
+            threads = settings.model.math_threads
+            if out and threads != out[0].settings.model.math_threads:
                 raise SectionsError(f'{label}: model.math_threads = {threads!r} differs from '
                                     f"section 1's; allowed: one value (the maths library's "
                                     'threads are per process): set it in the base file')
             out.append(ResolvedSection(index=i, namespace=s.namespace, section_id=sid,
-                                       parameters=values, remap=dict(s.remap)))
+                                       parameters=values, remap=dict(s.remap),
+                                       settings=settings))
         return out
 
 
@@ -311,11 +314,10 @@ def record_budget_warnings(sections, disk_bytes=None) -> list:
         return st.f_blocks * st.f_frsize, st.f_fsid
     disks: dict = {}
     for s in sections:
-        if not s.parameters.get('record.enabled', True):
+        rs = s.settings.record
+        if not rs.enabled:
             continue
-        budget = int(s.parameters.get('record.max_total_bytes', NODE_PARAMETER_SPECS[
-            'record.max_total_bytes'].default))
-        d = s.parameters['record.directory']
+        budget, d = rs.max_total_bytes, rs.directory
         size, disk = (disk_bytes(d), 'disk') if disk_bytes else size_of(d)
         entry = disks.setdefault(disk, [size, 0, 0, d])
         entry[1] += 1
