@@ -36,7 +36,8 @@ from .recording import Recording
 from .worker import (ComputeShare, Job, limit_math_threads, ModelPool, process_age_s,
                      RecomputeWorker)
 
-__all__ = ['TRBSpectraNode', 'StartupError', 'parameter_overrides', 'start_ros', 'spin_until_stopped',
+__all__ = ['TRBSpectraNode', 'StartupError', 'parameter_overrides', 'start_ros',
+           'spin_until_stopped',
            'main']
 
 ALL_SPECS = {**PARAMETER_SPECS, **NODE_PARAMETER_SPECS}
