@@ -228,9 +228,8 @@ class ModelPool:
         if pad_solver == 'eigen':
             with self._cond:
                 eigen = self._eigen if self._eigen_key == key else None
-            pin = None                          # holds a shared entry until the model does
             if eigen is None:
-                eigen, pin = self._adopt_shared_eigen(key)
+                eigen = self._adopt_shared_eigen(key, params)
             if eigen is not None:
                 return eigen.compute(params), 'eigen'
             self._drop_stale(key)                   # a build for another geometry stops
@@ -240,12 +239,11 @@ class ModelPool:
         self._cancel_eigen()
         return self._sweep.compute(params), 'sweep'
 
-    def _adopt_shared_eigen(self, key):
-        """Give (model, entry) of the eigen solution another pool has built, or (None, None)."""
-        entry = self.share.geometries.peek('geometry', (key, 'eigen', False))
-        if entry is None or entry.stage[2].pad_solver != 'eigen':
-            return None, None
-        model = self._model('eigen')        # its geometry stage comes from the share
+    def _adopt_shared_eigen(self, key, params):
+        """Give a model on the eigen solution another pool of the share built, or None."""
+        model = self._model('eigen')        # holds the shared stage from here on
+        if not model.adopt_geometry(params) or model.pad_solver_in_use != 'eigen':
+            return None
         with self._cond:
             if self._wants(key):
                 self._wanted = None         # no build of our own: it is there
@@ -253,7 +251,7 @@ class ModelPool:
             self._sweep = self._model('sweep')
             self.eigen_state = 'ready'
         self._on_event('pad solver: eigen (shared with a section of the same geometry)')
-        return model, entry
+        return model
 
     # -- the background build --------------------------------------------------------------
     def _request_eigen(self, key, params):
@@ -402,7 +400,6 @@ class RecomputeWorker:
                 if self._stop:
                     return
                 job, self._job = self._job, None
-            t0 = time.monotonic()
             try:
                 with self.pool.share.compute_slot():    # waits while the process's are taken
                     t0 = self.stats.computing_since = time.monotonic()

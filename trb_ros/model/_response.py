@@ -337,13 +337,31 @@ class TRBModel:
     def _geometry(self, p: TRBParameters, keys):
         key = keys['geometry']
         if self._s.keys.get('geometry') != key:
-            g = (self._build_geometry(p) if self._cache is None else
-                 self._cache.get('geometry', (key, self.pad_solver, self.lumped),
-                                 lambda: self._build_geometry(p)))
-            self._s.shared = g
-            self._s.geometry, self._s.octaves, self._s.band_plan = g.stage, g.octaves, g.band_plan
-            self._s.keys = {'geometry': key}
+            self._take_geometry(key, self._build_geometry(p) if self._cache is None else
+                                self._cache.get('geometry', self._shared_key(key),
+                                                lambda: self._build_geometry(p)))
         return self._s.geometry
+
+    def _shared_key(self, geometry_key):
+        return (geometry_key, self.pad_solver, self.lumped)
+
+    def _take_geometry(self, key, g):
+        self._s.shared = g
+        self._s.geometry, self._s.octaves, self._s.band_plan = g.stage, g.octaves, g.band_plan
+        self._s.keys = {'geometry': key}
+
+    def adopt_geometry(self, params: TRBParameters) -> bool:
+        """
+        Take the geometry stage of ``params`` from the cache if another model built it.
+
+        Builds nothing; tells whether the stage was there (then the next :meth:`compute`
+        of this geometry starts from it, and ``pad_solver_in_use`` says what it holds).
+        """
+        key = params.stage_keys()['geometry']
+        g = None if self._cache is None else self._cache.peek('geometry', self._shared_key(key))
+        if g is not None:
+            self._take_geometry(key, g)
+        return g is not None
 
     def _build_geometry(self, p: TRBParameters) -> _Entry:
         f = p.analysis.frequencies_hz()
@@ -389,8 +407,7 @@ class TRBModel:
         key = (self._s.keys['vehicle'], keys['pad'])
         if self._s.keys.get('pads') != key:
             e = (self._build_pads(p) if self._cache is None else
-                 self._cache.get('pads', (key, self.pad_solver, self.lumped),
-                                 lambda: self._build_pads(p)))
+                 self._cache.get('pads', self._shared_key(key), lambda: self._build_pads(p)))
             self._s.shared_pads, self._s.pads = e, e.stage
             self._s.keys['pads'] = key
         return self._s.pads
