@@ -40,3 +40,15 @@ def stop_node(proc, timeout=20.0) -> int:
             proc.kill()
             proc.wait()
     return proc.returncode
+
+
+def process_memory_mb(pid, field='VmRSS') -> float:
+    """Give a memory figure of a process in MB (/proc/PID/status; VmHWM: peak; nan if gone)."""
+    try:
+        with open(f'/proc/{pid}/status') as fh:
+            for line in fh:
+                if line.startswith(field + ':'):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return float('nan')

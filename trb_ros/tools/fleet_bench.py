@@ -37,20 +37,10 @@ import time
 import numpy as np
 
 from ._common import run_measurement
+from ._node_proc import process_memory_mb
 
 ROOT_NS = '/bench'
 SPEED_TOPIC = '/bench/speed'
-
-
-def _rss_mb(pid, field='VmRSS'):
-    try:
-        with open(f'/proc/{pid}/status') as fh:
-            for line in fh:
-                if line.startswith(field + ':'):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return float('nan')
 
 
 def _mem_available_mb():
@@ -146,7 +136,7 @@ def run_case(mode, n, distinct=False, pad_solver='eigen', speeds=20, period_s=1.
                                    f'{sp.get_subscription_count()} speed subscribers, states '
                                    f'{sorted(set(states.values()))}')
             ros.spin_for(2.0)
-            rss = sum(_rss_mb(p.pid) for p in procs)
+            rss = sum(process_memory_mb(p.pid) for p in procs)
             sent = {}
             for k in range(speeds):
                 stamp = probe.get_clock().now().to_msg()

@@ -34,23 +34,13 @@ import time
 import numpy as np
 
 from ._common import run_measurement
+from ._node_proc import process_memory_mb
 
 
 def _busy():                                    # pragma: no cover - runs in a child process
     x = 0
     while True:
         x += 1
-
-
-def _peak_rss_mb(pid):
-    try:
-        with open(f'/proc/{pid}/status') as fh:
-            for line in fh:
-                if line.startswith('VmHWM:'):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return float('nan')
 
 
 def _one_run(timeout_s=300.0, node_env=None):
@@ -108,7 +98,7 @@ def _one_run(timeout_s=300.0, node_env=None):
     try:
         spin_until(lambda: bands, 'first ~/bands')
         t_first = bands[0][0] - t_start
-        peak = _peak_rss_mb(proc.pid)
+        peak = process_memory_mb(proc.pid, 'VmHWM')
         spin_until(lambda: params.wait_for_services(timeout_sec=0.0)
                    and speed.get_subscription_count() > 0, 'parameter services')
         n0 = len(bands)
