@@ -56,18 +56,40 @@ def test_tridiag_apply_transpose_and_product():
         np.testing.assert_allclose(row[:, ok], AB[:, i[ok], i[ok] + d], rtol=1e-13, atol=1e-13)
 
 
+def _dense_penta(bands):
+    """Dense matrices (..., N, N) of bands (5, N, ...) [+2, +1, 0, -1, -2; (n, n+d) at n]."""
+    N = bands.shape[1]
+    A = np.zeros(bands.shape[2:] + (N, N), complex)
+    i = np.arange(N)
+    for d, row in zip((2, 1, 0, -1, -2), bands):
+        ok = (i + d >= 0) & (i + d < N)
+        A[..., i[ok], i[ok] + d] = np.moveaxis(row[ok], 0, -1)
+    return A
+
+
 @pytest.mark.parametrize('lo', [0, 3])
 def test_penta_solve_equals_dense_solve(lo):
     N, nb, r = 10, 5, 2
     bands = _rand(5, N, nb)
     bands[2] += 8.0                             # diagonally dominant: no pivoting needed
-    A = np.zeros((nb, N, N), complex)
-    i = np.arange(N)
-    for d, row in zip((2, 1, 0, -1, -2), bands):
-        ok = (i + d >= 0) & (i + d < N)
-        A[:, i[ok], i[ok] + d] = row[ok].T
-    rhs = np.zeros((N, nb, r), complex)
-    rhs[lo:] = _rand(N - lo, nb, r)
-    x = bd.penta_substitute(bd.penta_factor(bands), rhs[lo:], lo)
-    ref = np.linalg.solve(A, rhs.transpose(1, 0, 2)).transpose(1, 0, 2)
-    np.testing.assert_allclose(x, ref[lo:], rtol=1e-11, atol=1e-12)
+    rhs = np.zeros((N, r, nb), complex)
+    rhs[lo:] = _rand(N - lo, r, nb)
+    x = bd.penta_substitute(bd.penta_factor(bands), rhs[lo:], lo)          # (N - lo, r, nb)
+    ref = np.linalg.solve(_dense_penta(bands), np.moveaxis(rhs, 2, 0))    # (nb, N, r)
+    np.testing.assert_allclose(x, np.moveaxis(ref, 0, 2)[lo:], rtol=1e-11, atol=1e-12)
+
+
+def test_penta_factor_of_a_pencil_over_several_scalars():
+    # P = P0 + s·P1 for n_s scalars per system (the pad flexibilities of several pad models),
+    # the right-hand sides shared by all of them (broadcast on a length-1 axis)
+    N, nb, r, n_s = 9, 4, 3, 2
+    p0, p1 = _rand(5, N, nb), _rand(5, N, nb)
+    p0[2] += 8.0
+    s = 0.3 * _rand(n_s, nb)
+    rhs = _rand(N, r, 1, nb)
+    x = bd.penta_substitute(bd.penta_factor(p0, p1, s), rhs, 0)           # (N, r, n_s, nb)
+    assert x.shape == (N, r, n_s, nb)
+    for j in range(n_s):
+        A = _dense_penta(p0 + s[j] * p1)                                   # (nb, N, N)
+        ref = np.linalg.solve(A, np.moveaxis(rhs[:, :, 0], 2, 0))          # (nb, N, r)
+        np.testing.assert_allclose(x[:, :, j], np.moveaxis(ref, 0, 2), rtol=1e-11, atol=1e-12)

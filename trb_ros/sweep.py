@@ -22,6 +22,7 @@ import itertools
 import logging
 import math
 import os
+import threading
 import time
 
 import numpy as np
@@ -234,9 +235,17 @@ def run_task(base_flat: dict, points: list, *, pad_solver: str = 'sweep', thread
                     if PARAMETER_SPECS[k].stage != 'speed')
         groups.setdefault(key, []).append((index, values))
     out: dict = {}
+    # One model per thread, kept for the whole task: it moves from group to group with its
+    # geometry (shared through ``cache``, which holds entries only while a model uses them),
+    # so the geometry is solved once per task, not once per group.
+    local = threading.local()
+
+    def new_model():
+        local.model = TRBModel(pad_solver=pad_solver, geometry_cache=cache)
+        return local.model
 
     def run_group(members):
-        model = TRBModel(pad_solver=pad_solver, geometry_cache=cache)
+        model = getattr(local, 'model', None) or new_model()
         for index, values in members:
             try:
                 r = model.compute(base.replace(**values)).check_finite()
@@ -246,7 +255,7 @@ def run_task(base_flat: dict, points: list, *, pad_solver: str = 'sweep', thread
                 error = ''
             except Exception as e:      # noqa: BLE001 - reported per point, never a hang
                 figs, error = {}, f'{type(e).__name__}: {e}'.splitlines()[0][:300]
-                model = TRBModel(pad_solver=pad_solver, geometry_cache=cache)  # nothing reused
+                model = new_model()                     # nothing of the failed one reused
             out[index] = [{'point': index, **values, 'model': m, 'component': c,
                            **{k: float(figs.get((m, c), {}).get(k, math.nan))
                               for k in FIGURE_COLUMNS},

@@ -8,7 +8,8 @@ pentadiagonal one is (5, ..., N) = diagonals +2, +1, 0, -1, -2, entry (n, n+d) a
 - :func:`kms_inverse_bands`: T̃ = (1 - q²) E⁻¹ of the Kac-Murdock-Szegő matrix
   E[n, m] = q^{|n-m|}, which is tridiagonal (with a free last corner for the mirror halves);
 - :func:`tridiag_apply`, :func:`tridiag_transpose`, :func:`tridiag_product_bands`;
-- :func:`penta_factor` / :func:`penta_substitute`: pentadiagonal solves without pivoting.
+- :func:`penta_factor` / :func:`penta_substitute`: pentadiagonal solves without pivoting,
+  the batch on the last axes (contiguous: every operation runs over the whole batch).
 
 Every function is checked against dense numpy in ``test/test_banded.py``.
 """
@@ -69,51 +70,62 @@ def tridiag_product_bands(a, b):
     return p
 
 
-def penta_factor(bands):
+def penta_factor(p0, p1=None, s=None):
     """
-    Factor pentadiagonal systems (LU), vectorised over every axis but the first.
+    Factor the pentadiagonal systems P = P0 + s·P1 (LU), vectorised over the batch axes.
 
-    ``bands`` (5, N, ...) holds the diagonals +2, +1, 0, -1, -2 with entry (n, n+d) at n.
-    Gaussian elimination without pivoting: row n becomes
-    x_n + alpha_n x_{n+1} + beta_n x_{n+2} = z_n.  Returns the arrays
-    (e2, cc, inv, alpha, beta), each (N, ..., 1), for :func:`penta_substitute`.
+    ``p0`` and ``p1`` (5, N, ...) hold the diagonals +2, +1, 0, -1, -2 with entry (n, n+d)
+    at n; ``s`` broadcasts against their batch axes (one scalar per system).  P is formed a
+    row at a time, never whole.  Gaussian elimination without pivoting: row n becomes
+    x_n + alpha_n x_{n+1} + beta_n x_{n+2} = z_n.  Returns (e2, cc, inv, alpha, beta), each
+    (N, *batch), for :func:`penta_substitute`.
     """
-    b2, b1, d0, c1, e2 = bands
-    N = d0.shape[0]
-    batch = d0.shape[1:]
-    alpha = np.zeros((N,) + batch, complex)
-    beta = np.zeros((N,) + batch, complex)
-    inv = np.empty((N,) + batch, complex)
-    cc = np.zeros((N,) + batch, complex)      # the sub-diagonal after elimination
+    if p1 is None:
+        p1, s = np.zeros_like(p0), 0.0
+    N = p0.shape[1]
+    batch = np.broadcast_shapes(p0.shape[2:], p1.shape[2:], np.shape(s))
+    e2, cc, inv, alpha, beta = (np.empty((N,) + batch, complex) for _ in range(5))
+    tmp = np.empty(batch, complex)
+
+    def band(d, n, out):                    # row n of band d of P0 + s·P1, into out
+        np.multiply(p1[d, n], s, out=out)
+        out += p0[d, n]
+        return out
+
     for n in range(N):
-        c = c1[n].copy()
-        d = d0[n].copy()
-        a = b1[n].copy()
+        e, c = band(4, n, e2[n]), band(3, n, cc[n])
+        d, a = band(2, n, inv[n]), band(1, n, alpha[n])
         if n >= 2:
-            c -= e2[n] * alpha[n - 2]
-            d -= e2[n] * beta[n - 2]
+            np.multiply(e, alpha[n - 2], out=tmp)
+            c -= tmp
+            np.multiply(e, beta[n - 2], out=tmp)
+            d -= tmp
         if n >= 1:
-            d -= c * alpha[n - 1]
-            a -= c * beta[n - 1]
-        inv[n] = 1.0 / d
-        alpha[n] = a * inv[n]
-        beta[n] = b2[n] * inv[n]
-        cc[n] = c
-    return tuple(v[..., None] for v in (e2, cc, inv, alpha, beta))
+            np.multiply(c, alpha[n - 1], out=tmp)
+            d -= tmp
+            np.multiply(c, beta[n - 1], out=tmp)
+            a -= tmp
+        np.divide(1.0, d, out=d)            # inv[n]
+        a *= d
+        band(0, n, beta[n])
+        beta[n] *= d
+    return e2, cc, inv, alpha, beta
 
 
 def penta_substitute(fac, rhs, lo=0):
     """
     Solve with the factors of :func:`penta_factor`: rows lo..N-1 of the solution.
 
-    ``rhs`` (N - lo, ..., r) holds rows lo..N-1 of right-hand sides that vanish on the
-    rows above lo; the forward sweep starts at row lo (exact: the rows above are zero) and
-    the backward sweep stops there.
+    ``rhs`` (N - lo, r, ...) holds rows lo..N-1 of ``r`` right-hand sides per system that
+    vanish on the rows above lo, their trailing axes broadcasting against the factors'
+    batch axes; the solution is (N - lo, r, *batch).  The forward sweep starts at row lo
+    (exact: the rows above are zero) and the backward sweep stops there.
     """
     e2, cc, inv, alpha, beta = (v[lo:] for v in fac)
     n_rows = rhs.shape[0]
-    z = np.empty(rhs.shape, complex)
-    tmp = np.empty(rhs.shape[1:], complex)
+    shape = np.broadcast_shapes(rhs.shape[1:], (1,) + inv.shape[1:])
+    z = np.empty((n_rows,) + shape, complex)
+    tmp = np.empty(shape, complex)
     for n in range(n_rows):
         zn = z[n]
         if n >= 2:

@@ -5,8 +5,9 @@ The model's arrays grow with n_freq × n_pads × (modes + a few): the rail Green
 and the pad-system vectors of every pad at every frequency, the banded factors of the
 sweep; the 'eigen' set-up adds three (n_pads/2)² matrices per frequency and half.  The
 coefficients below were measured with ``tracemalloc`` (numpy reports its allocations to
-it) on the default case and on cases with 2×, 4× the pads and frequencies
-(``test/test_cost.py`` holds the estimate within 0.7-1.5 times the measured peak).
+it) on the default case, on cases with 2×, 4× the pads and frequencies and on a 3-coach
+train, by least squares (within 10 % of every one; ``test/test_cost.py`` holds the
+estimate within 0.7-1.5 times the measured peak).
 :func:`check_cost` turns an estimate over a memory bound into a ParameterError that names
 the parameter driving it, before any work is done.
 """
@@ -23,12 +24,12 @@ __all__ = ['CostEstimate', 'estimate_cost', 'check_cost', 'MODE_CUTOFF_FACTOR']
 MODE_CUTOFF_FACTOR = 5.0
 #: Bytes per (frequency, pad, column) of the sweep's arrays, and fixed bytes per
 #: (frequency, pad): fitted to tracemalloc peaks (see the module notes).
-_SWEEP_PER_COLUMN = 16 * 5.2
-_SWEEP_FIXED = 16 * 34.0
+_SWEEP_PER_COLUMN = 16 * 3.3
+_SWEEP_FIXED = 16 * 19.7
 #: Bytes per (frequency, half, pad, pad) of the eigen set-up (A, V, V⁻¹ and temporaries),
 #: and the share of the sweep-sized arrays (pad-system vectors) it builds as well.
-_EIGEN_PER_ENTRY = 53.0
-_EIGEN_SWEEP_SHARE = 0.6
+_EIGEN_PER_ENTRY = 57.0
+_EIGEN_SWEEP_SHARE = 0.38
 #: (n_w x n_w) complex arrays per frequency alive at once in the wheel solve (β^V, β^TB,
 #: their sum, its inverse and products): an upper count, not a measurement.
 _WHEEL_ARRAYS = 6

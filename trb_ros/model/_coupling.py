@@ -48,7 +48,7 @@ checking; the tests hold both solvers to it.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -185,9 +185,13 @@ class PadBlocks:
     corners : list of (c₁, c₂)
         Last corner of T̃₁ and T̃₂ per block (1 for an unsplit layout).
     cols : Columns
-        The column layout of U and W (n_w wheels).
-    U, W : (B, M, n_w + 1 + k) complex
-        Vectors [wheels | rail output | modes] (``cols``); W = U, halved on the halves.
+        The column layout of U (n_w wheels).
+    U : (B, M, n_w + 1 + k) complex, or None
+        Vectors [wheels | rail output | modes] (``cols``); None once a solver is set up
+        (:meth:`without_vectors`).
+    halves : tuple of float
+        Per block, the factor of the right-hand vectors W = half · U (1 for one block, ½
+        on each mirror half).
     Dq : (B, k, k) complex
         Modal dynamic stiffness of each block's modes (unit on padded columns).
     phi_o : (B, 1, k) float
@@ -202,14 +206,22 @@ class PadBlocks:
     cols: Columns
     q: tuple
     corners: list
-    U: np.ndarray
-    W: np.ndarray
+    U: np.ndarray | None
+    halves: tuple
     Dq: np.ndarray
     phi_o: np.ndarray
 
+    def half(self):
+        """Return the factor of W = half · U per batch entry, shape (B,)."""
+        return np.repeat(np.asarray(self.halves, float), self.nf)
+
     def sum_blocks(self, R):
-        """Sum a per-block array (B, ...) over the blocks: (nf, ...)."""
-        return R.reshape((self.n_blocks, self.nf) + R.shape[1:]).sum(axis=0)
+        """Sum a per-block array (n_s, B, ...) over the blocks: (n_s, nf, ...)."""
+        return R.reshape(R.shape[:1] + (self.n_blocks, self.nf) + R.shape[2:]).sum(axis=1)
+
+    def without_vectors(self) -> 'PadBlocks':
+        """Return the same blocks without U: what a solver keeps after its set-up."""
+        return replace(self, U=None)
 
 
 class SweepPadSolver:
@@ -217,68 +229,68 @@ class SweepPadSolver:
     'sweep': one banded solve per frequency for each new pad flexibility, O(N).
 
     (B_r + sI)⁻¹ = T̃₂ P⁻¹ T̃₁ with P = c₂u₁ T̃₂ + c₁u₂ T̃₁ + s T̃₁T̃₂ pentadiagonal (Eq. 16
-    transformed); the deck's modes enter by the Woodbury identity.
+    transformed); the deck's modes enter by the Woodbury identity.  The banded arrays keep
+    the batch (block · frequency) on their last axis, so that every step of the row sweeps
+    runs over all frequencies and pad flexibilities at once.
     """
 
     name = 'sweep'
 
     def __init__(self, blocks: PadBlocks, waves: RailWaves):
         bl = blocks
-        self.blocks = bl
-        q, M = bl.q, bl.M
-        t1, t2, W, U = [], [], [], []
-        for b in range(bl.n_blocks):
-            rows = slice(b * bl.nf, (b + 1) * bl.nf)
-            t1b = kms_inverse_bands(q[0], M, bl.corners[b][0])      # (3, nf, M)
-            t2b = kms_inverse_bands(q[1], M, bl.corners[b][1])
-            t1.append(t1b)
-            t2.append(t2b)
-            W.append(tridiag_apply(t1b, bl.W[rows]))                 # W̃ = T̃₁W
-            U.append(tridiag_apply(tridiag_transpose(t2b), bl.U[rows]))   # Ũ = T̃₂ᵀU
-        t1, t2 = np.concatenate(t1, axis=1), np.concatenate(t2, axis=1)   # (3, B, M)
-        c2u1 = np.tile(waves.u1 * (1 - q[0] ** 2), bl.n_blocks)
-        c1u2 = np.tile(waves.u2 * (1 - q[1] ** 2), bl.n_blocks)
-        # P = T̃₁(B_r + sI)T̃₂ = c2u1 T̃₂ + c1u2 T̃₁ + s T̃₁T̃₂, (B_r + sI)⁻¹ = T̃₂ P⁻¹ T̃₁;
-        # store the s-independent bands (5, M, B)
+        q, M, nb = bl.q, bl.M, bl.n_blocks
+        t1 = np.concatenate([kms_inverse_bands(q[0], M, c[0]) for c in bl.corners], axis=1)
+        t2 = np.concatenate([kms_inverse_bands(q[1], M, c[1]) for c in bl.corners], axis=1)
+        c2u1 = np.tile(waves.u1 * (1 - q[0] ** 2), nb)               # (B,)
+        c1u2 = np.tile(waves.u2 * (1 - q[1] ** 2), nb)
+        # P = T̃₁(B_r + sI)T̃₂ = c2u1 T̃₂ + c1u2 T̃₁ + s T̃₁T̃₂ = P0 + s P1, (B_r + sI)⁻¹ =
+        # T̃₂ P⁻¹ T̃₁; the bands (5, M, B), batch last
         p0 = np.zeros((5,) + t1.shape[1:], complex)
         p0[1:4] = c2u1[None, :, None] * t2 + c1u2[None, :, None] * t1
-        self._p0t = np.ascontiguousarray(p0.transpose(0, 2, 1))
-        self._p1t = np.ascontiguousarray(tridiag_product_bands(t1, t2).transpose(0, 2, 1))
-        # The mode vectors vanish on the pads off the deck, and only their products with
-        # the mode vectors are needed (the wheel-mode block follows by symmetry), so the
-        # mode right-hand sides are solved on the deck rows only (``_rows``).
-        W, U = np.concatenate(W), np.concatenate(U)           # (B, M, n_w + 1 + k)
+        self._p0 = np.ascontiguousarray(p0.transpose(0, 2, 1))
+        self._p1 = np.ascontiguousarray(tridiag_product_bands(t1, t2).transpose(0, 2, 1))
+        # W̃ = T̃₁W (W = half·U) and Ũ = T̃₂ᵀU.  The mode vectors vanish on the pads off the
+        # deck, and only their products with the mode vectors are needed (the wheel-mode
+        # block follows by symmetry), so the mode right-hand sides are solved on the deck
+        # rows only (``_lo`` on)
         c = bl.cols
-        nz = np.flatnonzero(np.any(U[:, :, c.modes] != 0, axis=(0, 2)))
-        lo = int(nz[0]) if nz.size else M - 1
-        self._rows = slice(lo, M)
-        self._w_g = np.ascontiguousarray(W[:, :, c.green].transpose(1, 0, 2))    # (M, B, n_w+1)
-        self._w_m = np.ascontiguousarray(W[:, lo:, c.modes].transpose(1, 0, 2))  # (M-lo, B, k)
-        self._u_g = np.ascontiguousarray(np.swapaxes(U[:, :, c.green], 1, 2))    # (B, n_w+1, M)
-        self._u_m = np.ascontiguousarray(np.swapaxes(U[:, lo:, c.modes], 1, 2))  # (B, k, M-lo)
+        Wt = tridiag_apply(t1, bl.U) * bl.half()[:, None, None]        # (B, M, n_w + 1 + k)
+        Ut = tridiag_apply(tridiag_transpose(t2), bl.U)
+        nz = np.flatnonzero(np.any((Wt[:, :, c.modes] != 0) | (Ut[:, :, c.modes] != 0),
+                                   axis=(0, 2)))
+        lo = self._lo = int(nz[0]) if nz.size else M - 1
+        self._w_g = np.ascontiguousarray(Wt[:, :, c.green].transpose(1, 2, 0))     # (M, 5, B)
+        self._w_m = np.ascontiguousarray(Wt[:, lo:, c.modes].transpose(1, 2, 0))   # (M-lo, k, B)
+        self._u_g = np.ascontiguousarray(np.swapaxes(Ut[:, :, c.green], 1, 2))     # (B, 5, M)
+        self._u_m = np.ascontiguousarray(np.swapaxes(Ut[:, lo:, c.modes], 1, 2))   # (B, k, M-lo)
+        self.blocks = bl.without_vectors()
 
     def transfer(self, sb):
         """
-        Return [G_wp; G_op] F (nf, n_w + 1, n_w) and the deck output (nf, n_w) of Eq. (16).
+        Return [G_wp; G_op] F (n_s, nf, n_w + 1, n_w) and the deck output (n_s, nf, n_w).
 
-        ``sb`` (B,) is the pad flexibility s = 1/K_f per batch entry.
+        ``sb`` (n_s, B) holds n_s pad flexibilities s = 1/K_f per batch entry (Eq. 16).
         """
         bl = self.blocks
         c = bl.cols
-        # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal): bands (5, M, B).
-        # S = Uᵀ (A + sI)⁻¹ W per block, rows and columns [wheels(4) | rail output(1) |
-        # modes(k)]; (B_r + sI)⁻¹ and A_± are symmetric, so the wheel-mode block is the
-        # transpose of the mode-wheel one
-        fac = penta_factor(self._p0t + sb[None, None, :] * self._p1t)
-        yg = penta_substitute(fac, self._w_g, 0).transpose(1, 0, 2)        # (B, M, 5)
-        ym = penta_substitute(fac, self._w_m, self._rows.start).transpose(1, 0, 2)
-        Sgg = self._u_g @ yg[:, :, c.wheels]                     # (B, n_w + 1, n_w)
-        Smg = self._u_m @ yg[:, self._rows]                      # (B, k, n_w + 1)
-        Smm = self._u_m @ ym                                     # (B, k, k)
-        X = np.linalg.solve(bl.Dq + Smm, Smg[:, :, c.wheels])    # modal amplitudes (Woodbury)
-        R = bl.sum_blocks(np.concatenate([np.swapaxes(Smg, 1, 2), bl.phi_o], axis=1) @ X)
+        lo = self._lo
+        # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal), factors (M, n_s, B).
+        # S = Uᵀ (A + sI)⁻¹ W per block, rows and columns [wheels | rail output | modes];
+        # (B_r + sI)⁻¹ and A_± are symmetric, so the wheel-mode block is the transpose of
+        # the mode-wheel one
+        fac = penta_factor(self._p0, self._p1, sb)
+        # the solutions (n_s, B, M, 5) and (n_s, B, M - lo, k), contiguous for the products
+        yg = np.ascontiguousarray(
+            penta_substitute(fac, self._w_g[:, :, None], 0).transpose(2, 3, 0, 1))
+        ym = np.ascontiguousarray(
+            penta_substitute(fac, self._w_m[:, :, None], lo).transpose(2, 3, 0, 1))
+        Sgg = self._u_g @ yg[..., c.wheels]                      # (n_s, B, n_w + 1, n_w)
+        Smg = self._u_m @ yg[:, :, lo:]                          # (n_s, B, k, n_w + 1)
+        Smm = self._u_m @ ym                                     # (n_s, B, k, k)
+        X = np.linalg.solve(bl.Dq + Smm, Smg[..., c.wheels])     # modal amplitudes (Woodbury)
         # [G_wp; G_op] F with F of Eq. (16); deck displacement Φ_oᵀ q of Eq. (12)
-        return bl.sum_blocks(Sgg) - R[:, c.green], R[:, c.deck_out]
+        CF = bl.sum_blocks(Sgg - np.swapaxes(Smg, -1, -2) @ X)
+        return CF, bl.sum_blocks(bl.phi_o @ X)[:, :, 0]
 
 
 class EigenPadSolver:
@@ -328,17 +340,23 @@ class EigenPadSolver:
         if not self.condition <= EIGEN_MAX_CONDITION:
             raise EigenIllConditioned(self.condition)
         self._lam = lam                                                             # (B, M)
-        self._w_hat = Vi @ bl.W[:, :, c.wheels]                                     # (B, M, n_w)
+        W = bl.half()[:, None, None] * bl.U[:, :, c.wheels]                       # W = half·U
+        self._w_hat = Vi @ W                                                        # (B, M, n_w)
         rows = np.concatenate([bl.U[:, :, c.green], F @ DiF[:, :, M:]], axis=2)   # (B, M, n_w+2)
         self._u_hat = np.ascontiguousarray(np.swapaxes(np.swapaxes(V, 1, 2) @ rows, 1, 2))
+        self.blocks = bl.without_vectors()
 
     def transfer(self, sb):
-        """Return [G_wp; G_op] F (nf, n_w + 1, n_w) and the deck output (nf, n_w), Eq. (16)."""
+        """
+        Return [G_wp; G_op] F (n_s, nf, n_w + 1, n_w) and the deck output (n_s, nf, n_w).
+
+        ``sb`` (n_s, B) holds n_s pad flexibilities s = 1/K_f per batch entry (Eq. 16).
+        """
         # [G_wp; G_op; Φ_oᵀD_q⁻¹Φ_dᵀ] (B + sI)⁻¹ G_pw, Eq. (16), by blocks
-        R = self._u_hat @ (self._w_hat * (1.0 / (self._lam + sb[:, None]))[:, :, None])
+        R = self._u_hat @ (self._w_hat * (1.0 / (self._lam + sb[:, :, None]))[..., None])
         R = self.blocks.sum_blocks(R)
         c = self.blocks.cols
-        return R[:, c.green], R[:, c.deck_out]
+        return R[:, :, c.green], R[:, :, c.deck_out]
 
 
 class RailBridge:
@@ -403,7 +421,7 @@ class RailBridge:
         self.mirror_split = parity is not None
         # One or two pad systems, stacked along the batch axis b = block * n_freq + f.
         # Each holds M pads and the vectors U = [wheels (n_w) | rail output (1) | its modes (k)]
-        # (W = U, halved on the halves), so that with V = [G_pw | G_op | Φ_d]
+        # (W = half·U, halved on the halves), so that with V = [G_pw | G_op | Φ_d]
         # Vᵀ (B_r + sI)⁻¹ V = Σ_blocks Uᵀ (A_block + sI)⁻¹ W (modes of its own parity).
         if parity is None:
             M, corners = N, [(1.0, 1.0)]
@@ -429,36 +447,39 @@ class RailBridge:
         for b, idx in enumerate(mode_idx):
             self._mode_idx[b, :len(idx)] = idx
         phi_pad = np.concatenate([self.Phi_d, np.zeros((N, 1))], axis=1)   # column -1: zero
-        Wr, Ur, Dq, Po = [], [], [], []
-        for b, (fold, half) in enumerate(zip(folds, halves)):
-            phi = fold(np.broadcast_to(phi_pad[:, self._mode_idx[b]], (nf, N, k)))
-            ub = np.concatenate([fold(self.G_pw), fold(self.G_op[:, :, None]), phi], axis=2)
-            Ur.append(ub)                                   # (nf, M, n_w + 1 + k)
-            Wr.append(half * ub)
+        cols = Columns(self.x_w.size)
+        U = np.empty((len(folds) * nf, M, self.n_w + 1 + k), complex)
+        Dq, Po = [], []
+        for b, fold in enumerate(folds):
+            ub = U[b * nf:(b + 1) * nf]                     # (nf, M, n_w + 1 + k)
+            ub[:, :, cols.wheels] = fold(self.G_pw)
+            ub[:, :, cols.rail_out] = fold(self.G_op)
+            ub[:, :, cols.modes] = fold(np.broadcast_to(phi_pad[:, self._mode_idx[b]],
+                                                        (nf, N, k)))
             idx = self._mode_idx[b]
             ok = idx >= 0
             Db = np.broadcast_to(np.eye(k, dtype=complex), (nf, k, k)).copy()
             Db[np.ix_(np.arange(nf), ok, ok)] = self.Dq[np.ix_(np.arange(nf), idx[ok], idx[ok])]
             Dq.append(Db)
             Po.append(np.where(ok, np.append(self.Phi_o, 0.0)[idx], 0.0))
-        self.blocks = PadBlocks(n_blocks=len(folds), M=M, nf=nf, k=k,
-                                cols=Columns(self.x_w.size), q=q, corners=corners,
-                                U=np.concatenate(Ur), W=np.concatenate(Wr),
-                                Dq=np.concatenate(Dq),
-                                phi_o=np.repeat(np.stack(Po), nf, axis=0)[:, None, :])
+        blocks = PadBlocks(n_blocks=len(folds), M=M, nf=nf, k=k, cols=cols, q=q,
+                           corners=corners, U=U, halves=tuple(halves), Dq=np.concatenate(Dq),
+                           phi_o=np.repeat(np.stack(Po), nf, axis=0)[:, None, :])
+        del U
         # 'eigen' needs the halves of a mirror-symmetric layout (a full-size eigensolution
         # would cost more than the finite-element reference)
         self.eigen_condition = None
         self.solver = None
         if pad_solver == 'eigen' and self.mirror_split:
             try:
-                self.solver = EigenPadSolver(self.blocks, waves, self.spacing, self._abort)
+                self.solver = EigenPadSolver(blocks, waves, self.spacing, self._abort)
             except EigenIllConditioned as e:    # eigenvectors too ill-conditioned somewhere
                 self.eigen_condition = e.condition
             else:
                 self.eigen_condition = self.solver.condition
         if self.solver is None:
-            self.solver = SweepPadSolver(self.blocks, waves)
+            self.solver = SweepPadSolver(blocks, waves)
+        self.blocks = self.solver.blocks    # without the vectors: the solver has its own
         self._abort = None          # only the set-up is abortable; a shared solution keeps none
 
     @property
@@ -489,10 +510,10 @@ class RailBridge:
             return None
         return i_s, i_a
 
-    def _solve_one(self, s) -> RailBridgeResponse:
-        """Rail-bridge transfer for one pad flexibility s = 1/K_f(ω), shape (n_freq,)."""
-        CF, deck_out = self.solver.transfer(np.tile(s, self.n_blocks))
-        return self._outputs(CF, deck_out=deck_out)
+    def _solve_columns(self, s):
+        """Rail-bridge transfers for the columns of s = 1/K_f(ω) (n_freq, n_s), all at once."""
+        CF, deck_out = self.solver.transfer(np.tile(s.T, self.n_blocks))  # (n_s, n_blocks·nf)
+        return [self._outputs(CF[j], deck_out=deck_out[j]) for j in range(s.shape[1])]
 
     # -- public ---------------------------------------------------------------------------
     def solve_many(self, s):
@@ -509,12 +530,11 @@ class RailBridge:
         list of RailBridgeResponse, one per column.
 
         """
-        s = np.asarray(s, complex)
-        return [self._solve_one(s[:, j]) for j in range(s.shape[1])]
+        return self._solve_columns(np.asarray(s, complex))
 
     def solve(self, s) -> RailBridgeResponse:
         """Rail-bridge transfer for pad flexibility s = 1/K_f(ω) (m/N), shape (n_freq,)."""
-        return self._solve_one(np.asarray(s, complex))
+        return self._solve_columns(np.asarray(s, complex)[:, None])[0]
 
     def solve_dense(self, s) -> RailBridgeResponse:
         """Solve the same by assembling Eq. (16) densely, as the paper does (for checks)."""
