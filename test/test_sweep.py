@@ -219,3 +219,22 @@ def test_a_task_in_two_threads_gives_the_rows_of_one():
         i for i in range(5) for _ in range(10)]
     assert all(not math.isnan(r['medium_rms_m_s2']) for r in one)
     assert two == one
+
+
+@pytest.mark.parametrize('threads', [1, 2])
+def test_a_task_solves_its_geometry_once(monkeypatch, threads):
+    # a model moves from one group of equal pads to the next with its geometry: one
+    # geometry solve per task, and one pad solve per group (3 pad values here)
+    from trb_ros.sweep import run_task
+    calls = {'geometry': 0, 'pads': 0}
+    for stage in calls:
+        real = getattr(TRBModel, f'_build_{stage}')
+
+        def counted(self, p, real=real, stage=stage):
+            calls[stage] += 1
+            return real(self, p)
+        monkeypatch.setattr(TRBModel, f'_build_{stage}', counted)
+    pts = [(i, {'fastener.stiffness_n_per_m': k, 'speed_mps': v}) for i, (k, v) in
+           enumerate((k, v) for k in (3.0e+7, 4.0e+7, 5.0e+7) for v in (15.0, 20.0))]
+    run_task(TRBParameters().to_flat(), pts, threads=threads)
+    assert calls == {'geometry': 1, 'pads': 3}
