@@ -1,8 +1,11 @@
 """The node's parts without ROS: model pool (sweep first, eigen swapped in), worker, health."""
+import subprocess
+import sys
 import threading
 import time
 
 import numpy as np
+import pytest
 from trb_ros.health import Health, REJECTION_WARN_S
 from trb_ros.model import TRBModel, TRBParameters
 from trb_ros.node_params import NodeSettings
@@ -126,3 +129,40 @@ def test_health_says_computing_when_a_compute_runs_long():
                  eigen_state='', stale_after_s=1.0)
     assert s.message.startswith('computing for 5.') and 'stale' in s.message
     assert float({kv.key: kv.value for kv in s.values}['computing_s']) >= 5.0
+
+
+def test_keep_freed_memory_serves_large_arrays_from_the_heap():
+    # glibc maps a block over its mmap threshold on its own and unmaps it when freed; with
+    # keep_freed_memory a 24 MB array comes from the heap (mallinfo2: no new mapped bytes)
+    # and its memory stays with the process when it is freed.  Each case in a fresh process
+    # (glibc's threshold moves with what was freed before).
+    code = '''if True:
+        import ctypes, sys, numpy as np
+        from trb_ros.host import keep_freed_memory
+
+        class Info(ctypes.Structure):
+            _fields_ = [(n, ctypes.c_size_t) for n in (
+                'arena', 'ordblks', 'smblks', 'hblks', 'hblkhd', 'usmblks', 'fsmblks',
+                'uordblks', 'fordblks', 'keepcost')]
+        libc = ctypes.CDLL(None)
+        libc.mallinfo2.restype = Info
+        if sys.argv[1] == 'kept':
+            assert keep_freed_memory() is True and keep_freed_memory() is True
+        base = libc.mallinfo2().hblkhd
+        a = np.ones((24 << 20) // 8)
+        mapped = libc.mallinfo2().hblkhd - base
+        del a
+        print(mapped, libc.mallinfo2().fordblks)
+    '''
+    import platform
+    if platform.libc_ver()[0] != 'glibc':
+        pytest.fail("this package is tested on glibc (Linux): mallopt is glibc's")
+    out = {}
+    for case in ('default', 'kept'):
+        r = subprocess.run([sys.executable, '-c', code, case], capture_output=True, text=True,
+                           timeout=60)
+        assert r.returncode == 0, r.stderr
+        out[case] = [int(v) for v in r.stdout.split()]
+    assert out['default'][0] >= 24 << 20        # the default: a mapping of its own
+    assert out['kept'][0] < 1 << 20             # kept: from the heap ...
+    assert out['kept'][1] >= 24 << 20           # ... and still the process's once freed

@@ -31,10 +31,11 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from .health import truncate
+from .host import keep_freed_memory, limit_math_threads
 from .node import parameter_overrides, spin_until_stopped, start_ros, StartupError
 from .node import STOP_TIMEOUT_S, TRBSpectraNode
 from .sections import record_budget_warnings, SectionsError, SectionsFile
-from .worker import ComputeShare, limit_math_threads
+from .worker import ComputeShare
 
 __all__ = ['TRBSpectraFleet', 'main']
 
@@ -65,6 +66,7 @@ class TRBSpectraFleet:
         # process-wide, and set before any section computes (see limit_math_threads)
         if self.sections:
             limit_math_threads(self.sections[0].settings.model.math_threads)
+        keep_freed_memory()
         for s in self.sections:
             try:
                 node = TRBSpectraNode(context=context, namespace=s.namespace,

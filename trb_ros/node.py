@@ -29,12 +29,12 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from . import conversions as conv
 from .health import Health, truncate
+from .host import keep_freed_memory, limit_math_threads, process_age_s
 from .interface import NODE_NAME, TOPICS
 from .model import check_cost, PARAMETER_SPECS, ParameterError, TRBParameters
 from .node_params import NODE_PARAMETER_SPECS, startup_settings, thresholds
 from .recording import Recording
-from .worker import (ComputeShare, Job, limit_math_threads, ModelPool, process_age_s,
-                     RecomputeWorker)
+from .worker import ComputeShare, Job, ModelPool, RecomputeWorker
 
 __all__ = ['TRBSpectraNode', 'StartupError', 'parameter_overrides', 'start_ros',
            'spin_until_stopped',
@@ -164,6 +164,7 @@ class TRBSpectraNode(Node):
         except ParameterError as e:
             raise StartupError(truncate(str(e))) from None
         limit_math_threads(self._settings.model.math_threads)
+        keep_freed_memory()                 # process-wide: recomputes reuse their memory
         self._speed = self._core.speed_mps
         self._last_submitted_speed = None
         self._lock = threading.Lock()

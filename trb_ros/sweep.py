@@ -27,6 +27,7 @@ import time
 
 import numpy as np
 
+from .host import available_cores as usable_cores   # the cores this process may run on
 from .model import BANDS, COMPONENTS, MODELS, PARAMETER_SPECS, ParameterError, TRBParameters
 from .model._cost import check_cost
 
@@ -151,14 +152,6 @@ class SweepPlan:
         return self.base.replace(**self.point(index))
 
 
-def usable_cores() -> int:
-    """Return the cores this process may run on (its CPU affinity)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:              # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
 def plan(base: TRBParameters, grids, *, workers: int = 1,
          max_memory_bytes: int | None = None) -> SweepPlan:
     """
@@ -224,9 +217,10 @@ def run_task(base_flat: dict, points: list, *, pad_solver: str = 'sweep', thread
     from concurrent.futures import ThreadPoolExecutor
 
     from .model import GeometryCache, TRBModel
-    from .worker import limit_math_threads
+    from .host import keep_freed_memory, limit_math_threads
     threads = max(1, int(threads))
     limit_math_threads(1)
+    keep_freed_memory()
     base = TRBParameters.from_flat(base_flat)
     cache = GeometryCache()
     groups: dict = {}

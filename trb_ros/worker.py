@@ -18,25 +18,16 @@ from __future__ import annotations
 from contextlib import contextmanager
 from dataclasses import dataclass
 import math
-import os
 import threading
 import time
 from typing import Callable
 
 from .conversions import stamp_text
+from .host import available_cores
 from .model import estimate_cost, GeometryCache, TRBModel, TRBParameters
 from .model._coupling import ComputeAborted
 
-__all__ = ['Job', 'WorkerStats', 'ModelPool', 'RecomputeWorker', 'ComputeShare',
-           'available_cores', 'limit_math_threads', 'process_age_s']
-
-
-def available_cores() -> int:
-    """Return the number of cores this process may run on (its CPU affinity)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):       # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
+__all__ = ['Job', 'WorkerStats', 'ModelPool', 'RecomputeWorker', 'ComputeShare']
 
 
 class ComputeShare:
@@ -89,50 +80,6 @@ class ComputeShare:
         """Hold one of the ``builds`` for a background eigen build."""
         with self._build:
             yield
-
-
-def process_age_s() -> float:
-    """Return the seconds since this process started (Linux ``/proc``; nan elsewhere)."""
-    import os
-    try:
-        with open('/proc/self/stat') as fh:
-            start_ticks = int(fh.read().rsplit(')', 1)[1].split()[19])   # field 22
-        with open('/proc/uptime') as fh:
-            uptime = float(fh.read().split()[0])
-        return uptime - start_ticks / os.sysconf('SC_CLK_TCK')
-    except (OSError, ValueError, IndexError):
-        return math.nan
-
-
-_math_lock = threading.Lock()
-_math_applied: list = []            # [(n, threadpool_info)] of the last change, per process
-
-
-def limit_math_threads(n: int):
-    """
-    Size the maths library's thread pools (OpenBLAS, MKL, OpenMP) for this process.
-
-    ``n`` = 0 leaves the library default (one thread per core).  Returns what threadpoolctl
-    reports after the change (a list of dicts), or None when it is not installed.
-
-    The limit is process-wide, and a call with the limit already in force does nothing:
-    threadpoolctl walks the loaded libraries under the dynamic loader's lock with the GIL
-    held in a callback, which deadlocks against a thread that holds the GIL while it waits
-    for that lock (a compute importing an extension module).  A fleet sets it once, before
-    its first section computes; every section then finds it in force.
-    """
-    with _math_lock:
-        if _math_applied and _math_applied[-1][0] == n:
-            return _math_applied[-1][1]
-        try:
-            from threadpoolctl import threadpool_info, threadpool_limits
-        except ImportError:                # pragma: no cover - pinned in requirements.txt
-            return None
-        if n > 0:
-            threadpool_limits(limits=int(n))
-        info = threadpool_info()
-        _math_applied[:] = [(n, info)]
-        return info
 
 
 @dataclass(frozen=True)

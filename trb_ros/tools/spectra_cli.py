@@ -15,6 +15,7 @@ import json
 import sys
 
 from ._common import atomic_write, parse_set, run_cli
+from ..host import keep_freed_memory
 from ..model import check_cost, load_parameter_file, TRBModel, TRBParameters
 from ..model._bridge import yang_fundamental_hz
 from ..node_params import NODE_PARAMETER_SPECS
@@ -145,6 +146,7 @@ def _main(argv):
     params = load_case(args.params, args.node, args.set)
     bound, bound_name = memory_bound(args.params, args.node, args.max_memory_bytes)
     check_cost(params, bound, bound_name=bound_name)
+    keep_freed_memory()
     result = TRBModel().compute(params).check_finite()
     if args.json:
         text = json.dumps(result.to_dict(), allow_nan=False)

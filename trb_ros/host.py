@@ -1,0 +1,110 @@
+"""
+What this process may use of the machine: cores, maths threads, freed memory, its age.
+
+No rclpy and no ROS messages here: the sweep's workers and the command-line tools import
+it too.
+
+Each setting is process-wide and idempotent, so every node of a fleet, every sweep task
+and the command-line tools can ask for it without knowing who asked first.
+"""
+from __future__ import annotations
+
+import math
+import os
+import threading
+
+__all__ = ['available_cores', 'limit_math_threads', 'keep_freed_memory', 'process_age_s']
+
+
+def available_cores() -> int:
+    """Return the number of cores this process may run on (its CPU affinity)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):       # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+_math_lock = threading.Lock()
+_math_applied: list = []            # [(n, threadpool_info)] of the last change, per process
+
+
+def limit_math_threads(n: int):
+    """
+    Size the maths library's thread pools (OpenBLAS, MKL, OpenMP) for this process.
+
+    ``n`` = 0 leaves the library default (one thread per core).  Returns what threadpoolctl
+    reports after the change (a list of dicts), or None when it is not installed.
+
+    The limit is process-wide, and a call with the limit already in force does nothing:
+    threadpoolctl walks the loaded libraries under the dynamic loader's lock with the GIL
+    held in a callback, which deadlocks against a thread that holds the GIL while it waits
+    for that lock (a compute importing an extension module).  A fleet sets it once, before
+    its first section computes; every section then finds it in force.
+    """
+    with _math_lock:
+        if _math_applied and _math_applied[-1][0] == n:
+            return _math_applied[-1][1]
+        try:
+            from threadpoolctl import threadpool_info, threadpool_limits
+        except ImportError:                # pragma: no cover - pinned in requirements.txt
+            return None
+        if n > 0:
+            threadpool_limits(limits=int(n))
+        info = threadpool_info()
+        _math_applied[:] = [(n, info)]
+        return info
+
+
+#: glibc mallopt parameters (malloc.h): M_TRIM_THRESHOLD, M_MMAP_THRESHOLD.
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+#: Allocations below this come from the heap, not from their own mapping (glibc's maximum).
+KEEP_MMAP_THRESHOLD_BYTES = 32 << 20
+#: Free memory the heap keeps at its top before it gives any back to the system.
+KEEP_TRIM_THRESHOLD_BYTES = 1 << 30
+_keep_lock = threading.Lock()
+_keep_applied: list = []            # [result] once applied in this process
+
+
+def keep_freed_memory() -> bool:
+    """
+    Keep the memory numpy frees in this process for its next arrays (glibc only).
+
+    Every recompute allocates and frees some 100 MB of temporaries.  By default glibc
+    gives blocks over a moving threshold back to the system (``munmap``) and maps new ones
+    for the next compute; in a process with several threads each unmapping flushes the
+    other cores' TLBs (an inter-processor interrupt, costly in a virtual machine) and every
+    new page faults again.  This serves allocations below
+    :data:`KEEP_MMAP_THRESHOLD_BYTES` from the heap and keeps up to
+    :data:`KEEP_TRIM_THRESHOLD_BYTES` of freed heap for reuse, so the resident memory stays
+    at the peak the process has reached (which the memory bound already allows for).
+    Measured with ``trb-sweep --serial`` on the 200-point bench grid: system time
+    1.0-2.5 s → 0.30-0.35 s.  Process-wide and idempotent; returns True when in force,
+    False where the C library has no ``mallopt`` (not glibc).
+    """
+    with _keep_lock:
+        if _keep_applied:
+            return _keep_applied[0]
+        ok = False
+        try:
+            import ctypes
+            import platform
+            if platform.libc_ver()[0] == 'glibc':
+                libc = ctypes.CDLL(None)
+                ok = bool(libc.mallopt(_M_MMAP_THRESHOLD, KEEP_MMAP_THRESHOLD_BYTES)) and \
+                    bool(libc.mallopt(_M_TRIM_THRESHOLD, KEEP_TRIM_THRESHOLD_BYTES))
+        except (OSError, AttributeError):        # pragma: no cover - no usable C library
+            ok = False
+        _keep_applied.append(ok)
+        return ok
+
+
+def process_age_s() -> float:
+    """Return the seconds since this process started (Linux ``/proc``; nan elsewhere)."""
+    try:
+        with open('/proc/self/stat') as fh:
+            start_ticks = int(fh.read().rsplit(')', 1)[1].split()[19])   # field 22
+        with open('/proc/uptime') as fh:
+            uptime = float(fh.read().split()[0])
+        return uptime - start_ticks / os.sysconf('SC_CLK_TCK')
+    except (OSError, ValueError, IndexError):
+        return math.nan
