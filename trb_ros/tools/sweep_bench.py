@@ -7,7 +7,9 @@ All measured in the same run, on the default case (the sweep's own 0.125 Hz grid
                      would: one untimed process first, then 10 points timed one by one,
                      the median rate scaled to the grid;
 - ``serial``         the 200-point speed x pad grid (20 speeds x 10 pad stiffnesses) in one
-                     process, no Dask;
+                     process, no Dask: each run in a fresh process, as a user runs
+                     ``trb-sweep --serial``; the sweep's own time (plan and run) and the whole
+                     process's (interpreter start and imports too) are both given;
 - ``local_1``, ``local_2``  the same grid on an embedded LocalCluster of 1 and 2 workers,
                      cluster start-up included (what a user waits for);
 - ``geometries_4``   a 200-point grid over 4 spans (4 x 10 speeds x 5 pads), LocalCluster
@@ -60,6 +62,42 @@ def _rate(grids, repeat, **kw):
             'workers': res.workers, 'threads_per_worker': res.threads_per_worker}
 
 
+_CHILD = ('import json, sys\n'
+          'from trb_ros.tools.sweep_bench import _timed_serial\n'
+          'print(json.dumps(_timed_serial(sys.argv[1:])))')
+
+
+def _timed_serial(grids):
+    """Plan and run ``grids`` serially in this process; return the seconds it took."""
+    t0 = time.perf_counter()
+    sweep = plan(TRBParameters(), [parse_grid(g) for g in grids])
+    res = run_sweep(sweep, scheduler='serial')
+    return {'seconds': time.perf_counter() - t0, 'complete': res.complete,
+            'failed': len(res.failed_points), 'points': sweep.n_points,
+            'tasks': len(sweep.tasks), 'threads_per_worker': res.threads_per_worker}
+
+
+def _serial_fresh(grids, repeat):
+    sweep_s, process_s = [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        r = subprocess.run([sys.executable, '-c', _CHILD, *grids], capture_output=True,
+                           text=True)
+        process_s.append(time.perf_counter() - t0)
+        if r.returncode != 0:
+            raise RuntimeError(f'the serial sweep failed: {r.stderr.strip()}')
+        child = json.loads(r.stdout.strip().splitlines()[-1])
+        if not child['complete'] or child['failed']:
+            raise RuntimeError(f'the sweep did not complete ({child["failed"]} failed)')
+        sweep_s.append(child['seconds'])
+    out = {**_summary(sweep_s, child['points']), 'tasks': child['tasks'], 'workers': 1,
+           'threads_per_worker': child['threads_per_worker']}
+    proc = _summary(process_s, child['points'])
+    out['process'] = {k: proc[k] for k in ('seconds', 'points_per_s', 'seconds_min',
+                                           'seconds_max')}
+    return out
+
+
 def _shell_loop(n=10):
     sweep = plan(TRBParameters(), [parse_grid(g) for g in SPEED_PAD])
     times = []
@@ -82,7 +120,7 @@ def _shell_loop(n=10):
 def measure(repeat: int = 3) -> dict:
     """Return the figures (see the module docstring)."""
     out = {'shell_loop': _shell_loop(),
-           'serial': _rate(SPEED_PAD, repeat, scheduler='serial'),
+           'serial': _serial_fresh(SPEED_PAD, repeat),
            'local_1': _rate(SPEED_PAD, repeat, workers=1),
            'local_2': _rate(SPEED_PAD, repeat, workers=2),
            'geometries_4': _rate(GEOMETRIES, repeat, workers=usable_cores())}
@@ -92,6 +130,8 @@ def measure(repeat: int = 3) -> dict:
         v['vs_shell_loop'] = v['points_per_s'] / loop
         v['vs_shell_loop_range'] = [v['points'] / v['seconds_max'] / loop,
                                     v['points'] / v['seconds_min'] / loop]
+    proc = out['serial']['process']
+    proc['vs_shell_loop'] = proc['points_per_s'] / loop
     out['cores'] = usable_cores()
     return out
 
@@ -120,6 +160,12 @@ def _main(argv):
         print(f'  {label:<40} {v["points_per_s"]:9.2f} points/s  ({v["seconds"]:6.2f} s, '
               f'{v["seconds_min"]:.2f}-{v["seconds_max"]:.2f})  {v["vs_shell_loop"]:6.1f}x '
               f'the loop ({lo:.0f}-{hi:.0f})')
+        if k == 'serial':
+            pr = v['process']
+            print(f'  {"  the same, whole process (+ start-up)":<40} '
+                  f'{pr["points_per_s"]:9.2f} points/s  ({pr["seconds"]:6.2f} s, '
+                  f'{pr["seconds_min"]:.2f}-{pr["seconds_max"]:.2f})  '
+                  f'{pr["vs_shell_loop"]:6.1f}x the loop')
     if args.json:
         print(json.dumps(r))
     return 0
