@@ -136,7 +136,7 @@ def test_keep_freed_memory_serves_large_arrays_from_the_heap():
     # keep_freed_memory a 24 MB array comes from the heap (mallinfo2: no new mapped bytes)
     # and its memory stays with the process when it is freed.  Each case in a fresh process
     # (glibc's threshold moves with what was freed before).
-    code = '''if True:
+    code = """if True:
         import ctypes, sys, numpy as np
         from trb_ros.host import keep_freed_memory
 
@@ -153,7 +153,7 @@ def test_keep_freed_memory_serves_large_arrays_from_the_heap():
         mapped = libc.mallinfo2().hblkhd - base
         del a
         print(mapped, libc.mallinfo2().fordblks)
-    '''
+    """
     import platform
     if platform.libc_ver()[0] != 'glibc':
         pytest.fail("this package is tested on glibc (Linux): mallopt is glibc's")
