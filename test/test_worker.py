@@ -134,8 +134,8 @@ def test_health_says_computing_when_a_compute_runs_long():
 def test_keep_freed_memory_serves_large_arrays_from_the_heap():
     # glibc maps a block over its mmap threshold on its own and unmaps it when freed; with
     # keep_freed_memory a 24 MB array comes from the heap (mallinfo2: no new mapped bytes)
-    # and its memory stays with the process when it is freed.  Each case in a fresh process
-    # (glibc's threshold moves with what was freed before).
+    # and its memory stays with the process when it is freed; numpy no longer asks for huge
+    # pages.  Each case in a fresh process (glibc's threshold moves with what was freed).
     code = """if True:
         import ctypes, sys, numpy as np
         from trb_ros.host import keep_freed_memory
@@ -146,8 +146,12 @@ def test_keep_freed_memory_serves_large_arrays_from_the_heap():
                 'uordblks', 'fordblks', 'keepcost')]
         libc = ctypes.CDLL(None)
         libc.mallinfo2.restype = Info
+        from numpy._core import multiarray
         if sys.argv[1] == 'kept':
             assert keep_freed_memory() is True and keep_freed_memory() is True
+            assert multiarray._set_madvise_hugepage(False) is False   # numpy: small pages
+        else:
+            assert multiarray._set_madvise_hugepage(True) is True     # numpy's default
         base = libc.mallinfo2().hblkhd
         a = np.ones((24 << 20) // 8)
         mapped = libc.mallinfo2().hblkhd - base

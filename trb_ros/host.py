@@ -67,7 +67,7 @@ _keep_applied: list = []            # [result] once applied in this process
 
 def keep_freed_memory() -> bool:
     """
-    Keep the memory numpy frees in this process for its next arrays (glibc only).
+    Keep the memory numpy frees in this process for its next arrays, in small pages.
 
     Every recompute allocates and frees some 100 MB of temporaries.  By default glibc
     gives blocks over a moving threshold back to the system (``munmap``) and maps new ones
@@ -77,13 +77,25 @@ def keep_freed_memory() -> bool:
     :data:`KEEP_MMAP_THRESHOLD_BYTES` from the heap and keeps up to
     :data:`KEEP_TRIM_THRESHOLD_BYTES` of freed heap for reuse, so the resident memory stays
     at the peak the process has reached (which the memory bound already allows for).
-    Measured with ``trb-sweep --serial`` on the 200-point bench grid: system time
-    1.0-2.5 s → 0.30-0.35 s.  Process-wide and idempotent; returns True when in force,
-    False where the C library has no ``mallopt`` (not glibc).
+
+    It also stops numpy asking for transparent huge pages for its arrays: on a virtual
+    machine whose host backs guest memory only when it is first touched, a 2 MB page comes
+    from wherever the guest has 2 MB free, often never touched, while small pages reuse the
+    ones just freed.  Measured with ``trb-sweep --serial`` on the 200-point bench grid in
+    fresh processes (2026-12-15): system time 1.0-2.5 s by default, 0.15-1.4 s with the
+    heap kept, 0.16-0.22 s with small pages too.
+
+    Process-wide and idempotent.  Returns True when the heap is kept, False where the C
+    library has no ``mallopt`` (not glibc); numpy's page advice is set either way.
     """
     with _keep_lock:
         if _keep_applied:
             return _keep_applied[0]
+        try:
+            from numpy._core import multiarray
+            multiarray._set_madvise_hugepage(False)
+        except (ImportError, AttributeError):    # pragma: no cover - another numpy
+            pass
         ok = False
         try:
             import ctypes

@@ -71,6 +71,9 @@ PAD_SOLVERS = ('sweep', 'eigen')
 EIGEN_MAX_CONDITION = 1.0e+6
 #: Frequencies per chunk of the 'eigen' set-up (between two checks of ``abort``).
 EIGEN_CHUNK = 128
+#: Batch entries (block x frequency) per chunk of a 'sweep' pad update: the temporaries of
+#: a chunk are about 16 kB per entry and pad model.
+SWEEP_CHUNK = 2048
 
 
 class ComputeAborted(Exception):
@@ -270,27 +273,43 @@ class SweepPadSolver:
         Return [G_wp; G_op] F (n_s, nf, n_w + 1, n_w) and the deck output (n_s, nf, n_w).
 
         ``sb`` (n_s, B) holds n_s pad flexibilities s = 1/K_f per batch entry (Eq. 16).
+        The batch is solved in chunks of at most :data:`SWEEP_CHUNK` entries, so that the
+        temporaries stay small (each chunk's arithmetic is the whole batch's).
         """
         bl = self.blocks
         c = bl.cols
+        B = sb.shape[1]
+        n_chunks = -(-B // SWEEP_CHUNK)
+        edges = [B * i // n_chunks for i in range(n_chunks + 1)]
+        CF = np.empty(sb.shape + (c.n_w + 1, c.n_w), complex)
+        deck = np.empty(sb.shape + (1, c.n_w), complex)
+        for a, b in zip(edges[:-1], edges[1:]):
+            CF[:, a:b], deck[:, a:b] = self._transfer(sb[:, a:b], slice(a, b))
+        return bl.sum_blocks(CF), bl.sum_blocks(deck)[:, :, 0]
+
+    def _transfer(self, sb, ch):
+        """Per-block terms of :meth:`transfer` for the batch entries ``ch`` (a slice)."""
+        bl = self.blocks
+        c = bl.cols
         lo = self._lo
-        # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal), factors (M, n_s, B).
+        # P = P0 + s P1 (Eq. 16 transformed, pentadiagonal), factors (M, n_s, b).
         # S = Uᵀ (A + sI)⁻¹ W per block, rows and columns [wheels | rail output | modes];
         # (B_r + sI)⁻¹ and A_± are symmetric, so the wheel-mode block is the transpose of
         # the mode-wheel one
-        fac = penta_factor(self._p0, self._p1, sb)
-        # the solutions (n_s, B, M, 5) and (n_s, B, M - lo, k), contiguous for the products
+        fac = penta_factor(self._p0[..., ch], self._p1[..., ch], sb)
+        # the solutions (n_s, b, M, 5) and (n_s, b, M - lo, k), contiguous for the products
         yg = np.ascontiguousarray(
-            penta_substitute(fac, self._w_g[:, :, None], 0).transpose(2, 3, 0, 1))
+            penta_substitute(fac, self._w_g[:, :, None, ch], 0).transpose(2, 3, 0, 1))
         ym = np.ascontiguousarray(
-            penta_substitute(fac, self._w_m[:, :, None], lo).transpose(2, 3, 0, 1))
-        Sgg = self._u_g @ yg[..., c.wheels]                      # (n_s, B, n_w + 1, n_w)
-        Smg = self._u_m @ yg[:, :, lo:]                          # (n_s, B, k, n_w + 1)
-        Smm = self._u_m @ ym                                     # (n_s, B, k, k)
-        X = np.linalg.solve(bl.Dq + Smm, Smg[..., c.wheels])     # modal amplitudes (Woodbury)
+            penta_substitute(fac, self._w_m[:, :, None, ch], lo).transpose(2, 3, 0, 1))
+        del fac
+        u_g, u_m = self._u_g[ch], self._u_m[ch]
+        Sgg = u_g @ yg[..., c.wheels]                            # (n_s, b, n_w + 1, n_w)
+        Smg = u_m @ yg[:, :, lo:]                                # (n_s, b, k, n_w + 1)
+        Smm = u_m @ ym                                           # (n_s, b, k, k)
+        X = np.linalg.solve(bl.Dq[ch] + Smm, Smg[..., c.wheels])  # modal amplitudes (Woodbury)
         # [G_wp; G_op] F with F of Eq. (16); deck displacement Φ_oᵀ q of Eq. (12)
-        CF = bl.sum_blocks(Sgg - np.swapaxes(Smg, -1, -2) @ X)
-        return CF, bl.sum_blocks(bl.phi_o @ X)[:, :, 0]
+        return Sgg - np.swapaxes(Smg, -1, -2) @ X, bl.phi_o[ch] @ X
 
 
 class EigenPadSolver:
