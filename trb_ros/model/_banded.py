@@ -75,8 +75,9 @@ def penta_factor(p0, p1=None, s=None):
     Factor the pentadiagonal systems P = P0 + s·P1 (LU), vectorised over the batch axes.
 
     ``p0`` and ``p1`` (5, N, ...) hold the diagonals +2, +1, 0, -1, -2 with entry (n, n+d)
-    at n; ``s`` broadcasts against their batch axes (one scalar per system).  P is formed a
-    row at a time, never whole.  Gaussian elimination without pivoting: row n becomes
+    at n; ``s`` broadcasts against their batch axes (one scalar per system).  P is written
+    straight into the factor arrays (no copy of it is made), which the elimination then
+    overwrites a row at a time.  Gaussian elimination without pivoting: row n becomes
     x_n + alpha_n x_{n+1} + beta_n x_{n+2} = z_n.  Returns (e2, cc, inv, alpha, beta), each
     (N, *batch), for :func:`penta_substitute`.
     """
@@ -85,16 +86,16 @@ def penta_factor(p0, p1=None, s=None):
     N = p0.shape[1]
     batch = np.broadcast_shapes(p0.shape[2:], p1.shape[2:], np.shape(s))
     e2, cc, inv, alpha, beta = (np.empty((N,) + batch, complex) for _ in range(5))
+
+    def rows(x):                            # (N, *b) -> (N, 1, ..., *b) against (N, *batch)
+        return x.reshape(x.shape[:1] + (1,) * (len(batch) + 1 - x.ndim) + x.shape[1:])
+
+    for d, out in zip(range(5), (beta, alpha, inv, cc, e2)):     # bands +2 ... -2 of P
+        np.multiply(rows(p1[d]), s, out=out)
+        out += rows(p0[d])
     tmp = np.empty(batch, complex)
-
-    def band(d, n, out):                    # row n of band d of P0 + s·P1, into out
-        np.multiply(p1[d, n], s, out=out)
-        out += p0[d, n]
-        return out
-
     for n in range(N):
-        e, c = band(4, n, e2[n]), band(3, n, cc[n])
-        d, a = band(2, n, inv[n]), band(1, n, alpha[n])
+        e, c, d, a = e2[n], cc[n], inv[n], alpha[n]
         if n >= 2:
             np.multiply(e, alpha[n - 2], out=tmp)
             c -= tmp
@@ -107,7 +108,6 @@ def penta_factor(p0, p1=None, s=None):
             a -= tmp
         np.divide(1.0, d, out=d)            # inv[n]
         a *= d
-        band(0, n, beta[n])
         beta[n] *= d
     return e2, cc, inv, alpha, beta
 
