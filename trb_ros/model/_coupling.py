@@ -71,9 +71,11 @@ PAD_SOLVERS = ('sweep', 'eigen')
 EIGEN_MAX_CONDITION = 1.0e+6
 #: Frequencies per chunk of the 'eigen' set-up (between two checks of ``abort``).
 EIGEN_CHUNK = 128
-#: Batch entries (block x frequency) per chunk of a 'sweep' pad update: the temporaries of
-#: a chunk are about 16 kB per entry and pad model.
-SWEEP_CHUNK = 2048
+#: Bytes of the solution arrays (and their contiguous copies) of one chunk of a 'sweep' pad
+#: update: the batch (block x frequency) is cut into chunks this size or smaller (at least
+#: 64 entries each), so that a pad update's temporaries do not grow with the case (2048
+#: entries of the default case, 270 of a 6-coach train).
+SWEEP_CHUNK_BYTES = 64 << 20
 
 
 class ComputeAborted(Exception):
@@ -273,13 +275,14 @@ class SweepPadSolver:
         Return [G_wp; G_op] F (n_s, nf, n_w + 1, n_w) and the deck output (n_s, nf, n_w).
 
         ``sb`` (n_s, B) holds n_s pad flexibilities s = 1/K_f per batch entry (Eq. 16).
-        The batch is solved in chunks of at most :data:`SWEEP_CHUNK` entries, so that the
-        temporaries stay small (each chunk's arithmetic is the whole batch's).
+        The batch is solved in chunks of at most :data:`SWEEP_CHUNK_BYTES` of solutions, so
+        that the temporaries stay small (each chunk's arithmetic is the whole batch's).
         """
         bl = self.blocks
         c = bl.cols
         B = sb.shape[1]
-        n_chunks = -(-B // SWEEP_CHUNK)
+        per_entry = 2 * 16 * sb.shape[0] * bl.M * (c.n_w + 1 + bl.k)    # solutions + copies
+        n_chunks = -(-B // max(64, SWEEP_CHUNK_BYTES // per_entry))
         edges = [B * i // n_chunks for i in range(n_chunks + 1)]
         CF = np.empty(sb.shape + (c.n_w + 1, c.n_w), complex)
         deck = np.empty(sb.shape + (1, c.n_w), complex)
