@@ -31,7 +31,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from .health import truncate
-from .host import keep_freed_memory, limit_math_threads
+from .host import limit_math_threads
 from .node import parameter_overrides, spin_until_stopped, start_ros, StartupError
 from .node import STOP_TIMEOUT_S, TRBSpectraNode
 from .sections import record_budget_warnings, SectionsError, SectionsFile
@@ -66,7 +66,6 @@ class TRBSpectraFleet:
         # process-wide, and set before any section computes (see limit_math_threads)
         if self.sections:
             limit_math_threads(self.sections[0].settings.model.math_threads)
-        keep_freed_memory()
         for s in self.sections:
             try:
                 node = TRBSpectraNode(context=context, namespace=s.namespace,

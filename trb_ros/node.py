@@ -37,8 +37,7 @@ from .recording import Recording
 from .worker import ComputeShare, Job, ModelPool, RecomputeWorker
 
 __all__ = ['TRBSpectraNode', 'StartupError', 'parameter_overrides', 'start_ros',
-           'spin_until_stopped',
-           'main']
+           'spin_until_stopped', 'main']
 
 ALL_SPECS = {**PARAMETER_SPECS, **NODE_PARAMETER_SPECS}
 #: How long a stopping node waits for a compute under way before it abandons it (s).

@@ -487,7 +487,6 @@ class RailBridge:
         blocks = PadBlocks(n_blocks=len(folds), M=M, nf=nf, k=k, cols=cols, q=q,
                            corners=corners, U=U, halves=tuple(halves), Dq=np.concatenate(Dq),
                            phi_o=np.repeat(np.stack(Po), nf, axis=0)[:, None, :])
-        del U
         # 'eigen' needs the halves of a mirror-symmetric layout (a full-size eigensolution
         # would cost more than the finite-element reference)
         self.eigen_condition = None
@@ -501,7 +500,6 @@ class RailBridge:
                 self.eigen_condition = self.solver.condition
         if self.solver is None:
             self.solver = SweepPadSolver(blocks, waves)
-        self.blocks = self.solver.blocks    # without the vectors: the solver has its own
         self._abort = None          # only the set-up is abortable; a shared solution keeps none
 
     @property
@@ -532,11 +530,6 @@ class RailBridge:
             return None
         return i_s, i_a
 
-    def _solve_columns(self, s):
-        """Rail-bridge transfers for the columns of s = 1/K_f(ω) (n_freq, n_s), all at once."""
-        CF, deck_out = self.solver.transfer(np.tile(s.T, self.n_blocks))  # (n_s, n_blocks·nf)
-        return [self._outputs(CF[j], deck_out=deck_out[j]) for j in range(s.shape[1])]
-
     # -- public ---------------------------------------------------------------------------
     def solve_many(self, s):
         """
@@ -552,11 +545,13 @@ class RailBridge:
         list of RailBridgeResponse, one per column.
 
         """
-        return self._solve_columns(np.asarray(s, complex))
+        s = np.asarray(s, complex)
+        CF, deck_out = self.solver.transfer(np.tile(s.T, self.n_blocks))  # (n_s, n_blocks·nf)
+        return [self._outputs(CF[j], deck_out=deck_out[j]) for j in range(s.shape[1])]
 
     def solve(self, s) -> RailBridgeResponse:
         """Rail-bridge transfer for pad flexibility s = 1/K_f(ω) (m/N), shape (n_freq,)."""
-        return self._solve_columns(np.asarray(s, complex)[:, None])[0]
+        return self.solve_many(np.asarray(s, complex)[:, None])[0]
 
     def solve_dense(self, s) -> RailBridgeResponse:
         """Solve the same by assembling Eq. (16) densely, as the paper does (for checks)."""
