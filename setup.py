@@ -1,7 +1,7 @@
 """ament_python package definition for trb_ros."""
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 package_name = 'trb_ros'
 
@@ -15,8 +15,14 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/config/fleets', glob('config/fleets/*.yaml')),
     ],
+    # the compiled 'sweep' pad update, loaded with ctypes (plain C11, no Python API); optional:
+    # without a C compiler the install still works and the numpy code is used
+    ext_modules=[Extension('trb_ros.model._csweep', ['trb_ros/model/_csweep.c'],
+                           extra_compile_args=['-O3', '-std=c11',
+                                               '-Werror=implicit-function-declaration'],
+                           optional=True)],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='trb_ros developers',
     maintainer_email='trb_ros@example.com',
     description='Live CS/FDS train-rail-bridge spectra for ROS 2 Jazzy',

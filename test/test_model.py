@@ -102,6 +102,69 @@ def test_fast_pad_solvers_equal_dense_eq16(pad_solver):
                 assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b)), (name, model)
 
 
+def _rail_bridge(rb, compiled):
+    """Build ``rb`` again with the compiled or the numpy 'sweep' pad update."""
+    from trb_ros.model._coupling import RailBridge
+    return RailBridge(rb.waves, rb.modes, rb.x_p, rb.deck, rb.x_w, rb.x_o, rb.omega,
+                      compiled=compiled)
+
+
+def test_the_compiled_sweep_kernel_is_built_and_used():
+    # setup.py builds trb_ros/model/_csweep.c (make venv, colcon build); the extension is
+    # optional for installs without a C compiler, but this install must have it
+    from trb_ros.model import _compiled
+    assert _compiled.available(), f'not built: {_compiled.library_path()}'
+    m = TRBModel()
+    m.compute(TRBParameters())
+    assert m._s.geometry[2].solver.compiled is True
+
+
+@pytest.mark.parametrize('case', ['mirror', 'no-mirror', 'three-coach', 'odd-batch'])
+def test_compiled_and_numpy_sweep_equal_dense_eq16(case):
+    # the two implementations of the 'sweep' pad update against each other and the dense
+    # Eq. (16); a batch (blocks x frequencies) that is not a whole number of lanes ('odd-batch':
+    # 1 block x 395 frequencies) checks the kernel's last, partial tile
+    coarse = {'analysis.df_hz': 0.5, 'analysis.f_min_hz': 3.0,        # 395 frequencies:
+              'analysis.band_edges_hz': [3.0, 10.0, 60.0, 200.0]}   # a quick dense check
+    p = {'mirror': TRBParameters().replace(**coarse),
+         'no-mirror': TRBParameters().replace(**coarse, **{'bridge.span_m': 24.0,
+                                                           'fastener.spacing_m': 0.625}),
+         'three-coach': TRBParameters().replace(**coarse, **{'vehicle.coaches': 3,
+                                                             'bridge.approach_length_m': 19.0}),
+         'odd-batch': TRBParameters().replace(**coarse, **{'bridge.span_m': 30.6,
+                                                           'vehicle.position_m': 15.3,
+                                                           'analysis.output_position_m': 15.3})
+         }[case]
+    m = TRBModel()
+    m.compute(p)
+    f, omega, rb, _ = m._s.geometry
+    kernel, numpy_ = _rail_bridge(rb, True), _rail_bridge(rb, False)
+    assert (kernel.solver.compiled, numpy_.solver.compiled) == (True, False)
+    if case == 'odd-batch':
+        assert (rb.n_blocks * f.size) % 4 != 0
+    s = np.stack([1 / pad_stiffness(p.fastener, f, model) for model in MODELS], axis=1)
+    for j, (a, b) in enumerate(zip(kernel.solve_many(s), numpy_.solve_many(s))):
+        dense = rb.solve_dense(s[:, j])
+        for name in ('beta_tb', 'rail_out', 'deck_out'):
+            x, y, d = getattr(a, name), getattr(b, name), getattr(dense, name)
+            scale = np.max(np.abs(d))
+            assert np.max(np.abs(x - d)) < 1e-9 * scale, (name, MODELS[j])
+            assert np.max(np.abs(x - y)) < 1e-11 * scale, (name, MODELS[j])
+
+
+def test_kernel_tiles_lay_entries_out_in_lanes():
+    from trb_ros.model import _compiled
+    L = _compiled.lanes()
+    a = np.arange(3 * (L + 1) * 2).reshape(L + 1, 3, 2) * (1 + 2j)       # (nb, 3, 2) complex
+    t = _compiled.tile(a)
+    assert t.shape == (2, 3, 2, 2, L) and t.dtype == float
+    assert t[0, 1, 0, 0, 2] == a[2, 1, 0].real and t[0, 1, 0, 1, 2] == a[2, 1, 0].imag
+    assert t[1, 2, 1, 1, 0] == a[L, 2, 1].imag
+    assert np.all(t[1, ..., 1:] == t[1, ..., :1])          # padding repeats the last entry
+    r = _compiled.tile(np.arange(L + 1.0)[:, None])                      # real: no re/im axis
+    assert r.shape == (2, 1, L) and r[1, 0, 0] == L
+
+
 def test_eigen_solver_guards_its_conditioning(monkeypatch):
     from trb_ros.model import _coupling
     p = TRBParameters().replace(**{'analysis.df_hz': 1.0, 'analysis.f_min_hz': 3.0,

@@ -52,6 +52,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from . import _compiled
 from ._banded import (kms_inverse_bands, penta_factor, penta_substitute, tridiag_apply,
                       tridiag_product_bands, tridiag_transpose)
 from ._bridge import BridgeModes
@@ -234,26 +235,31 @@ class SweepPadSolver:
     'sweep': one banded solve per frequency for each new pad flexibility, O(N).
 
     (B_r + sI)⁻¹ = T̃₂ P⁻¹ T̃₁ with P = c₂u₁ T̃₂ + c₁u₂ T̃₁ + s T̃₁T̃₂ pentadiagonal (Eq. 16
-    transformed); the deck's modes enter by the Woodbury identity.  The banded arrays keep
-    the batch (block · frequency) on their last axis, so that every step of the row sweeps
-    runs over all frequencies and pad flexibilities at once.
+    transformed); the deck's modes enter by the Woodbury identity.  Two implementations of
+    the same steps: the compiled kernel (``compiled``, :mod:`._compiled`, ``_csweep.c``) takes
+    one system at a time from set-up arrays with the batch (block · frequency) first; the
+    numpy code keeps the batch on the last axis, so that every step of the row sweeps runs
+    over all frequencies and pad flexibilities at once.  ``compiled=None`` uses the kernel
+    when it is built.
     """
 
     name = 'sweep'
 
-    def __init__(self, blocks: PadBlocks, waves: RailWaves):
+    def __init__(self, blocks: PadBlocks, waves: RailWaves, compiled: bool | None = None):
         bl = blocks
         q, M, nb = bl.q, bl.M, bl.n_blocks
+        self.compiled = _compiled.available() if compiled is None else bool(compiled)
+        if self.compiled and not _compiled.available():
+            raise RuntimeError('compiled=True: the compiled sweep kernel is not built')
         t1 = np.concatenate([kms_inverse_bands(q[0], M, c[0]) for c in bl.corners], axis=1)
         t2 = np.concatenate([kms_inverse_bands(q[1], M, c[1]) for c in bl.corners], axis=1)
         c2u1 = np.tile(waves.u1 * (1 - q[0] ** 2), nb)               # (B,)
         c1u2 = np.tile(waves.u2 * (1 - q[1] ** 2), nb)
         # P = T̃₁(B_r + sI)T̃₂ = c2u1 T̃₂ + c1u2 T̃₁ + s T̃₁T̃₂ = P0 + s P1, (B_r + sI)⁻¹ =
-        # T̃₂ P⁻¹ T̃₁; the bands (5, M, B), batch last
+        # T̃₂ P⁻¹ T̃₁; the bands (5, B, M)
         p0 = np.zeros((5,) + t1.shape[1:], complex)
         p0[1:4] = c2u1[None, :, None] * t2 + c1u2[None, :, None] * t1
-        self._p0 = np.ascontiguousarray(p0.transpose(0, 2, 1))
-        self._p1 = np.ascontiguousarray(tridiag_product_bands(t1, t2).transpose(0, 2, 1))
+        p1 = tridiag_product_bands(t1, t2)
         # W̃ = T̃₁W (W = half·U) and Ũ = T̃₂ᵀU.  The mode vectors vanish on the pads off the
         # deck, and only their products with the mode vectors are needed (the wheel-mode
         # block follows by symmetry), so the mode right-hand sides are solved on the deck
@@ -264,10 +270,21 @@ class SweepPadSolver:
         nz = np.flatnonzero(np.any((Wt[:, :, c.modes] != 0) | (Ut[:, :, c.modes] != 0),
                                    axis=(0, 2)))
         lo = self._lo = int(nz[0]) if nz.size else M - 1
-        self._w_g = np.ascontiguousarray(Wt[:, :, c.green].transpose(1, 2, 0))     # (M, 5, B)
-        self._w_m = np.ascontiguousarray(Wt[:, lo:, c.modes].transpose(1, 2, 0))   # (M-lo, k, B)
-        self._u_g = np.ascontiguousarray(np.swapaxes(Ut[:, :, c.green], 1, 2))     # (B, 5, M)
-        self._u_m = np.ascontiguousarray(np.swapaxes(Ut[:, lo:, c.modes], 1, 2))   # (B, k, M-lo)
+        if self.compiled:
+            # the compiled kernel takes tiles of consecutive systems, each whole
+            t = _compiled.tile
+            self._k = {'p0': t(p0.transpose(1, 2, 0)), 'p1': t(p1.transpose(1, 2, 0)),  # (M, 5)
+                       'wg': t(Wt[:, :, c.green]), 'ug': t(Ut[:, :, c.green]),          # (M, 5)
+                       'wm': t(Wt[:, lo:, c.modes]), 'um': t(Ut[:, lo:, c.modes]),      # (M-lo, k)
+                       'dq': t(bl.Dq), 'phio': t(bl.phi_o[:, 0, :].astype(float))}     # (k, k), k
+        else:
+            # numpy: the batch last, so that every step of the row sweeps runs over it
+            self._p0 = np.ascontiguousarray(p0.transpose(0, 2, 1))                  # (5, M, B)
+            self._p1 = np.ascontiguousarray(p1.transpose(0, 2, 1))
+            self._w_g = np.ascontiguousarray(Wt[:, :, c.green].transpose(1, 2, 0))  # (M, 5, B)
+            self._w_m = np.ascontiguousarray(Wt[:, lo:, c.modes].transpose(1, 2, 0))
+            self._u_g = np.ascontiguousarray(np.swapaxes(Ut[:, :, c.green], 1, 2))  # (B, 5, M)
+            self._u_m = np.ascontiguousarray(np.swapaxes(Ut[:, lo:, c.modes], 1, 2))
         self.blocks = bl.without_vectors()
 
     def transfer(self, sb):
@@ -280,6 +297,9 @@ class SweepPadSolver:
         """
         bl = self.blocks
         c = bl.cols
+        if self.compiled:                       # the same steps, one system at a time
+            CF, deck = _compiled.sweep_transfer(sb, lo=self._lo, n_w=c.n_w, **self._k)
+            return bl.sum_blocks(CF), bl.sum_blocks(deck)
         B = sb.shape[1]
         per_entry = 2 * 16 * sb.shape[0] * bl.M * (c.n_w + 1 + bl.k)    # solutions + copies
         n_chunks = -(-B // max(64, SWEEP_CHUNK_BYTES // per_entry))
@@ -406,11 +426,15 @@ class RailBridge:
     abort : callable returning bool, optional
         Checked between frequency chunks of the 'eigen' set-up; when it returns True the
         set-up stops with :class:`ComputeAborted`.
+    compiled : bool, optional
+        'sweep' with the compiled kernel (True), with numpy (False), or the kernel when it is
+        built (None, default); see :class:`SweepPadSolver`.
 
     """
 
     def __init__(self, waves: RailWaves, modes: BridgeModes, pad_x_m, deck_mask, wheel_x_m,
-                 output_x_m, omega, pad_solver: str = 'sweep', abort=None):
+                 output_x_m, omega, pad_solver: str = 'sweep', abort=None,
+                 compiled: bool | None = None):
         check_pad_solver(pad_solver)
         self._abort = abort or (lambda: False)
         self.waves = waves
@@ -499,7 +523,7 @@ class RailBridge:
             else:
                 self.eigen_condition = self.solver.condition
         if self.solver is None:
-            self.solver = SweepPadSolver(blocks, waves)
+            self.solver = SweepPadSolver(blocks, waves, compiled=compiled)
         self._abort = None          # only the set-up is abortable; a shared solution keeps none
 
     @property
