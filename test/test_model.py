@@ -165,6 +165,36 @@ def test_kernel_tiles_lay_entries_out_in_lanes():
     assert r.shape == (2, 1, L) and r[1, 0, 0] == L
 
 
+def test_compute_many_gives_what_compute_gives_point_by_point():
+    # runs of points that differ in speed-stage parameters only (speed, roughness) share one
+    # pass; a pad change in between starts a new run; every result is that of compute()
+    base = TRBParameters()
+    ps = [base.replace(speed_mps=v) for v in (12.0, 17.5, 26.0)]
+    ps += [base.replace(**{'speed_mps': 21.0, 'excitation.roughness': 'iso3095_limit'}),
+           base.replace(**{'speed_mps': 21.0, 'fastener.stiffness_n_per_m': 3.0e+7}),
+           base.replace(**{'speed_mps': 14.0, 'fastener.stiffness_n_per_m': 3.0e+7})]
+    many = TRBModel().compute_many(ps)
+    assert [r.parameters for r in many] == ps
+    for p, r in zip(ps, many):
+        one = TRBModel().compute(p)
+        # spectra to 1e-13 of each model's largest value: the products run over several
+        # entries at once, which rounds differently where a spectrum cancels to ~1e-16 of it
+        for a, b in ((r.acceleration_m_s2, one.acceleration_m_s2),
+                     (r.contact_force_n, one.contact_force_n)):
+            assert a.shape == b.shape
+            scale = np.abs(b).max(axis=tuple(range(1, b.ndim)), keepdims=True)
+            assert np.all(np.abs(a - b) <= 1e-13 * scale)
+        for a, b in ((r.bands.rms_m_s2, one.bands.rms_m_s2),
+                     (r.third_octave.level_db, one.third_octave.level_db),
+                     (r.third_octave.delta_db, one.third_octave.delta_db),
+                     (r.third_octave.weighted.vlz_db, one.third_octave.weighted.vlz_db)):
+            assert a.shape == b.shape
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(r.bands.peak_hz, one.bands.peak_hz)
+    # the speeds really differ (a result is not repeated)
+    assert len({float(r.bands.rms_m_s2[0, 2, 2]) for r in many}) == len(ps)
+
+
 def test_eigen_solver_guards_its_conditioning(monkeypatch):
     from trb_ros.model import _coupling
     p = TRBParameters().replace(**{'analysis.df_hz': 1.0, 'analysis.f_min_hz': 3.0,

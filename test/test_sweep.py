@@ -154,13 +154,24 @@ def test_local_cluster_workers_size_their_maths_threads(tmp_path):
 
 
 def test_a_failing_point_is_reported_not_a_hang(monkeypatch):
-    real = TRBModel.compute
+    # a group's points are computed in one pass (compute_many); when that fails, point by
+    # point, so that only the failing point is reported
+    real, real_many = TRBModel.compute, TRBModel.compute_many
+
+    def is_bad(p):
+        return p.speed_mps == 25.0 and p.fastener.stiffness_n_per_m == 5.0e7
 
     def flaky(self, p):
-        if p.speed_mps == 25.0 and p.fastener.stiffness_n_per_m == 5.0e7:
+        if is_bad(p):
             raise RuntimeError('injected failure')
         return real(self, p)
+
+    def flaky_many(self, ps):
+        if any(is_bad(p) for p in ps):
+            raise RuntimeError('injected failure')
+        return real_many(self, ps)
     monkeypatch.setattr(TRBModel, 'compute', flaky)
+    monkeypatch.setattr(TRBModel, 'compute_many', flaky_many)
     sweep, res = _sweep(processes=False, workers=1)
     bad = [i for i in range(sweep.n_points) if sweep.point(i)['speed_mps'] == 25.0 and
            sweep.point(i)['fastener.stiffness_n_per_m'] == 5.0e7]

@@ -240,9 +240,15 @@ def run_task(base_flat: dict, points: list, *, pad_solver: str = 'sweep', thread
 
     def run_group(members):
         model = getattr(local, 'model', None) or new_model()
-        for index, values in members:
+        params = [base.replace(**values) for _, values in members]
+        try:                                # the speed stage of the whole group in one pass
+            results = model.compute_many(params)
+        except Exception:       # noqa: BLE001 - then point by point, to say which failed
+            model = new_model()
+            results = [None] * len(members)
+        for (index, values), p, r in zip(members, params, results):
             try:
-                r = model.compute(base.replace(**values)).check_finite()
+                r = (model.compute(p) if r is None else r).check_finite()
                 names, table = r.figure_table()
                 figs = {(m, c): dict(zip(names, table[i, j].tolist()))
                         for i, m in enumerate(MODELS) for j, c in enumerate(COMPONENTS)}

@@ -300,14 +300,15 @@ def _db(x):
 def third_octave_summary(frequency_hz, acceleration_m_s2, weights=None, psd=None
                          ) -> ThirdOctaveTable:
     """
-    Third-octave RMS, levels, VLz and CS-FDS differences of spectra (2, 5, n_freq).
+    Third-octave RMS, levels, VLz and CS-FDS differences of spectra (..., 2, 5, n_freq).
 
     Parameters
     ----------
     frequency_hz : (n_freq,) array
         Frequency grid (Hz), increasing.
-    acceleration_m_s2 : (2, 5, n_freq) array
-        Spectral acceleration amplitudes A(f) (m/s²), models CS and FDS first.
+    acceleration_m_s2 : (..., 2, 5, n_freq) array
+        Spectral acceleration amplitudes A(f) (m/s²), models CS and FDS first; leading axes
+        (several cases) carry through to every figure.
     weights : ThirdOctaveWeights, optional
         Of this frequency grid (built when not given).
     psd : array like ``acceleration_m_s2``, optional
@@ -332,7 +333,7 @@ def third_octave_summary(frequency_hz, acceleration_m_s2, weights=None, psd=None
                                   band_level_db=vl)
     b = w.bands
     with np.errstate(invalid='ignore'):                  # -inf - -inf: both bands empty
-        delta = level[1] - level[0]
+        delta = level[..., 1, :, :] - level[..., 0, :, :]
     return ThirdOctaveTable(centre_hz=b.centre_hz, nominal_hz=b.nominal_hz, lower_hz=b.lower_hz,
                             upper_hz=b.upper_hz, rms_m_s2=rms, level_db=level,
                             delta_db=delta, wk=w.wk, weighted_band=w.weighted,

@@ -15,7 +15,7 @@ speed/excitation.  A new speed reuses everything but the last stage.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import threading
 import weakref
 
@@ -431,29 +431,71 @@ class TRBModel:
     # -- public ----------------------------------------------------------------------------
     def compute(self, params: TRBParameters) -> SpectraResult:
         """CS and FDS spectra and bands of ``params``, reusing what is still valid."""
-        p = params
-        keys = p.stage_keys()
+        return self.compute_many([params])[0]
+
+    def compute_many(self, params_list) -> list:
+        """
+        :meth:`compute` of every entry of ``params_list``, in order.
+
+        Consecutive entries that differ only in speed-stage parameters (``speed_mps``,
+        ``excitation.*``) share the other stages, and their speed stage (Eqs. 23-25, 27 and
+        the summaries) is done in one vectorised pass; the numbers are those of
+        :meth:`compute` on each.  A design study over speeds asks for them this way.
+        """
+        params_list = list(params_list)
+        out, run, run_keys = [], [], None
+        for p in params_list:
+            keys = p.stage_keys()
+            shared = {k: v for k, v in keys.items() if k != 'speed'}
+            if run and shared != run_keys:
+                out += self._compute_run(run)
+                run = []
+            run.append((p, keys))
+            run_keys = shared
+        if run:
+            out += self._compute_run(run)
+        return out
+
+    def _compute_run(self, run) -> list:
+        """Spectra of ``run`` [(params, stage keys)]: the same stages but for the speed."""
+        p, keys = run[0]
         f, omega, rb, bridge_f = self._geometry(p, keys)
         self._vehicle(p, keys)
         Y = self._pads(p, keys)
-        V = p.speed_mps
-        r = irregularity_amplitude_m(f, V, p.excitation)                 # Eq. (27)
+        n = len(run)
+        r = np.stack([irregularity_amplitude_m(f, q.speed_mps, q.excitation)
+                      for q, _ in run])                                  # (n, nf), Eq. (27)
+        V = np.array([q.speed_mps for q, _ in run])
         x = np.asarray(p.vehicle.wheel_positions_m())
-        t = (x[0] - x) / V                                               # Eqs. (23), (24)
-        R = r[:, None] * np.exp(-1j * omega[:, None] * t[None, :])       # (nf, n_w), Eq. (24)
-        Z = np.empty((len(MODELS), len(COMPONENTS), f.size), complex)
-        P = np.empty((len(MODELS), f.size, x.size), complex)
-        for i, (YT, inv) in enumerate(Y):
-            Z[i] = np.einsum('fcj,fj->cf', YT, R)
-            P[i] = np.einsum('fij,fj->fi', inv, R)                        # Eq. (25)
+        t = (x[0] - x)[None, :] / V[:, None]                             # Eqs. (23), (24)
+        R = r[:, :, None] * np.exp(-1j * omega[None, :, None] * t[:, None, :])  # Eq. (24)
+        Rf = np.ascontiguousarray(R.transpose(1, 2, 0))                 # (nf, n_w, n)
+        Z = np.empty((n, len(MODELS), len(COMPONENTS), f.size), complex)
+        P = np.empty((n, len(MODELS), f.size, x.size), complex)
+        for i, (YT, inv) in enumerate(Y):       # per frequency, all entries at once
+            Z[:, i] = (YT @ Rf).transpose(2, 1, 0)
+            P[:, i] = (inv @ Rf).transpose(2, 0, 1)                      # Eq. (25)
         A = omega ** 2 * np.abs(Z)
         psd = A ** 2 / (THIRD_OCTAVE_WIDTH * f)                          # model-notes §5
         bands = band_summary(f, A, p.analysis.band_edges_hz, psd, self._s.band_plan)
         octaves = third_octave_summary(f, A, self._s.octaves, psd)
-        return SpectraResult(frequency_hz=f, displacement_m=Z, acceleration_m_s2=A,
-                             bands=bands, third_octave=octaves, contact_force_n=P,
-                             bridge_frequencies_hz=bridge_f,
-                             parameters=p)
+        return [SpectraResult(frequency_hz=f, displacement_m=Z[k], acceleration_m_s2=A[k],
+                              bands=_entry_of(bands, k), third_octave=_entry_of(octaves, k),
+                              contact_force_n=P[k], bridge_frequencies_hz=bridge_f,
+                              parameters=q) for k, (q, _) in enumerate(run)]
+
+
+def _entry_of(table, k):
+    """Entry ``k`` of a BandTable or ThirdOctaveTable computed with a leading entry axis."""
+    if isinstance(table, BandTable):
+        return replace(table, rms_m_s2=table.rms_m_s2[k], peak_m_s2=table.peak_m_s2[k],
+                       peak_hz=table.peak_hz[k], level_db=table.level_db[k])
+    w = table.weighted
+    if w is not None:
+        w = replace(w, vlz_max_db=w.vlz_max_db[k], vlz_db=w.vlz_db[k],
+                    wk_rms_m_s2=w.wk_rms_m_s2[k], band_level_db=w.band_level_db[k])
+    return replace(table, rms_m_s2=table.rms_m_s2[k], level_db=table.level_db[k],
+                   delta_db=table.delta_db[k], weighted=w)
 
 
 def compute_spectra(params: TRBParameters | None = None, **kwargs) -> SpectraResult:
