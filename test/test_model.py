@@ -165,6 +165,30 @@ def test_kernel_tiles_lay_entries_out_in_lanes():
     assert r.shape == (2, 1, L) and r[1, 0, 0] == L
 
 
+def test_kernel_on_hand_made_systems():
+    # P = I (P0 the identity, P1 = 0): y = W~, so S_gg = U~_g^T W~_g; with one mode of unit
+    # stiffness and U~_m = 0, X = S_mg = 0 and CF = S_gg, the deck output 0.  With D_q = 0
+    # as well the Woodbury matrix is singular: LinAlgError, as numpy.linalg.solve says
+    from trb_ros.model import _compiled
+    rng = np.random.default_rng(1)
+    nb, M, ng, nw, k = 6, 5, 3, 2, 1                     # 6 entries: a partial second tile
+    p0 = np.zeros((nb, M, 5), complex)
+    p0[:, :, 2] = 1.0
+    wg = rng.standard_normal((nb, M, ng)) + 1j * rng.standard_normal((nb, M, ng))
+    ug = rng.standard_normal((nb, M, ng)) + 1j * rng.standard_normal((nb, M, ng))
+    zeros_m = np.zeros((nb, M, k), complex)
+    t = _compiled.tile
+    args = dict(p0=t(p0), p1=t(np.zeros_like(p0)), wg=t(wg), ug=t(ug), wm=t(zeros_m),
+                um=t(zeros_m), phio=t(np.ones((nb, k))), lo=0, n_w=nw)
+    sb = np.full((2, nb), 3.0 + 1.0j)                    # P1 = 0: s does not matter
+    cf, deck = _compiled.sweep_transfer(sb, dq=t(np.ones((nb, k, k), complex)), **args)
+    expected = np.einsum('bni,bnj->bij', ug, wg[:, :, :nw])                 # U~_g^T W~_g
+    np.testing.assert_allclose(cf, np.broadcast_to(expected, cf.shape), rtol=1e-14)
+    assert cf.shape == (2, nb, ng, nw) and np.all(deck == 0)
+    with pytest.raises(np.linalg.LinAlgError):
+        _compiled.sweep_transfer(sb, dq=t(np.zeros((nb, k, k), complex)), **args)
+
+
 def test_compute_many_gives_what_compute_gives_point_by_point():
     # runs of points that differ in speed-stage parameters only (speed, roughness) share one
     # pass; a pad change in between starts a new run; every result is that of compute()

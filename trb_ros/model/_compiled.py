@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import importlib.util
+import threading
 
 import numpy as np
 
@@ -19,6 +20,7 @@ __all__ = ['available', 'library_path', 'lanes', 'tile', 'sweep_transfer']
 _MODULE = 'trb_ros.model._csweep'
 _lib = None
 _tried = False
+_lock = threading.Lock()            # threads (a sweep's, a fleet's) load it once
 
 
 def library_path():
@@ -32,20 +34,21 @@ def library_path():
 
 def _load():
     global _lib, _tried
-    if not _tried:
-        _tried = True
-        path = library_path()
-        if path is not None:
-            try:
-                lib = ctypes.CDLL(path)
-            except OSError:
-                lib = None
+    with _lock:
+        if not _tried:
+            path = library_path()
+            lib = None
+            if path is not None:
+                try:
+                    lib = ctypes.CDLL(path)
+                except OSError:
+                    lib = None
             if lib is not None:
                 f = lib.trb_sweep_transfer
                 f.restype = ctypes.c_int
                 f.argtypes = [ctypes.c_int64] * 7 + [ctypes.c_void_p] * 11
                 lib.trb_sweep_lanes.restype = ctypes.c_int
-                _lib = lib
+            _lib, _tried = lib, True
     return _lib
 
 

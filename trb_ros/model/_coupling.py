@@ -41,7 +41,8 @@ Code layout: :class:`PadBlocks` holds the one or two pad systems of a layout (co
 laid out by :class:`Columns`: wheels, rail output, modes); :class:`SweepPadSolver` and
 :class:`EigenPadSolver` answer ``transfer(s)`` over them; :class:`RailBridge` builds the
 blocks, picks the solver and assembles Eqs. (8), (12), (17).  The banded helpers are in
-:mod:`._banded`.
+:mod:`._banded`; the sweep's pad update is also compiled (``_csweep.c``, loaded by
+:mod:`._compiled`), used where it is built.
 
 :meth:`RailBridge.solve_dense` solves Eq. (16) densely, as the paper writes it, for
 checking; the tests hold both solvers to it.
@@ -236,11 +237,11 @@ class SweepPadSolver:
 
     (B_r + sI)⁻¹ = T̃₂ P⁻¹ T̃₁ with P = c₂u₁ T̃₂ + c₁u₂ T̃₁ + s T̃₁T̃₂ pentadiagonal (Eq. 16
     transformed); the deck's modes enter by the Woodbury identity.  Two implementations of
-    the same steps: the compiled kernel (``compiled``, :mod:`._compiled`, ``_csweep.c``) takes
-    one system at a time from set-up arrays with the batch (block · frequency) first; the
-    numpy code keeps the batch on the last axis, so that every step of the row sweeps runs
-    over all frequencies and pad flexibilities at once.  ``compiled=None`` uses the kernel
-    when it is built.
+    the same steps: the compiled kernel (``compiled``, :mod:`._compiled`, ``_csweep.c``) does
+    each system whole, a tile of consecutive batch entries (block · frequency) at a time in
+    vector lanes; the numpy code keeps the batch on the last axis, so that every step of
+    the row sweeps runs over all frequencies and pad flexibilities at once.
+    ``compiled=None`` uses the kernel when it is built.
     """
 
     name = 'sweep'
