@@ -178,8 +178,9 @@ def test_kernel_on_hand_made_systems():
     ug = rng.standard_normal((nb, M, ng)) + 1j * rng.standard_normal((nb, M, ng))
     zeros_m = np.zeros((nb, M, k), complex)
     t = _compiled.tile
-    args = dict(p0=t(p0), p1=t(np.zeros_like(p0)), wg=t(wg), ug=t(ug), wm=t(zeros_m),
-                um=t(zeros_m), phio=t(np.ones((nb, k))), lo=0, n_w=nw)
+    args = {'p0': t(p0), 'p1': t(np.zeros_like(p0)), 'wg': t(wg), 'ug': t(ug),
+            'wm': t(zeros_m), 'um': t(zeros_m), 'phio': t(np.ones((nb, k))), 'lo': 0,
+            'n_w': nw}
     sb = np.full((2, nb), 3.0 + 1.0j)                    # P1 = 0: s does not matter
     cf, deck = _compiled.sweep_transfer(sb, dq=t(np.ones((nb, k, k), complex)), **args)
     expected = np.einsum('bni,bnj->bij', ug, wg[:, :, :nw])                 # U~_g^T W~_g
