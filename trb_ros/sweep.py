@@ -208,9 +208,10 @@ def run_task(base_flat: dict, points: list, *, pad_solver: str = 'sweep', thread
     The points are split into groups of equal pads and coach (their speeds differ); with
     ``threads`` > 1 that many threads compute groups at once, each on a model of its own
     that shares the geometry's solution (:class:`~trb_ros.model.GeometryCache`), so one
-    thread's pad solve (numpy, without the GIL) runs beside another's speed updates.  The
-    maths library gets one thread each, so threads never exceed ``threads``.  Every
-    model's arithmetic is the same as on one model: the rows do not depend on ``threads``.
+    thread's pad solve (the compiled kernel or numpy, without the GIL) runs beside another's
+    speed updates.  The maths library gets one thread each, so threads never exceed
+    ``threads``.  Every model's arithmetic is the same as on one model: the rows do not
+    depend on ``threads``.
     Rows come in the order of ``points``.  A point that fails gives rows with NaN figures
     and the reason in ``error``.
     """

@@ -298,7 +298,7 @@ class SweepPadSolver:
         """
         bl = self.blocks
         c = bl.cols
-        if self.compiled:                       # the same steps, one system at a time
+        if self.compiled:                       # the same steps, tiles of whole systems
             CF, deck = _compiled.sweep_transfer(sb, lo=self._lo, n_w=c.n_w, **self._k)
             return bl.sum_blocks(CF), bl.sum_blocks(deck)
         B = sb.shape[1]

@@ -11,7 +11,7 @@
  *
  * Lanes: LANES consecutive batch entries are done together, every complex number of them a
  * struct of LANES real and LANES imaginary parts, so that each step is a short loop over the
- * lanes that the compiler turns into vector instructions (on x86-64 also an AVX2/FMA clone,
+ * lanes that the compiler turns into vector instructions (on x86-64 also an AVX2 clone,
  * picked at load time).  The Woodbury solve pivots per entry, so it runs lane by lane.  A
  * tile's scratch is a few tens of kB, so the work stays in the cache.  Plain C11, no Python
  * API: trb_ros loads it with ctypes (trb_ros/model/_compiled.py), which releases the GIL.
@@ -193,12 +193,15 @@ int trb_sweep_transfer(int64_t n_s, int64_t nb, int64_t M, int64_t lo, int64_t n
         const int64_t b0 = t * LANES;
         const int64_t n_lanes = nb - b0 < LANES ? nb - b0 : LANES;
         for (int64_t j = 0; j < n_s && status == 0; j++) {
-            vc sj, v[5];
+            double sr[LANES], si[LANES];
             for (int l = 0; l < LANES; l++) {
                 const cplx x = s[j * nb + (l < n_lanes ? b0 + l : b0)];
-                sj.r[l] = creal(x);
-                sj.i[l] = cimag(x);
+                sr[l] = creal(x);
+                si[l] = cimag(x);
             }
+            vc sj, v[5];
+            memcpy(&sj.r, sr, sizeof sr);
+            memcpy(&sj.i, si, sizeof si);
             /* P = P0 + s P1, eliminated row by row (penta_factor) */
             for (int64_t n = 0; n < M; n++) {
                 for (int d = 0; d < 5; d++)
