@@ -420,3 +420,36 @@ def test_a_bad_section_stops_start_up_with_one_line(tmp_path):
         'trb_spectra_fleet: error: section 2 (/line1/bridge_001): fastener.loss_factor = 1.5 '
         'is out of range; allowed: [0, 1)']
     assert not (tmp_path / 'trb_recordings').exists()          # no node started
+
+
+def test_each_section_records_its_own_parameter_events_through_one_subscription(ros, tmp_path):
+    # before: every section subscribed to /parameter_events, so each of the ~90 events a
+    # section publishes as it declares its parameters was delivered to every other section:
+    # 100 sections took 22 s to start (6 s now), 200 took 106 s (15 s)
+    from rcl_interfaces.msg import ParameterEvent
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import deserialize_message
+    sections = [Section(namespace=f'/line1/bridge_{x}', parameters=dict(SWEEP)) for x in 'abc']
+    fleet = start_fleet(ros, tmp_path, sections)
+    assert ros.spin_until(lambda: all(n.last_result is not None for n in fleet.nodes), 60)
+    own = [n for n in fleet.nodes for s in n.subscriptions if s.topic_name == '/parameter_events']
+    assert own == [fleet.nodes[0]]                      # one subscription, on the first node
+    a, b, c = fleet.nodes
+    assert b.set_parameters([Parameter('fastener.slope', value=0.2)])[0].successful
+    assert c.set_parameters([Parameter('fastener.loss_factor', value=0.3)])[0].successful
+    ros.spin_for(1.0)
+    for n in fleet.nodes:
+        ros.executor.remove_node(n)
+        ros.nodes.remove(n)
+        n.destroy_node()
+    events = {}
+    for x in 'abc':
+        (f,) = list((tmp_path / f'bridge_{x}').glob('*.mcap'))
+        events[x] = [deserialize_message(m.data, ParameterEvent)
+                     for m in read_messages(f).messages if m.topic == '/parameter_events']
+    assert {e.node for e in events['b']} == {'/line1/bridge_b/trb_spectra'}
+    assert {e.node for e in events['c']} == {'/line1/bridge_c/trb_spectra'}
+    assert any(p.name == 'fastener.slope' for e in events['b'] for p in e.changed_parameters)
+    assert any(p.name == 'fastener.loss_factor' for e in events['c']
+               for p in e.changed_parameters)
+    assert not any(e.node != '/line1/bridge_a/trb_spectra' for e in events['a'])

@@ -102,3 +102,33 @@ def test_sigterm_during_the_background_eigen_build_under_load_stops_within_2_s(
     assert took < 2.0, f'took {took:.2f} s to stop'
     files, cut = _files_finished(tmp_path)
     assert files and not cut
+
+
+def test_a_200_section_fleet_stops_within_5_s_with_every_file_finished(ros, tmp_path):
+    # before: 200 sections took 37.5 s to stop, and a supervisor's SIGKILL after 20 s cut
+    # 138 of 200 files.  The files are finished first; the nodes' teardown on the graph
+    # (quadratic in the middleware) runs while the stop's time lasts, the rest of it is left
+    # to the process's end (trb_ros.ros.fleet.FLEET_STOP_S).
+    n = 200
+    path = _write_line(tmp_path, n=n, **{'record.max_total_bytes': 10 ** 8})
+    proc = _start(path, tmp_path)
+    root = tmp_path / 'trb_recordings'
+    try:
+        deadline = time.monotonic() + 240
+        while len(list(root.rglob('*.mcap'))) < n and time.monotonic() < deadline:
+            assert proc.poll() is None, 'the fleet ended before every section recorded'
+            time.sleep(0.2)
+        assert len(list(root.rglob('*.mcap'))) == n
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGTERM)
+        code, text = _wait(proc, timeout=60)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert code == 0 and 'Traceback' not in text, text[-2000:]
+    assert took < 5.0, f'took {took:.2f} s to stop'
+    assert 'could not be written' not in text, text[-2000:]
+    files, cut = _files_finished(root)
+    assert len(files) == n and not cut, cut

@@ -14,7 +14,11 @@ topics, QoS, parameters, services, ``/diagnostics`` and recordings as a lone
 - a bound on recomputes at once over all sections (``--workers``, the file's ``workers:``,
   default the cores), each section still coalescing its own inputs on its own thread: one
   slow section holds one slot, never the executor or the others;
-- one executor (single-threaded: the callbacks only decode and hand over).
+- one executor (single-threaded: the callbacks only decode and hand over);
+- one ``/parameter_events`` subscription, on the first section's node, that hands each
+  section its own events to record: every section subscribing itself made each of the
+  ~90 events a section publishes as it declares its parameters a delivery to every other
+  section, and the start-up quadratic in the sections.
 
 ``--ros-args`` apply to every section (``-p use_sim_time:=true``, ``--log-level``); a
 section's ``remap:`` is its own.  SIGINT, SIGTERM and SIGHUP stop every section, each
@@ -27,17 +31,24 @@ import argparse
 import sys
 import time
 
+from rcl_interfaces.msg import ParameterEvent
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.serialization import deserialize_message
 
 from .health import truncate
+from .interface import TOPICS
 from .node import ignore_stop_signals, parameter_overrides, spin_until_stopped, start_ros
 from .node import StartupError, stop_on_hangup, STOP_TIMEOUT_S, TRBSpectraNode
 from .sections import record_budget_warnings, SectionsError, SectionsFile
 from .worker import ComputeShare
 from ..host import limit_math_threads
 
-__all__ = ['TRBSpectraFleet', 'main']
+__all__ = ['TRBSpectraFleet', 'main', 'FLEET_STOP_S']
+
+#: A fleet's stop, from the signal to the process's end (s), whatever its sections: a
+#: supervisor's grace (``ros2 launch``: 5 s) is not to run out.
+FLEET_STOP_S = 4.0
 
 
 class TRBSpectraFleet:
@@ -62,6 +73,8 @@ class TRBSpectraFleet:
     def __init__(self, sections, *, context=None, workers: int | None = None):
         self.share = ComputeShare(slots=workers or None)
         self.nodes: list = []
+        #: nodes :meth:`destroy` left to the process's end
+        self.left_to_exit = 0
         self.sections = list(sections)
         # process-wide, and set before any section computes (see limit_math_threads)
         if self.sections:
@@ -71,7 +84,7 @@ class TRBSpectraFleet:
                 node = TRBSpectraNode(context=context, namespace=s.namespace,
                                       parameter_overrides=parameter_overrides(s.parameters),
                                       cli_args=s.ros_arguments() or None,
-                                      compute_share=self.share)
+                                      compute_share=self.share, parameter_events=False)
             except StartupError as e:
                 self.destroy(timeout=STOP_TIMEOUT_S)
                 raise StartupError(f'{s.label}: {e}') from None
@@ -82,6 +95,21 @@ class TRBSpectraFleet:
                 self.destroy(timeout=STOP_TIMEOUT_S)
                 raise
             self.nodes.append(node)
+        self._by_name = {n.get_fully_qualified_name(): n for n in self.nodes}
+        if self.nodes:
+            events = TOPICS['/parameter_events']
+            self.nodes[0].create_subscription(events.message_class(), events.name,
+                                              self._route_parameter_event,
+                                              events.qos.profile(), raw=True)
+
+    def _route_parameter_event(self, data, info):
+        """Hand a ``/parameter_events`` message to the section it is of (one dict lookup)."""
+        try:
+            node = self._by_name.get(deserialize_message(data, ParameterEvent).node)
+        except Exception:               # noqa: BLE001 - a malformed event is nobody's
+            return
+        if node is not None:
+            node.record_parameter_event(data, info)
 
     def add_to(self, executor):
         """Add every node to ``executor``; return it."""
@@ -94,21 +122,32 @@ class TRBSpectraFleet:
         """Tell whether any node was stopped with a compute it could not leave."""
         return any(n.compute_abandoned for n in self.nodes)
 
-    def destroy(self, timeout: float = 10.0):
+    def destroy(self, timeout: float = 10.0, *, leave_by: float | None = None) -> int:
         """
-        Stop every node: all asked at once, every file finished, then each node destroyed.
+        Stop every node: all asked at once, every file finished, then the nodes destroyed.
 
-        The files come first (their writers finish in parallel), so that a supervisor's
-        SIGKILL during the slower part, the nodes' teardown on the graph, cuts none.  The
-        files take about ``timeout`` at most, however many sections there are.
+        The files come first (their writers finish in parallel, within about ``timeout``
+        however many sections there are), so that a supervisor's SIGKILL during the slower
+        part, the nodes' teardown on the graph, cuts none.  That teardown costs each endpoint
+        a scan of every endpoint of the process in the middleware (Fast DDS checks whether
+        the endpoint's type is still in use), so it grows with the square of the sections:
+        nodes not destroyed by ``leave_by`` (``time.monotonic()``) are left to the
+        process's end, and the graph drops them after the DDS participant lease (Fast DDS:
+        20 s).  Returns how many were left (:attr:`left_to_exit` too).
         """
         for n in self.nodes:
             n.request_stop()
         end = time.monotonic() + timeout
         for n in self.nodes:
             n.finish(timeout=max(0.0, end - time.monotonic()))
+        destroyed = 0
         for n in self.nodes:
+            if leave_by is not None and time.monotonic() >= leave_by:
+                break
             n.destroy_node(timeout=0.0)
+            destroyed += 1
+        self.left_to_exit = len(self.nodes) - destroyed
+        return self.left_to_exit
 
 
 def _parse(argv):
@@ -159,8 +198,18 @@ def main(args=None) -> int:
             raise
         return 0                        # the context was shut down under the start-up
     executor = fleet.add_to(SingleThreadedExecutor())
-    return spin_until_stopped(executor.spin, lambda: fleet.destroy(timeout=STOP_TIMEOUT_S),
-                              lambda: fleet.compute_abandoned, close=executor.shutdown)
+
+    def stop():
+        left = fleet.destroy(timeout=STOP_TIMEOUT_S,
+                             leave_by=time.monotonic() + FLEET_STOP_S - STOP_TIMEOUT_S)
+        if left:
+            print(f'trb_spectra_fleet: every file finished; {left} of {len(fleet.nodes)} '
+                  'sections leave the graph with the process (the DDS lease drops them)',
+                  file=sys.stderr)
+
+    return spin_until_stopped(executor.spin, stop,
+                              lambda: fleet.compute_abandoned or fleet.left_to_exit,
+                              close=executor.shutdown)
 
 
 if __name__ == '__main__':

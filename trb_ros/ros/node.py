@@ -146,15 +146,19 @@ class TRBSpectraNode(Node):
     :data:`trb_ros.ros.settings.NODE_PARAMETER_SPECS` is declared with a descriptor.
     """
 
-    def __init__(self, *, compute_share: ComputeShare | None = None, **kwargs):
+    def __init__(self, *, compute_share: ComputeShare | None = None,
+                 parameter_events: bool = True, **kwargs):
         """
         Declare the parameters, make the endpoints, start the first compute.
 
         ``compute_share`` is shared with the other nodes of a fleet
         (:class:`trb_ros.ros.worker.ComputeShare`: identical geometries solved once, a bound on
-        recomputes at once); ``kwargs`` go to ``rclpy.node.Node`` (``context``,
-        ``namespace``, ``parameter_overrides``, ``cli_args``).  Raises StartupError (one line)
-        for parameters the node cannot start with.
+        recomputes at once); ``parameter_events=False``: the node does not subscribe to
+        ``/parameter_events`` itself, its owner hands it its own events
+        (:meth:`record_parameter_event`; a fleet, so that each event is delivered once, not to
+        every section); ``kwargs`` go to ``rclpy.node.Node`` (``context``, ``namespace``,
+        ``parameter_overrides``, ``cli_args``).  Raises StartupError (one line) for parameters
+        the node cannot start with.
         """
         self._ready = (process_age_s(), time.monotonic())     # for the start-up figures
         super().__init__(NODE_NAME, **kwargs)
@@ -194,6 +198,9 @@ class TRBSpectraNode(Node):
                     'roughness': self._on_roughness_raw,
                     '/parameter_events': self._on_parameter_event_raw}
         for key, topic in TOPICS.items():
+            if key == '/parameter_events' and not parameter_events:
+                endpoints[key] = topic.name         # handed over by the owner
+                continue
             if topic.direction == 'out':
                 ep = self._pubs[key] = self.create_publisher(
                     topic.message_class(), topic.name, topic.qos.profile())
@@ -363,7 +370,11 @@ class TRBSpectraNode(Node):
     def _on_parameter_event_raw(self, data, info):
         ev = self._decode('/parameter_events', data)
         if ev is not None and ev.node == self.get_fully_qualified_name():
-            self._recording.record('/parameter_events', data, info)   # only the node's own
+            self.record_parameter_event(data, info)                 # only the node's own
+
+    def record_parameter_event(self, data: bytes, info):
+        """Record one of this node's own ``/parameter_events`` (CDR ``data``, its ``info``)."""
+        self._recording.record('/parameter_events', data, info)
 
     def _on_speed(self, msg):
         self.health.speed.tick(time.monotonic())
@@ -673,9 +684,10 @@ def spin_until_stopped(spin, stop, abandoned, close=lambda: None) -> int:
 
     Once the stop begins, further stop signals are ignored, so that every file is finished.
 
-    ``stop`` finishes the nodes (their recordings); when ``abandoned()`` says a compute
-    could not be left, the process exits at once (a compute thread in C code must not hold
-    it up), else ``close()`` and ``rclpy.try_shutdown()``.  Returns the exit status, 0.
+    ``stop`` finishes the nodes (their recordings); when ``abandoned()`` says the process
+    must end now (a compute thread in C code that could not be left must not hold it up, or
+    a fleet left nodes to the process's end), it exits at once, else ``close()`` and
+    ``rclpy.try_shutdown()``.  Returns the exit status, 0.
     """
     try:
         spin()
