@@ -11,6 +11,7 @@ import io
 import os
 import time
 
+import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Float64MultiArray
 from trb_ros.recording.mcap import LOCK_NAME, McapRecorder, read_messages, RecorderState
@@ -427,6 +428,58 @@ def test_planning_a_million_points_is_linear_and_light():
     points, in_tasks, seconds, max_rss_kb = r.stdout.split()
     assert int(points) == int(in_tasks) == 1_000_000
     assert float(seconds) < 60 and int(max_rss_kb) < 1_500_000
+
+
+def test_a_sweep_whose_results_cannot_be_held_is_refused_before_work():
+    # before: nothing bounded the rows held until the file is written (about 34 kB a point
+    # measured): a 10^6-point grid under the 1 GiB default would have needed ~34 GB
+    import gc
+    import tracemalloc
+    from trb_ros.model import TRBParameters
+    from trb_ros.studies.sweep import GridError, parse_grid, plan, result_cells, run_task
+    import trb_ros.studies.sweep as sw
+    grids = [parse_grid('speed_mps=5:24.9998:0.0002')]
+    t0 = time.monotonic()
+    with pytest.raises(GridError) as e:
+        plan(TRBParameters(), grids, max_memory_bytes=1 << 30)
+    assert time.monotonic() - t0 < 1.0                  # before any planning work
+    per_point = result_cells(TRBParameters(), grids) * sw.RESULT_CELL_BYTES
+    assert str(e.value) == (
+        f'100000 grid points hold about {100000 * per_point / 1e9:.3g} GB of results until '
+        f'the file is written, more than --max-memory-bytes = {1 << 30}; allowed: at most '
+        f'{(1 << 30) // per_point} points (split the study, or raise the bound)')
+    assert plan(TRBParameters(), [parse_grid('speed_mps=5:25:0.01')],
+                max_memory_bytes=1 << 30).n_points == 2001      # what fits still runs
+    # the estimate bounds what the rows really hold, and not by an absurd margin
+    points = [(i, {'speed_mps': 10.0 + 0.01 * i}) for i in range(100)]
+    run_task(TRBParameters().to_flat(), points[:2])
+    gc.collect()
+    tracemalloc.start()
+    try:
+        rows = run_task(TRBParameters().to_flat(), points)
+        gc.collect()
+        held = tracemalloc.get_traced_memory()[0] / len(points)
+    finally:
+        tracemalloc.stop()
+    cells = len(rows) * len(rows[0]) / len(points)
+    assert cells <= result_cells(TRBParameters(), grids)
+    assert 0.5 * per_point < held < per_point, (held, per_point)
+
+
+def test_a_sweep_whose_file_cannot_fit_the_disk_is_refused_before_work(tmp_path, monkeypatch,
+                                                                       capsys):
+    import shutil
+    from trb_ros.cli.sweep import main
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, 'disk_usage', lambda p: real(p)._replace(free=10 ** 6))
+    out = tmp_path / 'r.parquet'
+    t0 = time.monotonic()
+    assert main(['--serial', '--grid', 'speed_mps=10:30:0.1', '--out', str(out)]) == 2
+    assert time.monotonic() - t0 < 5.0
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(f'trb-sweep: error: --out {out}: the results of 201 points may '
+                           'take 0.00') and line.endswith('GB, more than the 0.001 GB free there')
+    assert not out.exists()
 
 
 def test_a_scheduler_without_workers_is_one_line_not_a_hang():

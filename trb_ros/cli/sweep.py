@@ -22,7 +22,8 @@ import sys
 from .common import argument_parser, parse_set, run_cli, UsageError
 from ..host import check_output
 from ..ros.settings import load_case, NODE_PARAMETER_SPECS
-from ..studies.sweep import default_run, GridError, parse_grid, plan, run_sweep, usable_cores
+from ..studies.sweep import check_output_room, default_run, GridError, parse_grid, plan
+from ..studies.sweep import run_sweep, usable_cores
 from ..studies.sweep import write_parquet
 
 
@@ -63,6 +64,7 @@ def _main(argv):
     grids = [parse_grid(g) for g in args.grid]
     workers = 1 if args.serial else (args.workers or usable_cores())
     sweep = plan(base, grids, workers=workers, max_memory_bytes=args.max_memory_bytes)
+    check_output_room(args.out, sweep)
     print(f'trb-sweep: {sweep.n_points} points, {sweep.n_geometries} geometries, '
           f'{len(sweep.tasks)} tasks', file=sys.stderr)
     scheduler = 'serial' if args.serial else args.scheduler

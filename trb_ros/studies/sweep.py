@@ -35,7 +35,7 @@ from ..model.declare import did_you_mean
 
 __all__ = ['GridError', 'Grid', 'parse_grid', 'SweepPlan', 'plan', 'run_sweep',
            'FIGURE_COLUMNS', 'write_parquet', 'read_parquet', 'usable_cores', 'SweepResult',
-           'default_run', 'expected_serial_s']
+           'default_run', 'expected_serial_s', 'result_cells', 'check_output_room']
 
 #: The per-component figures, under the keys of the ``~/bands`` values.
 FIGURE_COLUMNS = figure_names(BANDS)
@@ -51,6 +51,13 @@ IN_PROCESS_FACTOR = 10
 #: grow with the points (about 1.2 MB a point on the default case), so a pass of this many
 #: stays near 60 MB however long the speed grid; the pass gains little beyond ~20 points.
 SPEEDS_PER_PASS = 50
+#: Bytes one result cell (one column of one row) holds from its compute until the file is
+#: written: 52.8 measured (tracemalloc, the rows of 200 default-case points, 64 columns),
+#: plus 8 for the columnar copy the Parquet writer makes.
+RESULT_CELL_BYTES = 64
+#: Bytes one cell takes in the Parquet file at most (a float64 uncompressed; the figures of
+#: neighbouring points compress little).
+FILE_CELL_BYTES = 8
 #: Stages a warm model reuses when only these change (docs/model.md §7).
 _FAST_STAGES = ('speed', 'pad')
 
@@ -178,6 +185,14 @@ def plan(base: TRBParameters, grids, *, workers: int = 1,
     n = math.prod(len(g.values) for g in grids)
     if n > MAX_POINTS:
         raise GridError(f'{n} grid points; allowed: at most {MAX_POINTS}')
+    if max_memory_bytes is not None:        # the rows are held until the file is written
+        per_point = result_cells(base, grids) * RESULT_CELL_BYTES
+        if n * per_point > max_memory_bytes:
+            raise GridError(
+                f'{n} grid points hold about {n * per_point / 1e9:.3g} GB of results until '
+                f'the file is written, more than --max-memory-bytes = {max_memory_bytes}; '
+                f'allowed: at most {max_memory_bytes // per_point} points (split the study, '
+                'or raise the bound)')
     # Linear in the points, and cheap per point: the speed only needs its own range
     # (checked once per value); everything else is checked (and its stage keys made) once
     # per combination of the other grids' values, not once per point.
@@ -229,6 +244,42 @@ def plan(base: TRBParameters, grids, *, workers: int = 1,
         tasks += [tuple(order[k:k + size]) for k in range(0, len(order), size)]
     return SweepPlan(grids=grids, base=base, tasks=tuple(tasks), n_points=n,
                      n_geometries=len(groups))
+
+
+def result_cells(base: TRBParameters, grids) -> int:
+    """
+    Return the cells (rows x columns) one grid point adds to the results, at most.
+
+    A row per model and component; columns ``point``, the grids, ``model``, ``component``,
+    ``error``, the figures and two per third-octave band (their number from the widest
+    analysis range of ``base`` and ``grids``: at most 10 lg(f_max / f_min) + 1 bands).
+    """
+    grids = tuple(grids)
+
+    def values(name, base_value):
+        return [base_value] + [v for g in grids if g.name == name for v in g.values]
+    f_min = values('analysis.f_min_hz', base.analysis.f_min_hz)
+    f_max = values('analysis.f_max_hz', base.analysis.f_max_hz)
+    bands = max(0, math.floor(10 * math.log10(max(f_max) / min(f_min))) + 1)
+    columns = 5 + len(grids) + len(FIGURE_COLUMNS) + 2 * bands
+    return len(MODELS) * len(COMPONENTS) * columns
+
+
+def check_output_room(path, sweep: SweepPlan):
+    """
+    Refuse (GridError, one line) a sweep whose file cannot fit the free space at ``path``.
+
+    The file's size is bounded by :data:`FILE_CELL_BYTES` a cell.  Call before any work.
+    """
+    import shutil
+    need = sweep.n_points * result_cells(sweep.base, sweep.grids) * FILE_CELL_BYTES
+    try:
+        free = shutil.disk_usage(Path(path).resolve().parent).free
+    except OSError:
+        return                              # check_output already said what is wrong
+    if need > free:
+        raise GridError(f'--out {path}: the results of {sweep.n_points} points may take '
+                        f'{need / 1e9:.3g} GB, more than the {free / 1e9:.3g} GB free there')
 
 
 def expected_serial_s(sweep: SweepPlan) -> float:
