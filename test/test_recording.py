@@ -502,6 +502,12 @@ def test_review_detects_disagreement(recorded, tmp_path):
 
 
 def test_replay_round_trip(tmp_path, ros):
+    # every result of a recording is made again by a fresh node fed from it: those of
+    # speed, fastener and roughness messages, and those of parameter-service calls (before:
+    # 7 of 11, the recorded /parameter_events were not replayed)
+    from builtin_interfaces.msg import Time
+    from rclpy.parameter_client import AsyncParameterClient
+    from trb_ros.ros.messages import roughness_message
     # 1. record a session from a node in its own process
     rec_a = tmp_path / 'a'
     log_a = open(tmp_path / 'node_a.log', 'w+')
@@ -513,22 +519,41 @@ def test_replay_round_trip(tmp_path, ros):
                               LATCHED.profile())
     sp = probe.create_publisher(TwistStamped, 'speed', 10)
     fp = probe.create_publisher(DiagnosticArray, 'fastener_params', 10)
+    rp = probe.create_publisher(DiagnosticArray, 'roughness', 10)
+    client = AsyncParameterClient(probe, '/trb_spectra')
+
+    def answered(n):
+        assert ros.spin_until(lambda: len(seen) == n, 30), len(seen)
+        ros.spin_for(1.0)       # gaps the replay keeps: the node coalesces closer inputs
+
+    def set_by_service(*params):
+        future = client.set_parameters_atomically(list(params))
+        assert ros.spin_until(future.done, 15) and future.result().result.successful
     try:
         assert ros.spin_until(lambda: seen and sp.get_subscription_count() and
-                              fp.get_subscription_count(), 30)
-        for i, v in enumerate((11.0, 17.5, 23.0)):
+                              fp.get_subscription_count() and rp.get_subscription_count()
+                              and client.services_are_ready(), 30)
+        answered(1)                                                   # start-up
+        for i, v in enumerate((11.0, 17.5)):
             sp.publish(_twist(v, 700 + i))
-            assert ros.spin_until(lambda: seen[-1].header.stamp.sec == 700 + i, 15)
-            ros.spin_for(1.0)       # gaps the replay keeps: the node coalesces closer inputs
+            answered(2 + i)
         f = DiagnosticArray(status=[DiagnosticStatus(name='pads', values=[
             KeyValue(key='stiffness_n_per_m', value='2.8e7'), KeyValue(key='slope',
                                                                        value='0.17')])])
         f.header.stamp.sec = 800
         fp.publish(f)
-        assert ros.spin_until(lambda: seen[-1].header.stamp.sec == 800, 15)
-        ros.spin_for(1.0)
-        sp.publish(_twist(14.0, 801))
-        assert ros.spin_until(lambda: seen[-1].header.stamp.sec == 801, 15)
+        answered(4)
+        rp.publish(roughness_message([0.4, 0.1, 0.03], [14.0, 5.0, -4.0], stamp=Time(sec=801)))
+        answered(5)
+        set_by_service(Parameter('fastener.loss_factor', value=0.3))
+        answered(6)
+        sp.publish(_twist(23.0, 802))
+        answered(7)
+        set_by_service(Parameter('fastener.slope', value=0.12),
+                       Parameter('fastener.stiffness_n_per_m', value=5.0e+7))
+        answered(8)
+        sp.publish(_twist(14.0, 803))
+        answered(9)
     finally:
         node_a.send_signal(signal.SIGTERM)
         code = node_a.wait(20)
@@ -536,15 +561,10 @@ def test_replay_round_trip(tmp_path, ros):
         assert code == 0, log_a.read()[-3000:]
     (file_a,) = list(rec_a.glob('*.mcap'))
     assert _finished(file_a)
-    recorded_bands = {}
-    from rclpy.serialization import deserialize_message
-    for m in read_messages(file_a).messages:
-        if m.topic == '/trb_spectra/bands':
-            b = deserialize_message(m.data, DiagnosticArray)
-            if 700 <= b.header.stamp.sec < 10_000:
-                recorded_bands[b.header.stamp.sec] = b
-    assert sorted(recorded_bands) == [700, 701, 702, 800, 801]
-    # 2. a fresh node fed from the recording reproduces the recorded outputs
+    recorded = [deserialize_message(m.data, DiagnosticArray)
+                for m in read_messages(file_a).messages if m.topic == '/trb_spectra/bands']
+    assert len(recorded) == 9
+    # 2. a fresh node fed from the recording makes every recorded result again
     seen.clear()
     ready = []                  # node B's start-up is over once its eigen solution is built
     probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: ready.extend(
@@ -556,25 +576,31 @@ def test_replay_round_trip(tmp_path, ros):
     try:
         assert ros.spin_until(lambda: seen and ready, 120)
         replay = subprocess.Popen([sys.executable, '-m', 'trb_ros.cli.replay', str(file_a),
-                                   '--topics', '/speed', '/fastener_params', '--rate', '1'],
+                                   '--topics', '/speed', '/fastener_params', '/roughness',
+                                   '--rate', '1'],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        assert ros.spin_until(lambda: replay.poll() is not None and any(
-            b.header.stamp.sec == 801 for b in seen), 60)
+        assert ros.spin_until(lambda: replay.poll() is not None and len(seen) >= 9, 90)
         out, err = replay.communicate()
         assert replay.returncode == 0, err
-        assert 'trb-replay: 5 messages on 2 topics' in out     # 4 speeds, 1 fastener
+        assert 'deprecated' not in err, err              # rcl's remap-syntax warning
+        # 4 speeds, 1 fastener, 1 roughness; 2 service calls; the 2 changes the node made
+        # from its fastener and roughness messages are left to those messages
+        assert ('trb-replay: 6 messages on 3 topics and 2 parameter sets in' in out
+                and '(2 recorded parameter changes left to the inputs' in out), out
+        ros.spin_for(1.0)
     finally:
         node_b.send_signal(signal.SIGTERM)
         node_b.wait(20)
-    new = {b.header.stamp.sec: b for b in seen if 700 <= b.header.stamp.sec < 10_000}
-    assert sorted(new) == sorted(recorded_bands)
-    for sec, old in recorded_bands.items():
-        for s_old, s_new in zip(old.status, new[sec].status):
+    assert len(seen) == len(recorded)
+    for old, new in zip(recorded, seen):
+        for s_old, s_new in zip(old.status, new.status, strict=True):
             assert s_old.name == s_new.name
-            for a, b in zip(s_old.values, s_new.values):
+            for a, b in zip(s_old.values, s_new.values, strict=True):
                 assert a.key == b.key
                 if a.key != 'pad_model':
                     assert float(b.value) == pytest.approx(float(a.value), rel=1e-12)
+                else:
+                    assert a.value == b.value
 
 
 def test_replay_keeps_latched_topics_latched(tmp_path, ros, recorded):

@@ -2,15 +2,21 @@
 ``trb-replay``: republish a recording with its recorded timing and QoS.
 
     trb-replay FILE.mcap [--rate R] [--topics T [T ...]] [--remap FROM:=TO ...]
-               [--wait SECONDS] [--linger SECONDS]
+               [--no-parameters] [--wait SECONDS] [--linger SECONDS]
 
 Messages go out as recorded (raw CDR), at their recorded log-time spacing divided by
 ``--rate``, on publishers with the recorded QoS (a latched topic is published
 transient-local, so late joiners still get its last message).  By default every topic but
 ``/parameter_events`` is replayed; to feed a fresh node from a recording, replay its inputs:
-``--topics /speed /fastener_params``.  Before the first message it waits (up to ``--wait``
-s) for a subscriber on every volatile topic, since a volatile message sent before discovery
-is lost.
+``--topics /speed /fastener_params /roughness``.  The recorded node's own parameter changes
+(parameter-service calls) are made again on the node of that name, as atomic sets at their
+times, when the replay includes one of the node's inputs (``--no-parameters``: not); those
+its replayed inputs make again are left to them, so
+that a fresh node started with the recording's parameters computes every recorded result
+again.  ``--remap FROM:=TO`` renames a topic or that node (``/trb_spectra:=/line1/a/
+trb_spectra``).  Before the first message it waits (up to ``--wait`` s) for a subscriber
+on every volatile topic and for the node's parameter service, since a volatile message sent
+before discovery is lost.
 """
 from __future__ import annotations
 
@@ -30,7 +36,10 @@ def _main(argv):
     ap.add_argument('file', metavar='FILE.mcap')
     ap.add_argument('--rate', type=float, default=1.0, help='speed-up factor (default 1)')
     ap.add_argument('--topics', nargs='+', metavar='TOPIC', help='topics to replay')
-    ap.add_argument('--remap', action='append', metavar='FROM:=TO', default=[])
+    ap.add_argument('--remap', action='append', metavar='FROM:=TO', default=[],
+                    help="publish topic FROM on TO, or set node FROM's parameters on TO")
+    ap.add_argument('--no-parameters', action='store_true',
+                    help="do not make the recorded node's parameter changes again")
     ap.add_argument('--wait', type=float, default=10.0,
                     help='seconds to wait for subscribers of volatile topics (default 10)')
     ap.add_argument('--linger', type=float, default=1.0,
@@ -46,17 +55,19 @@ def _main(argv):
     if rec.truncated:
         _warn(f'{args.file} was not finished (cut); replaying the {len(rec.messages)} '
               'messages of its complete chunks')
-    plan = plan_replay(rec, args.topics)
+    plan = plan_replay(rec, args.topics, parameters=not args.no_parameters)
     for c in rec.corrupt:
         _warn(f'{args.file}: damaged {c}; its messages are left out')
     for t, n in sorted(plan.skipped.items()):
         _warn(f'{n} message(s) on {t} do not decode; skipped')
-    if not plan.messages:
+    if not plan.messages and not plan.parameter_sets:
         raise RecordingError(f'{args.file}: no messages to replay')
     took = replay(plan, rate=args.rate, remap=remap, wait_s=args.wait, linger_s=args.linger,
                   warn=lambda line: print(f'trb-replay: {line}', file=sys.stderr))
-    print(f'trb-replay: {len(plan.messages)} messages on {len(plan.topics)} topics in '
-          f'{took:.2f} s')
+    print(f'trb-replay: {len(plan.messages)} messages on {len(plan.topics)} topics and '
+          f'{len(plan.parameter_sets)} parameter sets in {took:.2f} s'
+          + (f' ({plan.left_to_inputs} recorded parameter changes left to the inputs that '
+             'make them)' if plan.left_to_inputs else ''))
     return 0
 
 

@@ -7,16 +7,29 @@ spacing divided by ``rate``, on publishers with the recorded QoS (a latched topi
 published transient-local, so late joiners still get its last message).  Before the first
 message it waits (up to ``wait_s``) for a subscriber on every volatile topic, since a
 volatile message sent before discovery is lost.
+
+The recorded node's own parameter changes (its ``/parameter_events``) are replayed as what
+they were, atomic parameter sets on that node (:func:`parameter_sets`), at their times, in
+order with the messages: every result of the recording is then made again, those of
+parameter-service calls too.  The changes the node made itself from a replayed input (a
+``fastener_params`` or ``roughness`` message sets the node's own parameters) are left to
+that input, which makes them again: replaying both would compute each twice.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import json
 import time
 
-from .interface import message_class, QoS
+from . import messages as conv
+from .interface import INPUTS, message_class, NODE_NAME, QoS, TOPICS
 from ..recording.mcap import RecordingError
 
-__all__ = ['qos_from_metadata', 'parse_remaps', 'ReplayPlan', 'plan_replay', 'replay']
+__all__ = ['qos_from_metadata', 'parse_remaps', 'ReplayPlan', 'plan_replay', 'replay',
+           'ParameterSet', 'parameter_sets']
+
+#: The inputs that set the node's own parameters (the node's handlers, trb_ros.ros.node).
+_SETTING_INPUTS = ('fastener_params', 'roughness')
 
 
 def qos_from_metadata(text: str):
@@ -36,19 +49,115 @@ def parse_remaps(items) -> dict:
 
 
 @dataclass
+class ParameterSet:
+    """One recorded parameter change of ``node``: ``parameters`` (rcl_interfaces Parameter)."""
+
+    log_time_ns: int
+    node: str
+    parameters: list
+
+
+@dataclass
 class ReplayPlan:
-    """What :func:`replay` sends: topics ``{name: (type, qos text)}``, messages in order."""
+    """
+    What :func:`replay` sends: topics ``{name: (type, qos text)}``, messages in order.
+
+    ``parameter_sets``: the :class:`ParameterSet` list to make on the recorded node;
+    ``left_to_inputs``: the recorded changes a replayed input makes again.
+    """
 
     topics: dict
     messages: list
     skipped: dict = field(default_factory=dict)     # {topic: messages that do not decode}
+    parameter_sets: list = field(default_factory=list)
+    left_to_inputs: int = 0
 
 
-def plan_replay(recording, topics=None) -> ReplayPlan:
+def _python(value):
+    """Return a ParameterValue as a plain Python value (lists for arrays)."""
+    from rclpy.parameter import parameter_value_to_python
+    v = parameter_value_to_python(value)
+    return list(v) if not isinstance(v, (bool, int, float, str)) and v is not None else v
+
+
+def parameter_sets(recording, replayed_topics=()) -> tuple:
+    """
+    Return the recorded node's own parameter changes to make again, and how many are not.
+
+    ``(sets, left_to_inputs)``: a :class:`ParameterSet` per recorded ``/parameter_events``
+    message with changed parameters, except those a replayed input (``fastener_params`` or
+    ``roughness`` in ``replayed_topics``) makes again: the node sets its own parameters from
+    such an input, so its next change that equals what that input asks for (the node's own
+    decoding, at the parameters of the time) is left to the input.
+    """
+    from rcl_interfaces.msg import ParameterEvent
+    from rclpy.serialization import deserialize_message
+    known = recording.topics()
+    if '/parameter_events' not in known:
+        return [], 0
+    state = {}
+    if 'trb_parameters' in recording.metadata:      # the parameters at the file's start
+        state = json.loads(recording.metadata['trb_parameters']['json'])
+    inputs = {}
+    for t in replayed_topics:
+        key = next((k for k in _SETTING_INPUTS if t.rsplit('/', 1)[-1] == k), None)
+        if key is not None:
+            inputs[t] = key
+    pending: list = []                  # what the replayed inputs will set, in order
+    sets, left = [], 0
+    for m in recording.messages:
+        if m.topic in inputs:
+            try:
+                msg = deserialize_message(m.data, TOPICS[inputs[m.topic]].message_class())
+                if inputs[m.topic] == 'fastener_params':
+                    changes = conv.fastener_update_from_diagnostics(
+                        msg, state.get('fastener.reference_frequency_hz', 0.0)).changes
+                else:
+                    changes = conv.roughness_from_diagnostics(msg)
+            except Exception:           # noqa: BLE001 - the node refused it: it sets nothing
+                continue
+            pending.append({k: _python_plain(v) for k, v in changes.items()})
+            continue
+        if m.topic != '/parameter_events':
+            continue
+        try:
+            ev = deserialize_message(m.data, ParameterEvent)
+        except Exception:               # noqa: BLE001 - malformed CDR in the file
+            continue
+        made = list(ev.new_parameters) + list(ev.changed_parameters)  # new: was unset
+        if not made:
+            continue
+        changed = {p.name: _python(p.value) for p in made}
+        state.update(changed)
+        match = next((k for k, want in enumerate(pending) if want == changed), None)
+        if match is not None:
+            del pending[:match + 1]     # the earlier ones were refused by the node
+            left += 1
+            continue
+        sets.append(ParameterSet(m.log_time_ns, ev.node, made))
+    return sets, left
+
+
+def _python_plain(v):
+    return [float(x) for x in v] if isinstance(v, (list, tuple)) else v
+
+
+def recorded_node(recording) -> str:
+    """Return the full name of the node that wrote ``recording`` (from its ``~/bands``)."""
+    suffix = TOPICS['~/bands'].name.removeprefix('~')
+    for t in recording.topics():
+        if t.endswith(suffix):
+            return t[:-len(suffix)] or f'/{NODE_NAME}'
+    return f'/{NODE_NAME}'
+
+
+def plan_replay(recording, topics=None, parameters: bool = True) -> ReplayPlan:
     """
     Choose what to replay of a :class:`~trb_ros.recording.mcap.RecordedFile`.
 
-    ``topics``: the topics to replay (default: every topic but ``/parameter_events``).
+    ``topics``: the topics to replay (default: every topic but ``/parameter_events``).  When
+    they include one of the node's inputs, the node's parameter changes are replayed as
+    parameter sets (:func:`parameter_sets`), unless ``parameters`` is False.
     Messages that do not deserialize are left out and counted per topic.  Raises
     RecordingError for a topic the file does not hold.
     """
@@ -59,7 +168,7 @@ def plan_replay(recording, topics=None) -> ReplayPlan:
         if missing:
             raise RecordingError(f'{recording.path}: topic {missing[0]} is not in the recording '
                                  f'(topics: {", ".join(sorted(known))})')
-        chosen = list(topics)
+        chosen = [t for t in topics if t != '/parameter_events']
     else:
         chosen = [t for t in known if t != '/parameter_events']
     msgs, skipped = [], {}
@@ -72,7 +181,11 @@ def plan_replay(recording, topics=None) -> ReplayPlan:
             skipped[m.topic] = skipped.get(m.topic, 0) + 1
             continue
         msgs.append(m)
-    return ReplayPlan({t: known[t] for t in chosen}, msgs, skipped)
+    # a replay that feeds the node (one of its inputs) makes its parameter changes too;
+    # one of outputs only (to look at them) sets nothing on a node
+    feeds = any(t.rsplit('/', 1)[-1] in INPUTS for t in chosen)
+    sets, left = parameter_sets(recording, chosen) if parameters and feeds else ([], 0)
+    return ReplayPlan({t: known[t] for t in chosen}, msgs, skipped, sets, left)
 
 
 def replay(plan: ReplayPlan, *, rate=1.0, remap=None, wait_s=10.0, linger_s=1.0,
@@ -80,43 +193,88 @@ def replay(plan: ReplayPlan, *, rate=1.0, remap=None, wait_s=10.0, linger_s=1.0,
     """
     Publish ``plan`` on a node of its own; return the seconds the messages took.
 
-    ``remap``: ``{recorded topic: topic to publish on}``; ``warn`` gets one line when a
-    volatile topic has no subscriber after ``wait_s``.
+    ``remap``: ``{recorded topic or node: name to use}``; ``warn`` gets one line when a
+    volatile topic has no subscriber, or the recorded node no parameter service, after
+    ``wait_s``, and for each parameter set the node refuses.  A parameter set is made once
+    the messages before it are sent, and waited for (up to ``wait_s``) before the next.
     """
     import rclpy
+    from rcl_interfaces.srv import SetParametersAtomically
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy
     remap = remap or {}
-    rclpy.init()
-    node = rclpy.create_node(node_name)
+    context = Context()
+    rclpy.init(args=[node_name], context=context)   # our argv is not rcl's: no remap rules
+    node = rclpy.create_node(node_name, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+
+    def spin(timeout):
+        executor.spin_once(timeout_sec=timeout)
     try:
-        pubs, volatile = {}, []
+        pubs, volatile, clients = {}, [], {}
         for t, (type_name, qos_text) in plan.topics.items():
             qos = qos_from_metadata(qos_text)
             pubs[t] = node.create_publisher(message_class(type_name), remap.get(t, t), qos)
             if qos.durability != DurabilityPolicy.TRANSIENT_LOCAL:
                 volatile.append(t)
+        for ps in plan.parameter_sets:
+            if ps.node not in clients:
+                target = remap.get(ps.node, ps.node)
+                clients[ps.node] = node.create_client(
+                    SetParametersAtomically, f'{target.rstrip("/")}/set_parameters_atomically')
         end = time.monotonic() + wait_s
-        while time.monotonic() < end and not all(pubs[t].get_subscription_count() > 0
-                                                 for t in volatile):
-            rclpy.spin_once(node, timeout_sec=0.05)
+        while time.monotonic() < end and not (
+                all(pubs[t].get_subscription_count() > 0 for t in volatile)
+                and all(c.service_is_ready() for c in clients.values())):
+            spin(0.05)
         waiting = [remap.get(t, t) for t in volatile if pubs[t].get_subscription_count() == 0]
         if waiting:
             warn(f'no subscriber on {", ".join(waiting)} after {wait_s:g} s; replaying anyway')
-        t_rec0 = plan.messages[0].log_time_ns
+        absent = [remap.get(n, n) for n, c in clients.items() if not c.service_is_ready()]
+        if absent:
+            warn(f'no parameter service of {", ".join(absent)} after {wait_s:g} s; its '
+                 'recorded parameter changes are skipped')
+        timeline = sorted([(m.log_time_ns, 0, k, m) for k, m in enumerate(plan.messages)] +
+                          [(ps.log_time_ns, 1, k, ps)
+                           for k, ps in enumerate(plan.parameter_sets)],
+                          key=lambda e: e[:3])
+        if not timeline:
+            return 0.0
+        t_rec0 = timeline[0][0]
         t0 = time.monotonic()
-        for m in plan.messages:
-            due = t0 + (m.log_time_ns - t_rec0) / 1e9 / rate
+        for log_time_ns, kind, _, item in timeline:
+            due = t0 + (log_time_ns - t_rec0) / 1e9 / rate
             while True:
                 left = due - time.monotonic()
                 if left <= 0:
                     break
-                rclpy.spin_once(node, timeout_sec=min(left, 0.05))
-            pubs[m.topic].publish(m.data)
+                spin(min(left, 0.05))
+            if kind == 0:
+                pubs[item.topic].publish(item.data)
+            elif clients[item.node].service_is_ready():
+                _set_parameters(node, clients[item.node], item, wait_s, spin, warn)
         took = time.monotonic() - t0
         end = time.monotonic() + linger_s
         while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            spin(0.05)
         return took
     finally:
+        executor.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown()
+        rclpy.try_shutdown(context=context)
+
+
+def _set_parameters(node, client, item: ParameterSet, wait_s, spin, warn):
+    """Make one recorded parameter set, waiting for its answer; one line if it fails."""
+    from rcl_interfaces.srv import SetParametersAtomically
+    future = client.call_async(SetParametersAtomically.Request(parameters=item.parameters))
+    end = time.monotonic() + wait_s
+    while not future.done() and time.monotonic() < end:
+        spin(0.05)
+    names = ', '.join(p.name for p in item.parameters)
+    if not future.done():
+        warn(f'setting {names} on {item.node}: no answer after {wait_s:g} s')
+    elif not future.result().result.successful:
+        warn(f'setting {names} on {item.node} was refused: {future.result().result.reason}')
