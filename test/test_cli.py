@@ -92,17 +92,28 @@ def test_not_a_parameter_file(tmp_path):
 
 
 def test_plots(tmp_path):
-    r = run('--plot', str(tmp_path / 'plots'))
+    # before: no case in any title, linear y axes, no FDS - CS panel, unweighted bars only and
+    # a mostly white VLz table.  Every PNG now carries the case in its title (also its PNG
+    # Title text record, read here); a case other than the default shows it is the case's
+    r = run('--set', 'speed_mps=15', '--set', 'fastener.stiffness_n_per_m=3.0e+7',
+            '--set', 'vehicle.coaches=2', '--plot', str(tmp_path / 'plots'))
     assert r.returncode == 0, r.stderr
     from matplotlib.image import imread
+    from PIL import Image
     files = sorted(p.name for p in (tmp_path / 'plots').iterdir())
     comps = ('bogie', 'bridge', 'car_body', 'rail', 'wheelset')
     assert files == sorted(['band_levels.png', 'vlz.png'] + [f'spectrum_{c}.png' for c in comps]
                            + [f'third_octave_{c}.png' for c in comps])
-    for name in ('spectrum_wheelset.png', 'third_octave_wheelset.png', 'vlz.png'):
-        img = imread(tmp_path / 'plots' / name)
-        assert img.shape[0] >= 250 and img.shape[1] >= 700
-        assert img[..., :3].std() > 0.05          # not a blank canvas
+    for name in files:
+        path = tmp_path / 'plots' / name
+        img = imread(path)
+        assert img.shape[0] >= 400 and img.shape[1] >= 800, (name, img.shape)
+        assert img[..., :3].std() > 0.05, name          # not a blank canvas
+        with Image.open(path) as im:
+            title = im.text['Title']
+        for part in ('15.0 m/s (54 km/h)', 'K0 30 kN/mm', 'slope 0.1306',
+                     'span 30 m', '2 coaches'):
+            assert part in title, (name, title)
 
 
 def test_bench_json_last_line():
