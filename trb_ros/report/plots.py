@@ -3,9 +3,9 @@ PNG plots of one result, for a report (Agg).
 
 Spectra (the paper's Figs. 3-7), band levels, Wk-weighted third-octave levels, VLz and the
 comfort words.  Every figure's title names the case (:func:`case_title`), which is also the
-PNG's ``Title`` text record.  Levels are in dB re 1e-6 m/s^2 and spectra on log-log axes, since they span
-decades; CS and FDS are compared in a panel of their difference (FDS - CS, dB) under each
-spectrum and third-octave chart.
+PNG's ``Title`` text record.  Levels are in dB re 1e-6 m/s^2 and spectra on log-log axes,
+since they span decades; CS and FDS are compared in a panel of their difference (FDS - CS,
+dB) under each spectrum and third-octave chart.
 """
 from __future__ import annotations
 
