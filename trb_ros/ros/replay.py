@@ -22,7 +22,7 @@ import json
 import time
 
 from . import messages as conv
-from .interface import INPUTS, message_class, NODE_NAME, QoS, TOPICS
+from .interface import INPUTS, message_class, QoS, TOPICS
 from ..recording.mcap import RecordingError
 
 __all__ = ['qos_from_metadata', 'parse_remaps', 'ReplayPlan', 'plan_replay', 'replay',
@@ -76,8 +76,12 @@ class ReplayPlan:
 def _python(value):
     """Return a ParameterValue as a plain Python value (lists for arrays)."""
     from rclpy.parameter import parameter_value_to_python
-    v = parameter_value_to_python(value)
-    return list(v) if not isinstance(v, (bool, int, float, str)) and v is not None else v
+    return _plain(parameter_value_to_python(value))
+
+
+def _plain(v):
+    """Return ``v`` with an array (array.array, tuple, list) as a list."""
+    return v if isinstance(v, (bool, int, float, str)) or v is None else list(v)
 
 
 def parameter_sets(recording, replayed_topics=()) -> tuple:
@@ -116,7 +120,7 @@ def parameter_sets(recording, replayed_topics=()) -> tuple:
                     changes = conv.roughness_from_diagnostics(msg)
             except Exception:           # noqa: BLE001 - the node refused it: it sets nothing
                 continue
-            pending.append({k: _python_plain(v) for k, v in changes.items()})
+            pending.append({k: _plain(v) for k, v in changes.items()})
             continue
         if m.topic != '/parameter_events':
             continue
@@ -136,19 +140,6 @@ def parameter_sets(recording, replayed_topics=()) -> tuple:
             continue
         sets.append(ParameterSet(m.log_time_ns, ev.node, made))
     return sets, left
-
-
-def _python_plain(v):
-    return [float(x) for x in v] if isinstance(v, (list, tuple)) else v
-
-
-def recorded_node(recording) -> str:
-    """Return the full name of the node that wrote ``recording`` (from its ``~/bands``)."""
-    suffix = TOPICS['~/bands'].name.removeprefix('~')
-    for t in recording.topics():
-        if t.endswith(suffix):
-            return t[:-len(suffix)] or f'/{NODE_NAME}'
-    return f'/{NODE_NAME}'
 
 
 def plan_replay(recording, topics=None, parameters: bool = True) -> ReplayPlan:
