@@ -115,6 +115,22 @@ def test_recorder_round_trip_two_readers(tmp_path):
         assert lv[3] == [3.0, 6.0]
 
 
+def test_the_metadata_texts_are_those_of_pyyamls_own_emitter():
+    # the recorder writes rosbag2's metadata and a QoS list per channel through libyaml
+    # (21 ms a file in PyYAML's Python emitter, a 200-section fleet's stop spent seconds
+    # there): the texts must be the ones PyYAML's own safe_dump gives
+    from trb_ros.recording.mcap import bag_metadata
+    from trb_ros.ros.interface import TOPICS
+    topics = [(t.name, t.type_name, t.qos.to_metadata(), 5) for t in TOPICS.values()]
+    for t in TOPICS.values():
+        assert t.qos.to_metadata() == yaml.safe_dump([t.qos.to_dict()],
+                                                     sort_keys=False).rstrip('\n')
+    text = bag_metadata(path_name='x.mcap', starting_ns=1797853077604263832, duration_ns=7,
+                        message_count=3, topics=topics)
+    assert text == yaml.safe_dump(yaml.safe_load(text), sort_keys=False)
+    assert yaml.__with_libyaml__        # the wheel we install has it: the fast path is taken
+
+
 def test_retention_deletes_the_oldest_finished_files_first(tmp_path):
     # issue 12: record.max_total_bytes keeps the recorder's files within a budget, the
     # oldest finished first, never the open one, each deletion counted and reported; another

@@ -104,7 +104,7 @@ def test_sigterm_during_the_background_eigen_build_under_load_stops_within_2_s(
     assert files and not cut
 
 
-def test_a_200_section_fleet_stops_in_seconds_with_every_file_finished(ros, tmp_path):
+def test_a_200_section_fleet_stops_within_5_s_with_every_file_finished(ros, tmp_path):
     # before: 200 sections took 37.5 s to stop, and a supervisor's SIGKILL after 20 s cut
     # 138 of 200 files.  The files are finished first; the nodes' teardown on the graph
     # (quadratic in the middleware) runs while the stop's time lasts, the rest of it is left
@@ -128,10 +128,7 @@ def test_a_200_section_fleet_stops_in_seconds_with_every_file_finished(ros, tmp_
             proc.kill()
             proc.wait()
     assert code == 0 and 'Traceback' not in text, text[-2000:]
-    # issue 25 asks 5 s: 3.2-4.0 s measured here, 5.2 s once in a fresh-clone CI run (the
-    # rest is finishing 200 files, ~13 ms of Python each under one GIL); 8 s keeps the test
-    # from flaking on a shared machine while it still fails on the 29 s stop it replaced
-    assert took < 8.0, f'took {took:.2f} s to stop'
+    assert took < 5.0, f'took {took:.2f} s to stop'
     assert 'could not be written' not in text, text[-2000:]
     files, cut = _files_finished(root)
     assert len(files) == n and not cut, cut

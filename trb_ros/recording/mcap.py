@@ -33,7 +33,7 @@ import sys
 import threading
 import time
 
-import yaml
+from .._yaml import safe_dump, safe_load
 
 
 __all__ = ['message_definition', 'type_hash', 'McapRecorder', 'RecorderState', 'RecorderStatus',
@@ -612,7 +612,7 @@ def bag_metadata(*, path_name: str, starting_ns: int, duration_ns: int, message_
         'topics_with_message_count': [
             {'topic_metadata': {'name': name, 'type': type_name,
                                 'serialization_format': 'cdr',
-                                'offered_qos_profiles': yaml.safe_load(qos) if qos else [],
+                                'offered_qos_profiles': safe_load(qos) if qos else [],
                                 'type_description_hash': type_hash(type_name)},
              'message_count': count} for name, type_name, qos, count in topics],
         'compression_format': '', 'compression_mode': '',
@@ -620,7 +620,7 @@ def bag_metadata(*, path_name: str, starting_ns: int, duration_ns: int, message_
         'files': [{'path': path_name, 'starting_time': {'nanoseconds_since_epoch': starting_ns},
                    'duration': {'nanoseconds': duration_ns}, 'message_count': message_count}],
         'custom_data': None, 'ros_distro': ROS_DISTRO}
-    return yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False)
+    return safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False)
 
 
 def _discard(stream, path):

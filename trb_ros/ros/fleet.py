@@ -46,9 +46,11 @@ from ..host import limit_math_threads
 
 __all__ = ['TRBSpectraFleet', 'main', 'FLEET_STOP_S']
 
-#: A fleet's stop, from the signal to the process's end (s), whatever its sections: a
-#: supervisor's grace (``ros2 launch``: 5 s) is not to run out.
-FLEET_STOP_S = 4.0
+#: How long after its stop begins (s) a fleet still takes nodes off the graph; the rest
+#: leave with the process.  The stop takes the longer of this and finishing the files (200
+#: sections: 0.7 s here), so that a supervisor's grace (``ros2 launch``: 5 s) does not run
+#: out however many sections there are.
+FLEET_STOP_S = 2.0
 
 
 class TRBSpectraFleet:
@@ -200,8 +202,7 @@ def main(args=None) -> int:
     executor = fleet.add_to(SingleThreadedExecutor())
 
     def stop():
-        left = fleet.destroy(timeout=STOP_TIMEOUT_S,
-                             leave_by=time.monotonic() + FLEET_STOP_S - STOP_TIMEOUT_S)
+        left = fleet.destroy(timeout=STOP_TIMEOUT_S, leave_by=time.monotonic() + FLEET_STOP_S)
         if left:
             print(f'trb_spectra_fleet: every file finished; {left} of {len(fleet.nodes)} '
                   'sections leave the graph with the process (the DDS lease drops them)',

@@ -17,6 +17,7 @@ import functools
 
 import yaml
 
+from .._yaml import safe_dump, safe_load
 from ..recording.mcap import split_type_name
 
 __all__ = ['NODE_NAME', 'QoS', 'Topic', 'TOPICS', 'RECORDABLE_TOPICS', 'INPUTS', 'OUTPUTS',
@@ -79,7 +80,7 @@ class QoS:
 
     def to_metadata(self) -> str:
         """``offered_qos_profiles`` YAML of one publisher, as rosbag2 writes it."""
-        return yaml.safe_dump([self.to_dict()], sort_keys=False).rstrip('\n')
+        return safe_dump([self.to_dict()], sort_keys=False).rstrip('\n')
 
     @classmethod
     def from_metadata(cls, text: str) -> 'QoS':
@@ -90,7 +91,7 @@ class QoS:
         depth 10.
         """
         try:
-            profiles = yaml.safe_load(text) if text else None
+            profiles = safe_load(text) if text else None
         except yaml.YAMLError:
             profiles = None
         p = profiles[0] if isinstance(profiles, list) and profiles and isinstance(
