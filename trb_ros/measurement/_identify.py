@@ -1,0 +1,469 @@
+"""
+The pads' state from measured passages: bounded least squares on third-octave levels.
+
+Model
+    L_pcb(θ) = the FDS third-octave level (Eq. 28 pads; dB re 1e-6 m/s²) of component c in
+    band b at passage p's speed, with the fitted pad parameters θ and every other parameter
+    as declared.  Residual r_pcb = L^meas_pcb - L_pcb(θ) - o_p, where o_p is the passage's
+    excitation offset (dB): the roughness level of a real line is rarely known, so by default
+    each passage's mean level is not used, only its spectral shape.  o_p is eliminated in
+    closed form (o_p = the mean of passage p's residuals), so the search is over θ alone.
+Search
+    scipy.optimize.least_squares ('trf', bounded) in the coordinates x: ln K₀, ln η_f, and
+    the slope k itself; a forward-difference Jacobian (step 1e-4 in x); each evaluation is
+    one pad update of the cached geometry for all passages' speeds at once.
+Interval
+    The linearised covariance s²(JᵀJ)⁻¹ with s² = Σr²/(N - n_θ - n_offsets) and the
+    Student t quantile at 95 % (a two-sided 90 % interval), in x, mapped back.  A parameter
+    whose interval is wider than a factor 2 (ln K₀, ln η_f) or ±0.25 (k), that sits on a
+    search bound, or that the data do not move at all, is "not identifiable".
+The frequency the data see
+    To first order, a fit of the uniform scale of K(f) returns K at the frequency f* where
+    ln(f*/f₀) = Σ_b w_b u_b, u_b = ln(f_b/f₀) (0 below f₀ when the FDS law holds K₀ there),
+    w_b = J̃_b D_b / Σ J̃_b², D_b = ∂L_b/∂ln K₀ and J̃ = D with each passage's mean taken
+    out (the offset).  With K₀ and k fitted, f* is also where the fitted ln K(f) has its
+    least variance.  ``stiffness_at_identified_n_per_m`` = Re K(f*) = K₀ (f*/f₀)^k and its
+    interval are what a drift alarm compares: K₀ and k alone trade off in the band the data
+    see, K(f*) does not.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+import time
+
+import numpy as np
+from scipy import optimize, stats
+
+from ._passages import match_bands, MeasurementError
+from ..model import COMPONENTS, ComputeAborted, MODELS, PARAMETER_SPECS, TRBModel
+from ..model import TRBParameters
+
+__all__ = ['FITTABLE', 'DEFAULT_FIT', 'PadEstimate', 'ComponentLevels', 'identify_pads',
+           'check_fit_names', 'IDENTIFIABLE_FACTOR', 'IDENTIFIABLE_SLOPE', 'SEARCH_FACTOR']
+
+#: the parameters the fit may estimate, and the coordinate each is searched in
+FITTABLE = {'fastener.stiffness_n_per_m': 'log', 'fastener.slope': 'linear',
+            'fastener.loss_factor': 'log'}
+DEFAULT_FIT = ('fastener.stiffness_n_per_m',)
+#: a log-searched parameter is searched within this factor of its declared value
+SEARCH_FACTOR = 10.0
+#: identifiable: a 90 % interval within this factor of the estimate (ln K0, ln eta_f) ...
+IDENTIFIABLE_FACTOR = 2.0
+#: ... or within +- this of the slope
+IDENTIFIABLE_SLOPE = 0.25
+#: the forward-difference step of the Jacobian, in the search coordinates
+_STEP = 1e-4
+_FDS = MODELS.index('FDS')
+_CS = MODELS.index('CS')
+
+
+def check_fit_names(names) -> tuple:
+    """Return ``names`` as a tuple if each is in :data:`FITTABLE` once, else raise ValueError."""
+    names = tuple(names)
+    for n in names:
+        if n not in FITTABLE:
+            raise MeasurementError(f'fit parameter {n!r} is not fittable; allowed: '
+                                   + ', '.join(FITTABLE))
+    if not names or len(set(names)) != len(names):
+        raise MeasurementError(f'fit parameters {list(names)}; allowed: one or more distinct '
+                               'of ' + ', '.join(FITTABLE))
+    return names
+
+
+@dataclass(frozen=True)
+class ComponentLevels:
+    """
+    Measured and modelled levels of one component of one passage (dB re 1e-6 m/s²).
+
+    ``cs_db``, ``fds_db`` (declared pads) and ``fitted_db`` include the passage's excitation
+    offset of that model when the fit estimates offsets, so that measured minus any of them
+    is that model's residual.
+    """
+
+    passage_id: str
+    component: str
+    band_hz: tuple
+    measured_db: np.ndarray
+    cs_db: np.ndarray
+    fds_db: np.ndarray
+    fitted_db: np.ndarray
+
+
+@dataclass(frozen=True)
+class PadEstimate:
+    """
+    The pads' state identified from measured passages.
+
+    Attributes
+    ----------
+    fitted : tuple of str
+        The fitted parameters (dotted names), in the order of ``correlation``'s axes.
+    declared, estimate : dict
+        ``{dotted name: value}`` before and after the fit (SI units).
+    ci90 : dict
+        ``{dotted name: (low, high)}``, the 90 % interval.
+    identifiable : dict
+        ``{dotted name: bool}``: False where the data cannot see the parameter.
+    correlation : (n, n) ndarray
+        Correlation of the estimates (in the search coordinates).
+    identified_frequency_hz : float
+        f*, the frequency where the data constrain the pad stiffness (Hz).
+    stiffness_at_identified_n_per_m, declared_stiffness_at_identified_n_per_m : float
+        Re K(f*) fitted and declared (N/m, FDS law).
+    stiffness_at_identified_ci90 : tuple
+        Its 90 % interval (N/m).
+    excitation_offset_db : dict
+        ``{passage id: o_p}`` (dB; 0 when not estimated).
+    residual_rms_db : dict
+        RMS of the residuals (dB): ``declared`` (FDS, declared pads), ``fitted``, ``CS`` and
+        ``FDS`` (declared pads).
+    better_model : str
+        'CS' or 'FDS': the pad law whose declared-pad residual is smaller.
+    passages, bands, levels : int
+        Passages used, distinct bands used, band levels used.
+    band_hz : tuple
+        The distinct nominal band centres used (Hz).
+    evaluations : int
+        Model evaluations (one pad update and all passages' speeds each).
+    compute_s : float
+        Wall time of the fit (s).
+    converged : bool
+        Whether the search met its tolerance within ``max_evaluations``.
+    per_component : tuple of ComponentLevels
+        Measured, CS, FDS and fitted levels per passage and component.
+
+    """
+
+    fitted: tuple
+    declared: dict
+    estimate: dict
+    ci90: dict
+    identifiable: dict
+    correlation: np.ndarray
+    identified_frequency_hz: float
+    stiffness_at_identified_n_per_m: float
+    declared_stiffness_at_identified_n_per_m: float
+    stiffness_at_identified_ci90: tuple
+    excitation_offset_db: dict
+    residual_rms_db: dict
+    better_model: str
+    passages: int
+    bands: int
+    levels: int
+    band_hz: tuple
+    evaluations: int
+    compute_s: float
+    converged: bool
+    per_component: tuple = field(repr=False)
+
+    @property
+    def drift_ratio(self) -> float:
+        """Give |K(f*) fitted / K(f*) declared - 1| (NaN when K(f*) is not identifiable)."""
+        lo, hi = self.stiffness_at_identified_ci90
+        if not (math.isfinite(lo) and math.isfinite(hi) and hi / lo <= IDENTIFIABLE_FACTOR ** 2):
+            return math.nan
+        return abs(self.stiffness_at_identified_n_per_m /
+                   self.declared_stiffness_at_identified_n_per_m - 1.0)
+
+    @property
+    def stiffness_identifiable(self) -> bool:
+        """Tell whether K(f*) is seen by the data (its interval within a factor 2)."""
+        return math.isfinite(self.drift_ratio)
+
+    def to_json(self) -> dict:
+        """Give the estimate as plain JSON (the shape ``trb-identify --json`` writes)."""
+        def num(v):
+            return float(v) if math.isfinite(v) else None
+        names = self.fitted
+        corr = {f'{a}|{b}': num(self.correlation[i, j]) for i, a in enumerate(names)
+                for j, b in enumerate(names) if i < j}
+        return {'estimate': {n: num(self.estimate[n]) for n in names},
+                'ci90': {n: [num(v) for v in self.ci90[n]] for n in names},
+                'identifiable': {n: bool(self.identifiable[n]) for n in names},
+                'correlation': corr,
+                'declared': {n: num(self.declared[n]) for n in names},
+                'identified_frequency_hz': num(self.identified_frequency_hz),
+                'stiffness_at_identified_n_per_m': num(self.stiffness_at_identified_n_per_m),
+                'stiffness_at_identified_ci90': [num(v) for v in
+                                                 self.stiffness_at_identified_ci90],
+                'declared_stiffness_at_identified_n_per_m':
+                    num(self.declared_stiffness_at_identified_n_per_m),
+                'excitation_offset_db': {k: num(v) for k, v in
+                                         self.excitation_offset_db.items()},
+                'residual_rms_db': {k: num(v) for k, v in self.residual_rms_db.items()},
+                'better_model': self.better_model,
+                'passages': self.passages, 'bands': self.bands, 'levels': self.levels,
+                'evaluations': self.evaluations, 'compute_s': self.compute_s,
+                'converged': self.converged}
+
+
+class _Problem:
+    """The measured levels in one vector and the model levels of the same rows."""
+
+    def __init__(self, params, passages, model, abort, offsets):
+        if not passages:
+            raise MeasurementError('no passage to identify from; allowed: at least one')
+        self.params, self.passages, self.model, self.abort = params, list(passages), model, abort
+        self.offsets = offsets
+        ref = model.compute(params.replace(speed_mps=self.passages[0].speed_mps)).third_octave
+        self.nominal_hz, self.centre_hz = ref.nominal_hz, ref.centre_hz
+        rows, y, group = [], [], []
+        for p_i, p in enumerate(self.passages):
+            for s in p.spectra:
+                try:
+                    idx = match_bands(s.band_hz, ref.nominal_hz, ref.centre_hz)
+                except MeasurementError as e:
+                    raise MeasurementError(f'passage {p.passage_id} {s.component}: {e}') \
+                        from None
+                rows.append((p_i, COMPONENTS.index(s.component), idx))
+                y.append(np.asarray(s.level_db))
+                group.append(np.full(idx.size, p_i))
+        self.rows, self.y, self.group = rows, np.concatenate(y), np.concatenate(group)
+        self.counts = np.bincount(self.group, minlength=len(self.passages)).astype(float)
+        self.band_index = np.concatenate([idx for _, _, idx in rows])
+        self.evaluations = 0
+
+    def levels(self, values: dict) -> np.ndarray:
+        """Give the CS and FDS model levels, shape (2, n_rows), with the given pad values."""
+        if self.abort is not None and self.abort():
+            raise ComputeAborted('pad identification aborted')
+        base = self.params.replace(**values) if values else self.params
+        results = self.model.compute_many([base.replace(speed_mps=p.speed_mps)
+                                           for p in self.passages])
+        self.evaluations += 1
+        out = np.concatenate([results[p_i].third_octave.level_db[:, c, idx]
+                              for p_i, c, idx in self.rows], axis=1)
+        if not np.all(np.isfinite(out)):
+            raise MeasurementError('the model has no response in a measured band (is '
+                                   'excitation.roughness none?); allowed: bands with a response')
+        return out
+
+    def project(self, r: np.ndarray) -> np.ndarray:
+        """Take each passage's mean out of ``r`` (along the first axis) when offsets are fitted."""
+        if not self.offsets:
+            return r
+        mean = np.stack([np.bincount(self.group, weights=c, minlength=self.counts.size)
+                         for c in np.atleast_2d(r.T)]) / self.counts
+        return r - mean.T[self.group].reshape(r.shape)
+
+    def offset(self, r: np.ndarray) -> np.ndarray:
+        """Give each passage's mean residual (dB), or zeros."""
+        if not self.offsets:
+            return np.zeros(self.counts.size)
+        return np.bincount(self.group, weights=r, minlength=self.counts.size) / self.counts
+
+
+def _coordinates(names, declared):
+    """Start point and bounds in the search coordinates."""
+    x0, lo, hi = [], [], []
+    for n in names:
+        spec, v = PARAMETER_SPECS[n], declared[n]
+        if FITTABLE[n] == 'log':
+            a = max(spec.low, v / SEARCH_FACTOR) if spec.low is not None else v / SEARCH_FACTOR
+            b = min(spec.high, v * SEARCH_FACTOR) if spec.high is not None else v * SEARCH_FACTOR
+            x0.append(math.log(v))
+            lo.append(math.log(max(a, 1e-300)))
+            hi.append(math.log(b))
+        else:
+            x0.append(v)
+            lo.append(spec.low)
+            hi.append(spec.high)
+    return np.array(x0), np.array(lo), np.array(hi)
+
+
+def _values(names, x) -> dict:
+    return {n: float(math.exp(v) if FITTABLE[n] == 'log' else v) for n, v in zip(names, x)}
+
+
+def _rms(r):
+    return float(np.sqrt(np.mean(np.square(r))))
+
+
+def identify_pads(params: TRBParameters, passages, *, fit=DEFAULT_FIT,
+                  excitation_offset: bool = True, max_evaluations: int = 100,
+                  model: TRBModel | None = None, abort=None) -> PadEstimate:
+    """
+    Fit the pad parameters ``fit`` to measured ``passages`` (bounded least squares).
+
+    Parameters
+    ----------
+    params : TRBParameters
+        The declared case; every parameter not in ``fit`` is held at its value.
+    passages : sequence of Passage
+        Measured third-octave levels (dB re 1e-6 m/s²) and speeds (m/s).
+    fit : sequence of str
+        Dotted names of :data:`FITTABLE` (default: K₀ alone).
+    excitation_offset : bool
+        Estimate a level offset per passage (dB): the fit then reads the pads from the
+        spectra's shape, not their level.
+    max_evaluations : int
+        The most model evaluations the fit may take (the interval needs n + 1 more).
+    model : TRBModel, optional
+        The model to evaluate with (its cached geometry is reused); default a new one.
+    abort : callable returning bool, optional
+        Checked before each evaluation; True stops the fit with ComputeAborted.
+
+    Returns
+    -------
+    PadEstimate
+
+    Raises
+    ------
+    MeasurementError
+        For passages that cannot be used (bands outside the analysis range, no response).
+
+    """
+    t0 = time.perf_counter()
+    names = check_fit_names(fit)
+    if not (isinstance(max_evaluations, int) and max_evaluations >= 2 * len(names) + 2):
+        raise MeasurementError(f'max_evaluations = {max_evaluations!r}; allowed: an integer '
+                               f'>= {2 * len(names) + 2}')
+    flat = params.to_flat()
+    declared = {n: float(flat[n]) for n in names}
+    prob = _Problem(params, passages, model or TRBModel(), abort, excitation_offset)
+    x0, lo, hi = _coordinates(names, declared)
+    n_extra = len(names) + 1            # the Jacobian at the estimate, and D if K0 is not fitted
+    limit = [max_evaluations - n_extra]         # for the search; the interval may add n_extra
+    cache = {}
+
+    def model_levels(x):
+        key = tuple(np.round(x, 15))
+        if key not in cache:
+            if prob.evaluations >= limit[0]:
+                raise _Budget()
+            cache[key] = prob.levels(_values(names, x))
+        return cache[key]
+
+    def fun(x):
+        return prob.project(prob.y - model_levels(x)[_FDS])
+
+    def raw_jac(x):
+        base = model_levels(x)[_FDS]
+        cols = []
+        for i in range(len(names)):
+            xi = x.copy()
+            xi[i] += _STEP if xi[i] + _STEP <= hi[i] else -_STEP
+            cols.append((model_levels(xi)[_FDS] - base) / (xi[i] - x[i]))
+        return np.stack(cols, axis=1)
+
+    def jac(x):
+        return -prob.project(raw_jac(x))
+
+    declared_levels = model_levels(x0)
+    converged, x = True, x0.copy()
+    try:
+        res = optimize.least_squares(fun, np.clip(x0, lo, hi), jac=jac, bounds=(lo, hi),
+                                     method='trf', x_scale=1.0,
+                                     max_nfev=max(1, limit[0] // (len(names) + 1)),
+                                     xtol=1e-6, ftol=1e-8, gtol=1e-8)
+        x, converged = res.x, bool(res.status > 0)
+    except _Budget:
+        converged = False
+        x = min(cache, key=lambda k: float(np.sum(fun(np.array(k)) ** 2)))
+        x = np.array(x)
+    limit[0] = math.inf                 # what the interval needs
+    fitted_levels = model_levels(x)
+    r = prob.project(prob.y - fitted_levels[_FDS])
+    D = raw_jac(x)
+    if 'fastener.stiffness_n_per_m' in names:
+        d_k0 = D[:, names.index('fastener.stiffness_n_per_m')]
+    else:
+        xs = dict(_values(names, x))
+        k0 = float(flat['fastener.stiffness_n_per_m'])
+        shifted = prob.levels({**xs, 'fastener.stiffness_n_per_m': k0 * math.exp(_STEP)})
+        d_k0 = (shifted[_FDS] - fitted_levels[_FDS]) / _STEP
+    Jp = prob.project(D)
+    n_off = len(prob.passages) if excitation_offset else 0
+    dof = prob.y.size - len(names) - n_off
+    s2 = float(np.sum(r ** 2)) / dof if dof > 0 else math.inf
+    info = Jp.T @ Jp
+    with np.errstate(divide='ignore', invalid='ignore'):
+        try:
+            cov = s2 * np.linalg.inv(info) if np.all(np.isfinite(info)) and \
+                np.linalg.cond(info) < 1e12 else np.full(info.shape, np.inf)
+        except np.linalg.LinAlgError:
+            cov = np.full(info.shape, np.inf)
+    sd = np.sqrt(np.abs(np.diag(cov)))
+    tq = float(stats.t.ppf(0.95, dof)) if dof > 0 else math.inf
+    estimate, ci90, identifiable = _values(names, x), {}, {}
+    for i, n in enumerate(names):
+        half = tq * sd[i]
+        lo_i, hi_i = x[i] - half, x[i] + half
+        if FITTABLE[n] == 'log':
+            ci90[n] = (math.exp(lo_i) if math.isfinite(lo_i) else 0.0,
+                       math.exp(hi_i) if math.isfinite(hi_i) else math.inf)
+            narrow = half < math.log(IDENTIFIABLE_FACTOR)
+        else:
+            ci90[n] = (lo_i, hi_i)
+            narrow = half < IDENTIFIABLE_SLOPE
+        on_bound = min(x[i] - lo[i], hi[i] - x[i]) < 1e-6 * max(1.0, abs(x[i]))
+        identifiable[n] = bool(math.isfinite(half) and narrow and not on_bound)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        corr = cov / np.outer(sd, sd)
+    corr[~np.isfinite(corr)] = np.nan
+
+    # the frequency the data see (module docstring) and K there
+    f0 = float(flat['fastener.reference_frequency_hz'])
+    u_b = np.log(prob.centre_hz[prob.band_index] / f0)
+    if flat['fastener.hold_below_reference']:
+        u_b = np.maximum(u_b, 0.0)
+    dp = prob.project(d_k0)
+    denom = float(dp @ dp)
+    u_star = float(np.clip((dp * d_k0) @ u_b / denom, u_b.min(), u_b.max())) if denom > 0 \
+        else float(np.median(u_b))
+    f_star = f0 * math.exp(u_star)
+    g = np.array([1.0 if n == 'fastener.stiffness_n_per_m' else
+                  u_star if n == 'fastener.slope' else 0.0 for n in names])
+    k0_fit = estimate.get('fastener.stiffness_n_per_m', float(flat['fastener.stiffness_n_per_m']))
+    slope_fit = estimate.get('fastener.slope', float(flat['fastener.slope']))
+    k_star = k0_fit * math.exp(slope_fit * u_star)
+    k_declared = float(flat['fastener.stiffness_n_per_m']) * math.exp(
+        float(flat['fastener.slope']) * u_star)
+    if np.any(g):
+        var = float(g @ cov @ g) if np.all(np.isfinite(cov)) else math.inf
+        half = tq * math.sqrt(max(var, 0.0))
+        k_ci = (k_star * math.exp(-half), k_star * math.exp(half)) if math.isfinite(half) \
+            else (0.0, math.inf)
+    else:                               # only the loss factor fitted: K(f*) is as declared
+        k_ci = (math.nan, math.nan)
+
+    def resid(levels_row):
+        return prob.project(prob.y - levels_row)
+    rms = {'declared': _rms(resid(declared_levels[_FDS])), 'fitted': _rms(r),
+           'CS': _rms(resid(declared_levels[_CS])), 'FDS': _rms(resid(declared_levels[_FDS]))}
+    offsets = prob.offset(prob.y - fitted_levels[_FDS])
+    per = _per_component(prob, declared_levels, fitted_levels[_FDS])
+    used = sorted({float(prob.nominal_hz[i]) for i in prob.band_index})
+    return PadEstimate(
+        fitted=names, declared=declared, estimate=estimate, ci90=ci90,
+        identifiable=identifiable, correlation=corr, identified_frequency_hz=f_star,
+        stiffness_at_identified_n_per_m=k_star,
+        declared_stiffness_at_identified_n_per_m=k_declared,
+        stiffness_at_identified_ci90=k_ci,
+        excitation_offset_db={p.passage_id: float(o) for p, o in zip(prob.passages, offsets)},
+        residual_rms_db=rms, better_model='CS' if rms['CS'] < rms['FDS'] else 'FDS',
+        passages=len(prob.passages), bands=len(used), levels=int(prob.y.size),
+        band_hz=tuple(used), evaluations=prob.evaluations,
+        compute_s=time.perf_counter() - t0, converged=converged, per_component=per)
+
+
+class _Budget(Exception):
+    """The fit used its evaluations."""
+
+
+def _per_component(prob, declared_levels, fitted):
+    """Measured and modelled levels per passage and component, offsets included."""
+    def with_offset(row):
+        return row + prob.offset(prob.y - row)[prob.group]
+    cs, fds, fit = (with_offset(declared_levels[_CS]), with_offset(declared_levels[_FDS]),
+                    with_offset(fitted))
+    out, start = [], 0
+    for (p_i, c, idx) in prob.rows:
+        sl = slice(start, start + idx.size)
+        start += idx.size
+        out.append(ComponentLevels(
+            passage_id=prob.passages[p_i].passage_id, component=COMPONENTS[c],
+            band_hz=tuple(float(prob.nominal_hz[i]) for i in idx), measured_db=prob.y[sl],
+            cs_db=cs[sl], fds_db=fds[sl], fitted_db=fit[sl]))
+    return tuple(out)
