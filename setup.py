@@ -38,6 +38,7 @@ setup(
             'trb-replay = trb_ros.cli.replay:main',
             'trb-sweep = trb_ros.cli.sweep:main',
             'trb-calibrate = trb_ros.cli.calibrate:main',
+            'trb-identify = trb_ros.cli.identify:main',
             'trb-paper-figures = trb_ros.cli.paper_figures:main',
         ],
     },

@@ -309,3 +309,74 @@ def test_a_sample_rate_too_low_for_the_bands_is_refused():
     with pytest.raises(MeasurementError, match='at 3 Hz resolves 0 of the bands; allowed: at '
                        'least 3'):
         levels(t, np.sin(t))
+
+
+# -- trb-identify ------------------------------------------------------------------------------
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
+
+
+def trb_identify(*args):
+    import subprocess
+    import sys
+    return subprocess.run([sys.executable, '-m', 'trb_ros.cli.identify', *args],
+                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+
+
+def noisy_csv(path, k0, slope, seed):
+    """Write the FE passages of a pad state, offset +4 dB, seeded 1 dB noise, as a CSV."""
+    rng = np.random.default_rng(seed)
+    rows = ['passage,speed_mps,component,band_hz,level_db']
+    for p in measured(fe_passages(k0, slope), rng=rng):
+        for s in p.spectra:
+            rows += [f'{p.passage_id},{p.speed_mps!r},{s.component},{b:g},{lv!r}'
+                     for b, lv in zip(s.band_hz, s.level_db)]
+    path.write_text('\n'.join(rows) + '\n')
+    return read_passages_csv(path)
+
+
+def test_trb_identify_writes_the_json_the_issue_specifies_with_the_fits_numbers(tmp_path,
+                                                                                model):
+    csv_path, out = tmp_path / 'passages.csv', tmp_path / 'estimate.json'
+    passages = noisy_csv(csv_path, 2.5e7, 0.2, seed=24)
+    r = trb_identify('--params', str(CONFIG), '--measured', str(csv_path), '--fit',
+                     f'{K0},{SLOPE}', '--json', str(out), '--plot', str(tmp_path / 'png'))
+    assert r.returncode == 0, r.stderr
+    import json
+    d = json.loads(out.read_text())
+    assert set(d) >= {'estimate', 'ci90', 'identifiable', 'identified_frequency_hz',
+                      'stiffness_at_identified_n_per_m', 'stiffness_at_identified_ci90',
+                      'excitation_offset_db', 'residual_rms_db', 'passages', 'bands',
+                      'evaluations'}
+    assert set(d['estimate']) == set(d['ci90']) == set(d['identifiable']) == {K0, SLOPE}
+    assert set(d['residual_rms_db']) == {'declared', 'fitted', 'CS', 'FDS'}
+    assert set(d['excitation_offset_db']) == {'60kmh', '70kmh', '80kmh'}
+    assert (d['passages'], d['bands']) == (3, 22)
+    # the same fit as the library's (another model and solver: equal to the fit's tolerance)
+    e = identify_pads(TRBParameters(), passages, fit=(K0, SLOPE), model=model)
+    assert d['estimate'][K0] == pytest.approx(e.estimate[K0], rel=1e-4)
+    assert d['stiffness_at_identified_n_per_m'] == pytest.approx(
+        e.stiffness_at_identified_n_per_m, rel=1e-5)
+    truth = truth_at(2.5e7, 0.2, d['identified_frequency_hz'])
+    lo, hi = d['stiffness_at_identified_ci90']
+    assert abs(d['stiffness_at_identified_n_per_m'] / truth - 1) < 0.05
+    assert sorted(p.name for p in (tmp_path / 'png').iterdir()) == [
+        'passage_60kmh.png', 'passage_70kmh.png', 'passage_80kmh.png']
+    assert lo < hi
+
+
+def test_trb_identify_prints_a_table_and_refuses_bad_input_in_one_line(tmp_path):
+    csv_path = tmp_path / 'passages.csv'
+    noisy_csv(csv_path, 4.0e7, 0.1306, seed=1)
+    r = trb_identify('--params', str(CONFIG), '--measured', str(csv_path))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines()[1].startswith(f'{K0:<28}')
+    assert 'FDS explains the data better' in r.stdout
+    for args, message in [
+        (['--fit', 'bridge.span_m'], "fit parameter 'bridge.span_m' is not fittable; allowed: "),
+        (['--measured', str(tmp_path / 'none.csv')], 'none.csv: no such passages file'),
+    ]:
+        argv = ['--params', str(CONFIG), '--measured', str(csv_path), *args]
+        r = trb_identify(*argv)
+        assert r.returncode == 2 and 'Traceback' not in r.stderr
+        assert r.stderr.count('\n') == 1 and message in r.stderr, r.stderr

@@ -171,6 +171,36 @@ class PadEstimate:
         """Tell whether K(f*) is seen by the data (its interval within a factor 2)."""
         return math.isfinite(self.drift_ratio)
 
+    def report_lines(self) -> list:
+        """Give the estimate as a table, one line each (what ``trb-identify`` prints)."""
+        unit = {'fastener.stiffness_n_per_m': ' N/m'}
+        out = [f'{"parameter":<28} {"declared":>12} {"estimate":>12} {"90 % interval":>27}']
+        for n in self.fitted:
+            lo, hi = self.ci90[n]
+            shown = (f'{self.estimate[n]:12.5g} {lo:13.5g} - {hi:<11.5g}'
+                     if self.identifiable[n] else f'{"not identifiable":>12} '
+                     f'({lo:.3g} - {hi:.3g})')
+            out.append(f'{n:<28} {self.declared[n]:12.5g} {shown}{unit.get(n, "")}')
+        for i, a in enumerate(self.fitted):
+            for j, b in enumerate(self.fitted[i + 1:], i + 1):
+                out.append(f'correlation {a} / {b}: {self.correlation[i, j]:+.3f}')
+        lo, hi = self.stiffness_at_identified_ci90
+        k = (f'{self.stiffness_at_identified_n_per_m:.5g} N/m (90 %: {lo:.5g} - {hi:.5g}), '
+             f'declared {self.declared_stiffness_at_identified_n_per_m:.5g} N/m'
+             if self.stiffness_identifiable else 'not identifiable')
+        out.append(f'identified frequency {self.identified_frequency_hz:.1f} Hz: K = {k}')
+        r = self.residual_rms_db
+        out.append(f'residual RMS: declared {r["declared"]:.2f} dB, fitted {r["fitted"]:.2f} '
+                   f'dB; declared pads CS {r["CS"]:.2f} dB, FDS {r["FDS"]:.2f} dB '
+                   f'({self.better_model} explains the data better)')
+        if any(self.excitation_offset_db.values()):
+            out.append('excitation offsets: ' + ', '.join(
+                f'{k} {v:+.2f} dB' for k, v in self.excitation_offset_db.items()))
+        out.append(f'{self.passages} passages, {self.bands} bands ({self.levels} levels), '
+                   f'{self.evaluations} evaluations, {self.compute_s:.2f} s'
+                   + ('' if self.converged else '; the search stopped at max_evaluations'))
+        return out
+
     def to_json(self) -> dict:
         """Give the estimate as plain JSON (the shape ``trb-identify --json`` writes)."""
         def num(v):

@@ -194,3 +194,44 @@ def _vlz(plt, result, out, written):
     ax.grid(True, axis='x', alpha=0.3)
     ax.legend(loc='lower right')
     _save(plt, fig, out / 'vlz.png', case_title(result), written)
+
+
+def plot_measured(estimate, out_dir, title: str = '') -> list[Path]:
+    """
+    Write measured against predicted third octaves, one PNG per passage; return the paths.
+
+    ``estimate`` is a :class:`trb_ros.measurement.PadEstimate`: per component, the measured
+    levels, CS and FDS with the declared pads and the fitted FDS (offsets included), and
+    below each the residual (measured - model, dB).
+    """
+    plt = pyplot()
+    out, written = Path(out_dir), []
+    out.mkdir(parents=True, exist_ok=True)
+    by_passage: dict = {}
+    for c in estimate.per_component:
+        by_passage.setdefault(c.passage_id, []).append(c)
+    for pid, comps in by_passage.items():
+        fig, axes = plt.subplots(2, len(comps), figsize=(4.2 * len(comps), 5.5), squeeze=False,
+                                 gridspec_kw={'height_ratios': [3, 1.3]}, sharex='col')
+        for k, c in enumerate(comps):
+            top, low = axes[0, k], axes[1, k]
+            f = np.asarray(c.band_hz)
+            top.semilogx(f, c.measured_db, 'ko', ms=4, label='measured')
+            for lv, style, name in ((c.cs_db, 'C0--', 'CS declared'),
+                                    (c.fds_db, 'C1--', 'FDS declared'),
+                                    (c.fitted_db, 'C3-', 'FDS fitted')):
+                top.semilogx(f, lv, style, label=name)
+                low.semilogx(f, c.measured_db - lv, style[:2] + 'o-', ms=3)
+            top.set_title(_name(c.component), fontsize=9)
+            top.set_ylabel('third-octave level (dB re 1e-6 m/s^2)', fontsize=8)
+            low.axhline(0.0, color='0.5', lw=0.8)
+            low.set_xlabel('band centre (Hz)')
+            low.set_ylabel('measured - model (dB)', fontsize=8)
+            top.grid(True, which='both', alpha=0.3)
+            low.grid(True, which='both', alpha=0.3)
+        axes[0, 0].legend(fontsize=7)
+        name = ''.join(ch if ch.isalnum() or ch in '-_.' else '_' for ch in str(pid))
+        _save(plt, fig, out / f'passage_{name}.png',
+              f'passage {pid}: measured and modelled third octaves' +
+              (f'; {title}' if title else ''), written)
+    return written
