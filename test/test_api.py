@@ -12,7 +12,8 @@ def test_the_core_and_the_nodes_parts_load_without_rclpy():
     code = ('import sys, trb_ros.model, trb_ros.reference, trb_ros.recording.mcap, '
             'trb_ros.studies.sweep, trb_ros.studies.calibration, trb_ros.ros.messages, '
             'trb_ros.ros.settings, trb_ros.cli.spectra, trb_ros.ros.interface, '
-            'trb_ros.ros.worker, trb_ros.ros.health, trb_ros.ros.recording, trb_ros.ros.sections; '
+            'trb_ros.ros.worker, trb_ros.ros.health, trb_ros.ros.recording, trb_ros.ros.sections, '
+            'trb_ros.measurement, trb_ros.ros.identify, trb_ros.ros.acceleration; '
             'print(sorted(m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosbags")))')
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
@@ -20,9 +21,13 @@ def test_the_core_and_the_nodes_parts_load_without_rclpy():
 
 
 def test_public_catalogue():
-    for name in model.__all__:
-        assert hasattr(model, name), name
-    assert not [n for n in model.__all__ if n.startswith('_')]
+    import trb_ros.measurement as measurement
+    for pkg in (model, measurement):
+        for name in pkg.__all__:
+            assert hasattr(pkg, name), name
+        assert not [n for n in pkg.__all__ if n.startswith('_')]
+    assert issubclass(measurement.MeasurementError, ValueError)
+    assert "order of ``correlation``'s axes" in measurement.PadEstimate.__doc__
     assert issubclass(model.ParameterError, ValueError)
     assert issubclass(model.FileFormatError, ValueError)
     r = model.SpectraResult.__doc__
@@ -77,6 +82,7 @@ def test_requirements_split_runtime_from_development_and_agree_with_package_xml(
                 'std_msgs': 'ros-jazzy-common-interfaces',
                 'geometry_msgs': 'ros-jazzy-common-interfaces',
                 'diagnostic_msgs': 'ros-jazzy-common-interfaces',
+                'sensor_msgs': 'ros-jazzy-common-interfaces',
                 'python3-numpy': 'numpy', 'python3-scipy': 'scipy', 'python3-yaml': 'pyyaml',
                 'python3-matplotlib': 'matplotlib', 'python3-pytest': 'pytest'}
     for key in exec_deps | pip_only:

@@ -9,42 +9,17 @@ and an unknown +4 dB excitation offset, and fit with the model.  The truth is th
 """
 from pathlib import Path
 
+from fe_data import fe_passages, measured, OFFSET_DB
 import numpy as np
 import pytest
 from trb_ros.measurement import (identify_pads, MeasuredSpectrum, MeasurementError, Passage,
                                  passages_from_rows, read_passages_csv, window_levels)
-from trb_ros.model import TRBModel, TRBParameters
-from trb_ros.model._octaves import ThirdOctaveBands
+from trb_ros.model import ThirdOctaveBands, TRBModel, TRBParameters
 
-DATA = Path(__file__).parent / 'data' / 'fe_passages'
+TRIALS = 40
 K0_N_PER_M = (2.5e7, 4.0e7, 7.0e7)
 SLOPES = (0.1306, 0.2)
-MEASURED = ('wheelset', 'rail', 'bridge')
-OFFSET_DB, NOISE_DB, TRIALS = 4.0, 1.0, 40
 K0, SLOPE = 'fastener.stiffness_n_per_m', 'fastener.slope'
-
-
-def fe_passages(k0, slope):
-    return read_passages_csv(DATA / f'k0_{k0 / 1e6:.0f}_slope_{slope}.csv')
-
-
-def measured(passages, components=MEASURED, rng=None, offset=OFFSET_DB, bands=None):
-    """Give the passages' chosen components, offset, with seeded noise when ``rng`` is given."""
-    out = []
-    for p in passages:
-        spectra = []
-        for s in p.spectra:
-            if s.component not in components:
-                continue
-            keep = [i for i, b in enumerate(s.band_hz) if bands is None or bands[0] <= b <=
-                    bands[1]]
-            lv = np.array(s.level_db)[keep] + offset
-            if rng is not None:
-                lv = lv + NOISE_DB * rng.standard_normal(lv.size)
-            spectra.append(MeasuredSpectrum(component=s.component,
-                                            band_hz=[s.band_hz[i] for i in keep], level_db=lv))
-        out.append(Passage(passage_id=p.passage_id, speed_mps=p.speed_mps, spectra=spectra))
-    return out
 
 
 @pytest.fixture(scope='module')

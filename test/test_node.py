@@ -10,7 +10,7 @@ from rcl_interfaces.msg import ParameterEvent
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64MultiArray
-from trb_ros.model import compute_spectra, TRBParameters
+from trb_ros.model import COMPONENTS, compute_spectra, TRBParameters
 from trb_ros.ros.interface import LATCHED
 from trb_ros.testing import start_node
 
@@ -304,12 +304,17 @@ def test_live_graph_matches_the_declared_interface(ros, node):
                 else probe.get_subscriptions_info_by_topic)(name)
         return [e for e in info if e.node_name == 'trb_spectra']
 
-    assert ros.spin_until(lambda: all(endpoints(t) for t in TOPICS.values()), 30)
+    # the raw acceleration inputs only where measure.acceleration lists them (none here;
+    # test_measured_node.py makes them)
+    made = [t for t in TOPICS.values() if not t.key.startswith('acceleration/')]
+    assert ros.spin_until(lambda: all(endpoints(t) for t in made), 30)
     types = dict(probe.get_topic_names_and_types())
     assert {t.key for t in TOPICS.values()} == {
-        'speed', 'fastener_params', 'roughness', '~/bands', '~/band_levels', '~/third_octave',
-        '~/spectra', '/diagnostics', '/parameter_events'}
-    for t in TOPICS.values():
+        'speed', 'fastener_params', 'roughness', 'measured_vibration', '~/bands',
+        '~/band_levels', '~/third_octave', '~/spectra', '~/pad_estimate', '~/residual',
+        '/diagnostics', '/parameter_events', *(f'acceleration/{c}' for c in COMPONENTS)}
+    assert not any(endpoints(t) for t in TOPICS.values() if t not in made)
+    for t in made:
         assert t.type_name in types[node_topic(t.key)], t.key
         (e,) = endpoints(t)
         assert e.topic_type == t.type_name

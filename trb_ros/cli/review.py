@@ -2,7 +2,7 @@
 ``trb-review``: what a recording saw and computed, offline (no ROS graph needed).
 
     trb-review FILE.mcap [FILE.mcap ...] [--csv OUT.csv] [--plot OUT.png] [--at SECONDS]
-               [--recompute]
+               [--recompute] [--pads DIR]
 
 Prints a summary (time span, message counts, speeds and pad parameters seen), the band
 levels and the VLz over time.  ``--csv`` exports the band table with the Wk-weighted
@@ -10,7 +10,10 @@ figures (one row per bands message, model and component); ``--plot`` draws band 
 against time for every component and model, and the
 spectra at one instant (``--at`` seconds from the start, default the last); ``--recompute``
 recomputes every recorded result from the recorded inputs and parameters with the model
-core and reports the largest difference.  A file that cannot be read, or is not a trb_spectra
+core and reports the largest difference; ``--pads DIR`` writes the pads' trend
+(pad_estimates.csv, pad_trend.png: K at the identified frequency and its interval per
+passage against the declared value) and the measured against predicted third octaves
+(residuals.csv, residual_<passage>.png).  A file that cannot be read, or is not a trb_spectra
 recording, is skipped and named; files of several sections are reviewed section by section
 (``--csv``/``--plot`` then write one file per section, the section's name appended).
 """
@@ -22,7 +25,8 @@ import sys
 from .common import argument_parser, run_cli
 from ..host import check_output
 from ..recording.mcap import RecordingError
-from ..ros.review import load_sessions, plot_session, recompute, summary_text, write_csv
+from ..ros.review import (load_sessions, plot_session, recompute, summary_text, write_csv,
+                          write_pads)
 
 
 def _main(argv):
@@ -32,6 +36,8 @@ def _main(argv):
     ap.add_argument('--plot', metavar='OUT.png', help='band RMS over time and spectra')
     ap.add_argument('--at', type=float, default=None, metavar='SECONDS',
                     help='instant of the spectra plot (s from the start; default the last)')
+    ap.add_argument('--pads', metavar='DIR',
+                    help="the pads' trend and measured vs predicted third octaves (CSV, PNG)")
     ap.add_argument('--recompute', action='store_true',
                     help='recompute the recorded results with the model core')
     args = ap.parse_args(argv)
@@ -67,6 +73,9 @@ def _review(s, args, suffix) -> int:
     if args.plot:
         plot_session(s, _with_suffix(args.plot, suffix), args.at)
         print(f'wrote {_with_suffix(args.plot, suffix)}')
+    if args.pads:
+        for path in write_pads(s, _with_suffix(args.pads, suffix)):
+            print(f'wrote {path}')
     if args.recompute:
         r = recompute(s)
         ok = all(v < 1e-9 for k, v in r.items() if k.startswith('max_rel_diff'))

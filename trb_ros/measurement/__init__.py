@@ -6,6 +6,7 @@ Public catalogue (the modules named ``_x`` are private):
 Measured data
     :class:`Passage`, :class:`MeasuredSpectrum` (third-octave levels, dB re 1e-6 m/s²),
     :func:`read_passages_csv`, :func:`passages_from_rows`, :data:`PASSAGE_COLUMNS`,
+    :func:`check_bands` (every band in the analysis range),
     :class:`MeasurementError` (one line: what and why).
 Raw accelerations
     :func:`window_levels`: third-octave levels of an acceleration record (m/s²).
@@ -17,11 +18,11 @@ This package imports numpy, scipy and :mod:`trb_ros.model` only.
 """
 from ._identify import (check_fit_names, ComponentLevels, DEFAULT_FIT, FITTABLE,
                         IDENTIFIABLE_FACTOR, IDENTIFIABLE_SLOPE, identify_pads, PadEstimate)
-from ._passages import (MeasuredSpectrum, MeasurementError, MIN_BANDS, Passage, PASSAGE_COLUMNS,
-                        passages_from_rows, read_passages_csv)
+from ._passages import (check_bands, MeasuredSpectrum, MeasurementError, MIN_BANDS, Passage,
+                        PASSAGE_COLUMNS, passages_from_rows, read_passages_csv)
 from ._raw import window_levels
 
 __all__ = ['Passage', 'MeasuredSpectrum', 'read_passages_csv', 'passages_from_rows',
            'PASSAGE_COLUMNS', 'MeasurementError', 'MIN_BANDS', 'identify_pads', 'PadEstimate',
            'ComponentLevels', 'FITTABLE', 'DEFAULT_FIT', 'check_fit_names',
-           'IDENTIFIABLE_FACTOR', 'IDENTIFIABLE_SLOPE', 'window_levels']
+           'IDENTIFIABLE_FACTOR', 'IDENTIFIABLE_SLOPE', 'window_levels', 'check_bands']

@@ -17,9 +17,10 @@ import math
 import numpy as np
 
 from ..model import COMPONENTS, PARAMETER_SPECS, ParameterError, read_text_bounded
+from ..model import ThirdOctaveBands
 
 __all__ = ['MeasurementError', 'MeasuredSpectrum', 'Passage', 'read_passages_csv',
-           'passages_from_rows', 'PASSAGE_COLUMNS', 'MIN_BANDS', 'match_bands']
+           'passages_from_rows', 'PASSAGE_COLUMNS', 'MIN_BANDS', 'match_bands', 'check_bands']
 
 #: the columns of a passages CSV file, in any order
 PASSAGE_COLUMNS = ('passage', 'speed_mps', 'component', 'band_hz', 'level_db')
@@ -147,6 +148,23 @@ def match_bands(band_hz, nominal_hz, centre_hz) -> np.ndarray:
                 f'{nominal_hz[0]:g} to {nominal_hz[-1]:g} Hz nominal centres')
         out.append(i)
     return np.array(out, int)
+
+
+def check_bands(passage: Passage, params) -> Passage:
+    """
+    Return ``passage`` if every band of it is a third octave of ``params``' analysis range.
+
+    Raises MeasurementError naming the passage, the component and the first band outside
+    ``analysis.f_min_hz``-``analysis.f_max_hz``.
+    """
+    a = params.analysis
+    bands = ThirdOctaveBands.within(a.f_min_hz, a.f_max_hz)
+    for s in passage.spectra:
+        try:
+            match_bands(s.band_hz, bands.nominal_hz, bands.centre_hz)
+        except MeasurementError as e:
+            raise MeasurementError(f'passage {passage.passage_id} {s.component}: {e}') from None
+    return passage
 
 
 def _row_value(row, column, line, kind=float):

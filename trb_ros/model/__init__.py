@@ -16,7 +16,8 @@ Model
 Components (closed forms the tools and the FE reference use)
     :func:`pad_stiffness` (Eq. 14, 28), :func:`contact_stiffness` (Eqs. 18-22),
     :func:`yang_fundamental_hz` (Eq. 26), :func:`required_approach_m`,
-    :func:`third_octave_summary`, :func:`comfort_reaction` (ISO 2631-1 Annex C),
+    :func:`third_octave_summary`, :class:`ThirdOctaveBands` (IEC 61260-1 bands of a range),
+    :func:`comfort_reaction` (ISO 2631-1 Annex C),
     :data:`ISO3095_WAVELENGTH_CM`, :data:`ISO3095_LEVEL_DB` (the ISO 3095 limit spectrum),
     :data:`A_REF_M_S2` (the dB reference, 1e-6 m/s^2).
 Parameter files
@@ -45,7 +46,7 @@ from ._coupling import ComputeAborted, PAD_SOLVERS
 from ._figures import BAND_FIGURES, figure_names, FIGURE_UNITS, third_octave_names
 from ._figures import WEIGHTED_FIGURES
 from ._irregularity import ISO3095_LEVEL_DB, ISO3095_WAVELENGTH_CM
-from ._octaves import comfort_reaction, third_octave_summary
+from ._octaves import comfort_reaction, third_octave_summary, ThirdOctaveBands
 from ._pads import MODELS, pad_stiffness
 from ._paramfile import (FileFormatError, flatten_parameters, load_parameter_file,
                          read_parameter_file,
@@ -66,4 +67,4 @@ __all__ = ['BANDS', 'BandTable', 'band_summary', 'FileFormatError', 'load_parame
            'third_octave_summary', 'pad_stiffness', 'read_text_bounded',
            'replace_parameter_values', 'safe_load_bounded', 'yaml_number', 'required_approach_m',
            'BAND_FIGURES', 'WEIGHTED_FIGURES', 'FIGURE_UNITS', 'figure_names',
-           'flatten_parameters', 'third_octave_names']
+           'flatten_parameters', 'third_octave_names', 'ThirdOctaveBands']

@@ -63,6 +63,7 @@ class Health:
     speed: Rate = field(default_factory=Rate)
     fastener: Rate = field(default_factory=Rate)
     roughness: Rate = field(default_factory=Rate)
+    measured: Rate = field(default_factory=Rate)
     rejected: int = 0
     last_rejection: str = ''
     last_rejection_time: float = -math.inf
@@ -107,11 +108,13 @@ class Health:
 
     def status(self, *, name: str, section_id: str, stats, speed_mps: float,
                pad_solver: str, eigen_state: str, now: float | None = None,
-               ready: tuple | None = None, stale_after_s: float = 1.0, clock: str = ''):
+               ready: tuple | None = None, stale_after_s: float = 1.0, clock: str = '',
+               identify=None):
         """
         Render the ``<name>`` DiagnosticStatus.
 
-        ``clock`` says which clock stamps the outputs (the ``clock`` value; left out if '').
+        ``clock`` says which clock stamps the outputs (the ``clock`` value; left out if '');
+        ``identify`` the pad identifier's stats (the ``pad_fits*`` values).
 
         ERROR after a failed recompute, WARN while holding or within
         :data:`REJECTION_WARN_S` of a rejection, else OK.
@@ -145,6 +148,8 @@ class Health:
             'fastener_messages': self.fastener.count,
             'roughness_input_rate_hz': self.roughness.hz(now),
             'roughness_messages': self.roughness.count,
+            'measured_input_rate_hz': self.measured.hz(now),
+            'measured_messages': self.measured.count,
             'rejected': self.rejected,
             'last_rejection': self.last_rejection,
             'malformed_messages': self.malformed_messages,
@@ -155,6 +160,11 @@ class Health:
         }
         if clock:
             values['clock'] = clock
+        if identify is not None:
+            values.update(pad_fits=identify.fits, pad_fits_superseded=identify.superseded,
+                          pad_fits_failed=identify.failed,
+                          last_pad_fit_s=identify.last_compute_s,
+                          last_pad_fit_evaluations=identify.last_evaluations)
         if ready is not None and stats.first_result_at is not None:
             values.update(startup_first_result_s=ready[0] + stats.first_result_at - ready[1],
                           ready_first_result_s=stats.first_result_at - ready[1])

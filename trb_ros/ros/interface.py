@@ -18,10 +18,12 @@ import functools
 import yaml
 
 from .._yaml import safe_dump, safe_load
+from ..model import COMPONENTS
 from ..recording.mcap import split_type_name
 
 __all__ = ['NODE_NAME', 'QoS', 'Topic', 'TOPICS', 'RECORDABLE_TOPICS', 'INPUTS', 'OUTPUTS',
-           'LATCHED', 'SENSOR_DATA', 'node_topic', 'BAND_STATUS_PREFIX', 'message_class']
+           'LATCHED', 'SENSOR_DATA', 'node_topic', 'BAND_STATUS_PREFIX', 'message_class',
+           'ACCELERATION_TOPICS']
 
 #: The node's name (``ros2 node list`` shows ``/<namespace>/trb_spectra``).
 NODE_NAME = 'trb_spectra'
@@ -168,6 +170,14 @@ _TOPICS = (
     Topic('roughness', 'diagnostic_msgs/msg/DiagnosticArray', QoS(depth=10), 'in',
           'measured rail roughness: KeyValues wavelength_m and level_db (comma-separated '
           'third-octave levels in dB re 1 um, EN 15610)'),
+    Topic('measured_vibration', 'diagnostic_msgs/msg/DiagnosticArray', QoS(depth=10), 'in',
+          'a measured passage: one status per component (name car_body, bogie, wheelset, rail '
+          'or bridge; hardware_id the sensor), KeyValues band_hz (nominal third-octave '
+          'centres, Hz), level_db (dB re 1e-6 m/s^2), speed_mps; header.stamp the passage'),
+    *(Topic(f'acceleration/{c}', 'sensor_msgs/msg/Imu', SENSOR_DATA, 'in',
+            f'raw acceleration of the {c.replace("_", " ")}: linear_acceleration.z (m/s^2, '
+            'vertical, gravity included or not), timing from header.stamp; subscribed when '
+            'measure.acceleration lists the component') for c in COMPONENTS),
     Topic('~/bands', 'diagnostic_msgs/msg/DiagnosticArray', LATCHED, 'out',
           'one status per model x component with the band figures (m/s^2, Hz, dB)'),
     Topic('~/band_levels', 'std_msgs/msg/Float64MultiArray', LATCHED, 'out',
@@ -177,6 +187,13 @@ _TOPICS = (
           'in the band_hz label)'),
     Topic('~/spectra', 'std_msgs/msg/Float64MultiArray', LATCHED, 'out',
           'row 0 the frequency axis (Hz), then A(f) (m/s^2) per model x component'),
+    Topic('~/pad_estimate', 'diagnostic_msgs/msg/DiagnosticArray', LATCHED, 'out',
+          "the pads' state identified from the last identify.passages measured passages: "
+          'estimate, 90 % interval, identified frequency and stiffness there, residuals (dB), '
+          'level against alarm.pad_drift.* and alarm.residual.warn_db'),
+    Topic('~/residual', 'diagnostic_msgs/msg/DiagnosticArray', LATCHED, 'out',
+          'the last measured passage per component: measured, CS, FDS and fitted third-octave '
+          'levels (dB re 1e-6 m/s^2) per band'),
     Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', QoS(depth=10), 'out',
           'health and recorder status of the node'),
     Topic('/parameter_events', 'rcl_interfaces/msg/ParameterEvent', QoS(depth=1000),
@@ -185,6 +202,9 @@ _TOPICS = (
 
 #: ``{key: Topic}`` of every endpoint, in a fixed order.
 TOPICS: dict[str, Topic] = {t.key: t for t in _TOPICS}
+#: The raw acceleration input of each component (subscribed only when measure.acceleration
+#: lists it).
+ACCELERATION_TOPICS: dict[str, str] = {c: f'acceleration/{c}' for c in COMPONENTS}
 #: Keys allowed in ``record.topics`` (every topic).
 RECORDABLE_TOPICS: tuple[str, ...] = tuple(TOPICS)
 INPUTS: tuple[str, ...] = tuple(k for k, t in TOPICS.items() if t.direction == 'in')

@@ -7,10 +7,10 @@ Inputs
     ``geometry_msgs/TwistStamped`` -> speed (m/s);
     ``diagnostic_msgs/DiagnosticArray`` -> fastener parameter changes (with a log-log fit
     of Eq. (28) to a measured dynamic-stiffness curve), and -> a measured roughness
-    spectrum (``excitation.measured_*``).
+    spectrum (``excitation.measured_*``), and -> a measured passage (``measured_vibration``).
 Outputs
     ``~/bands`` (DiagnosticArray), ``~/band_levels``, ``~/third_octave`` and ``~/spectra``
-    (Float64MultiArray).
+    (Float64MultiArray); ``~/pad_estimate`` and ``~/residual`` (DiagnosticArray).
 
 Every format is written here once, each encoder beside its decoder
 (:func:`bands_message` / :func:`bands_from_message`, :func:`band_levels_message` /
@@ -18,7 +18,9 @@ Every format is written here once, each encoder beside its decoder
 :func:`third_octave_from_message`, :func:`spectra_message` / :func:`spectra_from_message`,
 :func:`twist_message` / :func:`speed_from_twist`, :func:`fastener_message` /
 :func:`fastener_update_from_diagnostics`, :func:`roughness_message` /
-:func:`roughness_from_diagnostics`, and :func:`parameter_value` for the
+:func:`roughness_from_diagnostics`, :func:`measured_vibration_message` /
+:func:`passage_from_diagnostics`, :func:`pad_estimate_message` /
+:func:`pad_estimate_from_message`, and :func:`parameter_value` for the
 ``rcl_interfaces/ParameterValue`` of recorded parameter events); review, replay, the demo
 and the tests decode through these, never ad hoc.
 """
@@ -45,7 +47,10 @@ __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 
            'ThirdOctaveMessage', 'CASE_VALUE_KEYS', 'case_parameters', 'Level', 'alarm_levels',
            'health_status',
            'status_values', 'parameter_value',
-           'stamp_text', 'check_stamp', 'BAND_STATUS_PREFIX', 'STAMP_DIM', 'MAX_INPUT_POINTS']
+           'stamp_text', 'check_stamp', 'BAND_STATUS_PREFIX', 'STAMP_DIM', 'MAX_INPUT_POINTS',
+           'passage_from_diagnostics', 'measured_vibration_message', 'pad_estimate_message',
+           'pad_estimate_from_message', 'residual_message', 'PAD_ESTIMATE_STATUS',
+           'RESIDUAL_STATUS_PREFIX', 'MEASURED_KEYS']
 _FASTENER_KEYS = ('stiffness_n_per_m', 'loss_factor', 'reference_frequency_hz', 'slope',
                   'spacing_m')
 _CURVE_KEYS = ('measured_frequency_hz', 'measured_stiffness_n_per_m')
@@ -680,3 +685,165 @@ def parameter_value(value):
         return None
     v = getattr(value, name)
     return v if value.type <= T.PARAMETER_STRING else list(v)
+
+
+# -- measured vibration and the pads' state (issue 22) ----------------------------------------
+#: the KeyValues of a ``measured_vibration`` status
+MEASURED_KEYS = ('band_hz', 'level_db', 'speed_mps')
+
+
+def _stamp_ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def passage_from_diagnostics(msg):
+    """
+    Build a measured passage (:class:`trb_ros.measurement.Passage`) from ``measured_vibration``.
+
+    One status per measured component: ``name`` the component, ``hardware_id`` the sensor,
+    KeyValues ``band_hz`` and ``level_db`` (comma-separated, equal length) and ``speed_mps``
+    (the same in every status).  The passage's id is its stamp.  Raises InputError (one line).
+    """
+    from ..measurement import MeasuredSpectrum, MeasurementError, Passage
+    topic = 'measured_vibration'
+    if not msg.status:
+        raise InputError(f'{topic}: no status; allowed: one per measured component')
+    spectra, speeds = [], []
+    for st in msg.status:
+        values = {}
+        for kv in st.values:
+            key = kv.key.strip()
+            if key not in MEASURED_KEYS:
+                raise InputError(f"{topic}: unknown key '{_short(key)}'; allowed: "
+                                 + ', '.join(MEASURED_KEYS))
+            if key in values:
+                raise InputError(f"{topic}: key '{key}' given twice in {_short(st.name)}")
+            values[key] = kv.value
+        missing = [k for k in MEASURED_KEYS if k not in values]
+        if missing:
+            raise InputError(f'{topic}: {_short(st.name)} has no {missing[0]}; allowed: '
+                             'KeyValues ' + ', '.join(MEASURED_KEYS))
+        speeds.append(_number('speed_mps', values['speed_mps'], topic))
+        try:
+            spectra.append(MeasuredSpectrum(
+                component=st.name.strip(), sensor_id=st.hardware_id,
+                band_hz=_numbers('band_hz', values['band_hz'], topic),
+                level_db=_numbers('level_db', values['level_db'], topic)))
+        except MeasurementError as e:
+            raise InputError(f'{topic}: {e}') from None
+    if max(speeds) != min(speeds):
+        raise InputError(f'{topic}: speed_mps {min(speeds):g} and {max(speeds):g} m/s in one '
+                         'passage; allowed: the same in every status')
+    try:
+        return Passage(passage_id=stamp_text(msg.header.stamp), speed_mps=speeds[0],
+                       spectra=spectra, stamp_ns=_stamp_ns(msg.header.stamp))
+    except MeasurementError as e:
+        raise InputError(f'{topic}: {e}') from None
+
+
+def measured_vibration_message(passage, stamp=None) -> DiagnosticArray:
+    """``measured_vibration`` of a :class:`trb_ros.measurement.Passage` (tools, tests)."""
+    m = DiagnosticArray()
+    if stamp is not None:
+        m.header.stamp = stamp
+    for s in passage.spectra:
+        m.status.append(DiagnosticStatus(name=s.component, hardware_id=s.sensor_id, values=[
+            KeyValue(key='band_hz', value=','.join(f'{b:g}' for b in s.band_hz)),
+            KeyValue(key='level_db', value=','.join(repr(float(v)) for v in s.level_db)),
+            KeyValue(key='speed_mps', value=repr(float(passage.speed_mps)))]))
+    return m
+
+
+#: the name of the ``~/pad_estimate`` status
+PAD_ESTIMATE_STATUS = f'{BAND_STATUS_PREFIX}/pad_estimate'
+
+
+def _csv(values, fmt=repr):
+    return ','.join(fmt(float(v)) for v in values)
+
+
+def pad_estimate_message(estimate, *, stamp, section_id: str, level, message: str,
+                         passage_ids=(), applied: bool = False) -> DiagnosticArray:
+    """
+    ``~/pad_estimate``: one status, the :class:`trb_ros.measurement.PadEstimate`.
+
+    Values: per fitted parameter ``<name>`` (the estimate), ``<name>.ci90_low``,
+    ``<name>.ci90_high``, ``<name>.declared``, ``<name>.identifiable``; then
+    ``identified_frequency_hz``, ``stiffness_at_identified_n_per_m`` with
+    ``stiffness_at_identified_ci90_low``/``_high``, ``declared_stiffness_at_identified_n_per_m``,
+    ``drift_ratio``, ``correlation.<a>|<b>``, ``residual_rms_<declared|fitted|cs|fds>_db``,
+    ``better_model``, ``passages``, ``passage_ids``, ``bands``, ``band_hz``, ``levels``,
+    ``evaluations``, ``compute_s``, ``converged``, ``applied``.
+    """
+    e = estimate
+    vals = []
+    for n in e.fitted:
+        lo, hi = e.ci90[n]
+        vals += [_kv(n, float(e.estimate[n])), _kv(f'{n}.ci90_low', float(lo)),
+                 _kv(f'{n}.ci90_high', float(hi)), _kv(f'{n}.declared', float(e.declared[n])),
+                 _kv(f'{n}.identifiable', 'true' if e.identifiable[n] else 'false')]
+    lo, hi = e.stiffness_at_identified_ci90
+    vals += [_kv('identified_frequency_hz', float(e.identified_frequency_hz)),
+             _kv('stiffness_at_identified_n_per_m', float(e.stiffness_at_identified_n_per_m)),
+             _kv('stiffness_at_identified_ci90_low', float(lo)),
+             _kv('stiffness_at_identified_ci90_high', float(hi)),
+             _kv('declared_stiffness_at_identified_n_per_m',
+                 float(e.declared_stiffness_at_identified_n_per_m)),
+             _kv('drift_ratio', float(e.drift_ratio))]
+    for i, a in enumerate(e.fitted):
+        for j, b in enumerate(e.fitted[i + 1:], i + 1):
+            vals.append(_kv(f'correlation.{a}|{b}', float(e.correlation[i, j])))
+    vals += [_kv(f'residual_rms_{k.lower()}_db', float(v)) for k, v in e.residual_rms_db.items()]
+    vals += [_kv('better_model', e.better_model), _kv('passages', e.passages),
+             _kv('passage_ids', ','.join(passage_ids)), _kv('bands', e.bands),
+             _kv('band_hz', _csv(e.band_hz, lambda v: f'{v:g}')), _kv('levels', e.levels),
+             _kv('evaluations', e.evaluations), _kv('compute_s', float(e.compute_s)),
+             _kv('converged', 'true' if e.converged else 'false'),
+             _kv('applied', 'true' if applied else 'false')]
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    arr.status = [DiagnosticStatus(level=Level(level).byte(), name=PAD_ESTIMATE_STATUS,
+                                   hardware_id=section_id, message=message, values=vals)]
+    return arr
+
+
+def pad_estimate_from_message(msg) -> dict:
+    """Decode ``~/pad_estimate``: ``{key: float or text}``, ``level``, ``message``, ``stamp``."""
+    st = msg.status[0]
+    out = {'level': Level(st.level[0] if isinstance(st.level, bytes) else st.level).name,
+           'message': st.message, 'stamp': stamp_text(msg.header.stamp)}
+    for k, v in status_values(st).items():
+        try:
+            out[k] = float(v)
+        except ValueError:
+            out[k] = v
+    return out
+
+
+#: the prefix of the ``~/residual`` status names (``trb_spectra/residual/<component>``)
+RESIDUAL_STATUS_PREFIX = f'{BAND_STATUS_PREFIX}/residual'
+
+
+def residual_message(estimate, passage_id: str, *, stamp, section_id: str) -> DiagnosticArray:
+    """
+    ``~/residual``: per component of passage ``passage_id``, the levels per band (dB).
+
+    One status ``trb_spectra/residual/<component>``; values ``passage``, ``band_hz``,
+    ``measured_db``, ``cs_db``, ``fds_db``, ``fitted_db`` (comma-separated) and
+    ``residual_rms_<cs|fds|fitted>_db`` of the component.
+    """
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    for c in estimate.per_component:
+        if c.passage_id != passage_id:
+            continue
+        rms = {k: float(np.sqrt(np.mean((c.measured_db - lv) ** 2))) for k, lv in
+               (('cs', c.cs_db), ('fds', c.fds_db), ('fitted', c.fitted_db))}
+        arr.status.append(DiagnosticStatus(
+            name=f'{RESIDUAL_STATUS_PREFIX}/{c.component}', hardware_id=section_id,
+            message=f'fitted residual {rms["fitted"]:.2f} dB RMS', values=[
+                _kv('passage', passage_id), _kv('band_hz', _csv(c.band_hz, lambda v: f'{v:g}')),
+                _kv('measured_db', _csv(c.measured_db)), _kv('cs_db', _csv(c.cs_db)),
+                _kv('fds_db', _csv(c.fds_db)), _kv('fitted_db', _csv(c.fitted_db)),
+                *(_kv(f'residual_rms_{k}_db', v) for k, v in rms.items())]))
+    return arr

@@ -13,7 +13,9 @@ A thin rclpy layer that wires small parts together:
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
+import math
 import os
 import signal
 import sys
@@ -32,19 +34,23 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from . import messages as conv
 from .health import Health, truncate
-from .interface import NODE_NAME, TOPICS
+from .identify import FitJob, PadIdentifier
+from .interface import ACCELERATION_TOPICS, NODE_NAME, TOPICS
 from .recording import Recording
 from .sections import record_budget_warnings
 from .settings import ALL_PARAMETER_SPECS, default_record_directory, startup_settings
 from .settings import thresholds
 from .worker import ComputeShare, Job, ModelPool, RecomputeWorker
 from ..host import keep_freed_memory, limit_math_threads, process_age_s
+from ..measurement import check_bands, MeasurementError
 from ..model import check_cost, PARAMETER_SPECS, ParameterError, TRBParameters
 from ..recording.mcap import RecorderState
 
 __all__ = ['TRBSpectraNode', 'StartupError', 'parameter_overrides', 'start_ros',
            'spin_until_stopped', 'main']
 
+#: the most measured passages a node keeps (identify.passages is at most this)
+NODE_PASSAGES_KEPT = 1000
 #: How long a stopping node waits for a compute under way before it abandons it (s).
 STOP_TIMEOUT_S = 1.0
 _PARAMETER_TYPES = {'float': ParameterType.PARAMETER_DOUBLE,
@@ -110,6 +116,8 @@ def parameter_overrides(values) -> list:
             elif kind == 'str_list' and isinstance(value, (list, tuple)) and \
                     all(isinstance(v, str) for v in value):
                 value = list(value)
+                if not value and not ALL_PARAMETER_SPECS[name].default:
+                    continue    # the default: rclpy would type an empty override as bytes
             else:
                 kind = None
         except (TypeError, ValueError):
@@ -117,6 +125,34 @@ def parameter_overrides(values) -> list:
         out.append(Parameter(name, types[kind], value) if kind in types else
                    Parameter(name, value=value))   # as given: the node reports a bad one
     return out
+
+
+def pad_estimate_level(estimate, alarm):
+    """
+    Give the (level, one line) of a pad estimate against ``alarm.pad_drift`` and ``.residual``.
+
+    ERROR when |K(f*)/K_declared(f*) - 1| reaches ``error_ratio``, WARN when it reaches
+    ``warn_ratio`` or the fitted residual RMS reaches ``alarm.residual.warn_db``; data that
+    cannot see the pads are OK and say so (they tell nothing of the pads).
+    """
+    d, r = estimate.drift_ratio, estimate.residual_rms_db['fitted']
+    f, k = estimate.identified_frequency_hz, estimate.stiffness_at_identified_n_per_m
+    kd = estimate.declared_stiffness_at_identified_n_per_m
+    if math.isnan(d):
+        text = 'the pads are not identifiable from these passages'
+    else:
+        text = (f'pad stiffness at {f:.0f} Hz {k / 1e6:.4g} kN/mm, declared {kd / 1e6:.4g} '
+                f'({100 * (k / kd - 1):+.1f} %)')
+    text += f'; residual {r:.2f} dB RMS, {estimate.better_model} explains the data better'
+    level = conv.Level.OK
+    pd, rl = alarm.pad_drift, alarm.residual
+    if not math.isnan(d) and pd.error_ratio > 0 and d >= pd.error_ratio:
+        level = conv.Level.ERROR
+    elif not math.isnan(d) and pd.warn_ratio > 0 and d >= pd.warn_ratio:
+        level = conv.Level.WARN
+    elif rl.warn_db > 0 and r >= rl.warn_db:
+        level = conv.Level.WARN
+    return level, text
 
 
 class InputParameter(Parameter):
@@ -138,9 +174,13 @@ class InputParameter(Parameter):
 
 class TRBSpectraNode(Node):
     """
-    Publishes ``~/bands``, ``~/band_levels``, ``~/third_octave``, ``~/spectra``, ``/diagnostics``.
+    The trb_spectra node: CS/FDS spectra, band summaries and the pads' state, live.
 
-    Subscribes to ``speed``, ``fastener_params`` and ``roughness``
+    Publishes ``~/bands``, ``~/band_levels``, ``~/third_octave``, ``~/spectra``,
+    ``~/pad_estimate``, ``~/residual`` and ``/diagnostics``.
+
+    Subscribes to ``speed``, ``fastener_params``, ``roughness``, ``measured_vibration`` and
+    the ``acceleration/<component>`` of ``measure.acceleration``
     (:data:`trb_ros.ros.interface.TOPICS`).
     Every parameter of :data:`trb_ros.model.PARAMETER_SPECS` and of
     :data:`trb_ros.ros.settings.NODE_PARAMETER_SPECS` is declared with a descriptor.
@@ -168,7 +208,13 @@ class TRBSpectraNode(Node):
             if name == 'record.directory' and not default:
                 default = own_directory         # '' is this node's own directory
             try:
-                self.declare_parameter(name, default, _descriptor(spec))
+                if spec.kind == 'str_list' and not default:
+                    # rclpy types an empty list as a byte array: declare the type, then []
+                    self.declare_parameter(name, Parameter.Type.STRING_ARRAY, _descriptor(spec))
+                    if self.get_parameter_or(name).type_ == Parameter.Type.NOT_SET:
+                        self.set_parameters([Parameter(name, Parameter.Type.STRING_ARRAY, [])])
+                else:
+                    self.declare_parameter(name, default, _descriptor(spec))
             except Exception as e:      # rclpy raises for a bad override in the params file
                 raise StartupError(f'parameter {name}: {e}'.splitlines()[0]) from None
         values = {n: _py(self.get_parameter(n).value) for n in ALL_PARAMETER_SPECS}
@@ -196,11 +242,20 @@ class TRBSpectraNode(Node):
         self._pubs, endpoints = {}, {}
         handlers = {'speed': self._on_speed_raw, 'fastener_params': self._on_fastener_raw,
                     'roughness': self._on_roughness_raw,
+                    'measured_vibration': self._on_measured_raw,
                     '/parameter_events': self._on_parameter_event_raw}
+        self._windows = None
+        if self._settings.measure.acceleration:
+            from .acceleration import AccelerationWindows
+            self._windows = AccelerationWindows(self._settings)
+            for c in self._settings.measure.acceleration:
+                handlers[ACCELERATION_TOPICS[c]] = self._on_acceleration_raw(c)
         for key, topic in TOPICS.items():
             if key == '/parameter_events' and not parameter_events:
                 endpoints[key] = topic.name         # handed over by the owner
                 continue
+            if topic.direction == 'in' and key not in handlers:
+                continue                # an acceleration input measure.acceleration leaves out
             if topic.direction == 'out':
                 ep = self._pubs[key] = self.create_publisher(
                     topic.message_class(), topic.name, topic.qos.profile())
@@ -223,6 +278,12 @@ class TRBSpectraNode(Node):
             self._publish_result, ModelPool(on_event=lambda text: self.get_logger().info(text),
                                             share=compute_share),
             on_error=lambda text: self.get_logger().error(text))
+        #: the last measured passages (the newest last); the fit takes identify.passages
+        self._passages = collections.deque(maxlen=NODE_PASSAGES_KEPT)
+        self._identifier = PadIdentifier(
+            self._publish_estimate, self._worker.pool,
+            on_error=lambda text: self._reject(text))
+        self._applied_estimate = None
         # /diagnostics on the steady clock: it keeps reporting with use_sim_time and no /clock
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = self.create_timer(self._settings.diagnostics.period_s,
@@ -367,6 +428,120 @@ class TRBSpectraNode(Node):
             self._recording.record('roughness', data, info)
             self._on_roughness(msg)
 
+    def _on_measured_raw(self, data, info):
+        msg = self._decode('measured_vibration', data)
+        if msg is None:
+            return
+        self.health.measured.tick(time.monotonic())
+        try:
+            conv.check_stamp(msg.header.stamp, 'measured_vibration')
+            with self._lock:
+                core = self._core
+            passage = check_bands(conv.passage_from_diagnostics(msg), core)
+        except (conv.InputError, MeasurementError) as e:
+            self._reject(f'measured_vibration rejected: {e}')
+            return
+        self._recording.record('measured_vibration', data, info)
+        self._add_passage(passage, msg.header.stamp)
+
+    def _on_acceleration_raw(self, component):
+        key = ACCELERATION_TOPICS[component]
+
+        def handle(data, info):
+            msg = self._decode(key, data)
+            if msg is None:
+                return
+            self._recording.record(key, data, info)
+            with self._lock:
+                speed, core = self._speed, self._core
+            try:
+                done = self._windows.add(component, msg, speed, core)
+            except MeasurementError as e:
+                self._reject(f'{key} rejected: {e}')
+                return
+            for passage, stamp in done:
+                self._measured_window(passage, stamp)
+        return handle
+
+    def _measured_window(self, passage, stamp):
+        """Check and fit a passage cut from the raw accelerations, as a measured one."""
+        try:
+            with self._lock:
+                core = self._core
+            passage = check_bands(passage, core)
+        except MeasurementError as e:
+            self._reject(f'acceleration window rejected: {e}')
+            return
+        self._add_passage(passage, stamp)
+
+    def _add_passage(self, passage, stamp):
+        with self._lock:
+            self._passages.append(passage)
+            n = self._settings.identify.passages
+            job = FitJob(params=dataclasses.replace(self._core, speed_mps=passage.speed_mps),
+                         settings=self._settings, passages=tuple(self._passages)[-n:],
+                         stamp=stamp, received=time.monotonic())
+        self._identifier.submit(job)
+
+    def _publish_estimate(self, job, estimate):
+        """Publish and record ``~/pad_estimate`` and ``~/residual`` (identifier thread)."""
+        s = job.settings
+        level, message = pad_estimate_level(estimate, s.alarm)
+        applied = self._apply_estimate(job, estimate) if s.identify.apply else ''
+        if applied:
+            message = f'{message}; applied {applied}'
+        msgs = {'~/pad_estimate': conv.pad_estimate_message(
+                    estimate, stamp=job.stamp, section_id=s.section_id, level=level,
+                    message=message, passage_ids=[p.passage_id for p in job.passages],
+                    applied=bool(applied)),
+                '~/residual': conv.residual_message(
+                    estimate, job.passages[-1].passage_id, stamp=job.stamp,
+                    section_id=s.section_id)}
+        for key, msg in msgs.items():
+            if self._worker.stopping:
+                return
+            data = serialize_message(msg)
+            self._pubs[key].publish(data)
+            self._recording.record(key, data)
+        self.last_estimate = estimate
+
+    #: the PadEstimate last published (None before the first)
+    last_estimate = None
+
+    def _apply_estimate(self, job, estimate) -> str:
+        """
+        Apply ``estimate`` as a fastener message would, when the data say the pads changed.
+
+        Only identifiable parameters; only when the pads moved by at least
+        ``alarm.pad_drift.warn_ratio`` (K at the identified frequency; an estimate is not
+        chased through its own noise, so an applied one is not applied again), the declared
+        value is outside the 90 % interval and the interval is narrower than
+        ``identify.apply_max_interval_ratio``.  Returns what was applied ('' if nothing).
+        """
+        ratio = job.settings.identify.apply_max_interval_ratio
+        warn = job.settings.alarm.pad_drift.warn_ratio
+        if not estimate.drift_ratio >= warn:          # NaN (not identifiable) included
+            return ''
+        changes = {}
+        for n in estimate.fitted:
+            lo, hi = estimate.ci90[n]
+            narrow = (hi / lo < ratio) if lo > 0 else False
+            if estimate.identifiable[n] and narrow and not (lo <= estimate.declared[n] <= hi):
+                changes[n] = estimate.estimate[n]
+        if not changes:
+            return ''
+        with self._lock:
+            current = self._core.to_flat()
+        if any(current[n] != estimate.declared[n] for n in changes):
+            return ''               # the pads changed since the fit began: the next fit decides
+        params = [InputParameter(n, v, stamp=job.stamp, source='pad_estimate')
+                  for n, v in changes.items()]
+        if not self.set_parameters_atomically(params).successful:
+            return ''
+        text = ', '.join(f'{n} = {v:.6g}' for n, v in changes.items())
+        self.get_logger().info(f'pad estimate applied: {text}')
+        return text
+
     def _on_parameter_event_raw(self, data, info):
         ev = self._decode('/parameter_events', data)
         if ev is not None and ev.node == self.get_fully_qualified_name():
@@ -491,6 +666,7 @@ class TRBSpectraNode(Node):
                                pad_solver=pool.solver_for(core, settings.model.pad_solver),
                                eigen_state=pool.eigen_state, ready=self._ready,
                                stale_after_s=settings.diagnostics.period_s,
+                               identify=self._identifier.stats,
                                clock=self._clock_state()),
             self._recording.status(f'{self.get_fully_qualified_name()}: recorder', settings)]
         self._pubs['/diagnostics'].publish(arr)
@@ -525,6 +701,7 @@ class TRBSpectraNode(Node):
         A fleet asks all its nodes at once, so that their files are finished in parallel.
         """
         self._worker.request_stop()
+        self._identifier.request_stop()
         self._recording.request_close()
 
     def finish(self, timeout: float = 10.0):
@@ -535,6 +712,7 @@ class TRBSpectraNode(Node):
         is finished all the same.
         """
         self._worker.close(timeout)
+        self._identifier.close(timeout)
         dropped = self._recording.close(max(timeout, 1.0))   # summary and index written
         if dropped:
             self.get_logger().warning(f'recording: {dropped} queued messages could not be '
@@ -556,8 +734,18 @@ class TRBSpectraNode(Node):
 
     @property
     def compute_abandoned(self) -> bool:
-        """Tell whether a compute was still running when the node was stopped."""
-        return self._worker.alive
+        """Tell whether a compute (or a fit) was still running when the node was stopped."""
+        return self._worker.alive or self._identifier.alive
+
+    @property
+    def identify_stats(self):
+        """Give the identifier's :class:`~trb_ros.ros.identify.IdentifyStats`."""
+        return self._identifier.stats
+
+    @property
+    def identify_idle(self) -> bool:
+        """Tell whether no pad fit is running or pending."""
+        return self._identifier.idle
 
 
 #: parameters rclpy declares on every node, allowed in a node's block of a parameter file

@@ -100,10 +100,11 @@ class Recording:
                            max_total_bytes=rs.max_total_bytes, max_age_s=rs.max_age_s,
                            on_delete=self._on_delete, serialize=_serialize,
                            on_state=self._on_state, name=self._name)
-        for key in rs.topics:
+        keys = [k for k in rs.topics if k in self._names]   # the endpoints the node made
+        for key in keys:
             rec.add_channel(self._names[key], TOPICS[key].type_name,
                             TOPICS[key].qos.to_metadata())
-        self._keys = frozenset(rs.topics)
+        self._keys = frozenset(keys)
         self._spectra = _EveryOrOnChange(rs.spectra_period_s)   # every file starts with spectra
         self._diagnostics = _EveryOrOnChange(rs.diagnostics_period_s)
         self._recorder = rec

@@ -24,7 +24,17 @@ from ..model import WEIGHTED_FIGURES
 from ..recording.mcap import read_messages, RecordingError
 
 __all__ = ['CSV_COLUMNS', 'BandsRecord', 'Session', 'load_session', 'summary_text',
-           'band_rows', 'write_csv', 'recompute', 'plot_session', 'load_sessions']
+           'band_rows', 'write_csv', 'recompute', 'plot_session', 'load_sessions',
+           'PAD_COLUMNS', 'write_pads']
+
+#: the columns of ``trb-review --pads DIR``'s pad_estimates.csv (one row per estimate; then
+#: the fitted parameters' estimate, interval and declared value)
+PAD_COLUMNS = ('time_s', 'stamp', 'level', 'identified_frequency_hz',
+               'stiffness_at_identified_n_per_m', 'stiffness_at_identified_ci90_low',
+               'stiffness_at_identified_ci90_high', 'declared_stiffness_at_identified_n_per_m',
+               'drift_ratio', 'residual_rms_declared_db', 'residual_rms_fitted_db',
+               'residual_rms_cs_db', 'residual_rms_fds_db', 'better_model', 'passages',
+               'passage_ids', 'message')
 
 #: the columns of ``trb-review --csv``: one row per message x model x component
 CSV_COLUMNS = (['time_s', 'stamp', 'model', 'component', 'level', *conv.CASE_VALUE_KEYS,
@@ -57,6 +67,8 @@ class Session:
     truncated: list = field(default_factory=list)
     warnings: list = field(default_factory=list)   # damaged files, chunks and messages
     section: str = ''           # the node whose ~/bands these are (its full name)
+    pad_estimates: list = field(default_factory=list)   # (log_time_ns, decoded ~/pad_estimate)
+    residuals: list = field(default_factory=list)       # (log_time_ns, {component: values})
 
 
 def _bands_topics(rec) -> list:
@@ -123,14 +135,22 @@ def _session(recs, bands_topic, warnings) -> Session:
             snapshot = json.loads(r.metadata['trb_parameters']['json'])
             break
     counts, bands, spectra, octaves, speeds, changes, fast = {}, [], [], [], [], [], 0
+    pads, residuals = [], []
     cls_cache, undecodable = {}, {}
     for m in msgs:
         counts[m.topic] = counts.get(m.topic, 0) + 1
         try:
             if m.type_name not in cls_cache:
                 cls_cache[m.type_name] = message_class(m.type_name)
-            _decode_into(m, cls_cache[m.type_name], bands_topic, node_ns, bands, spectra,
-                         octaves, speeds, changes, deserialize_message)
+            if m.topic == f'{node_ns}/pad_estimate':
+                pads.append((m.log_time_ns, conv.pad_estimate_from_message(
+                    deserialize_message(m.data, cls_cache[m.type_name]))))
+            elif m.topic == f'{node_ns}/residual':
+                residuals.append((m.log_time_ns, _residual_values(
+                    deserialize_message(m.data, cls_cache[m.type_name]))))
+            else:
+                _decode_into(m, cls_cache[m.type_name], bands_topic, node_ns, bands, spectra,
+                             octaves, speeds, changes, deserialize_message)
         except Exception:                   # noqa: BLE001 - a type or record we cannot decode
             undecodable[m.topic] = undecodable.get(m.topic, 0) + 1
             continue
@@ -146,7 +166,20 @@ def _session(recs, bands_topic, warnings) -> Session:
                    speeds=speeds, fastener_inputs=fast, parameter_snapshot=snapshot,
                    parameter_changes=changes,
                    truncated=[(str(r.path), r.problem) for r in recs if r.truncated],
-                   warnings=warnings, section=node_ns)
+                   warnings=warnings, section=node_ns, pad_estimates=pads,
+                   residuals=residuals)
+
+
+def _residual_values(msg) -> dict:
+    """``{component: {'passage': id, 'band_hz': array, 'measured_db': array, ...}}``."""
+    out = {}
+    for st in msg.status:
+        v = conv.status_values(st)
+        comp = st.name.rsplit('/', 1)[-1]
+        out[comp] = {'passage': v['passage'], **{
+            k: np.array([float(x) for x in v[k].split(',')])
+            for k in ('band_hz', 'measured_db', 'cs_db', 'fds_db', 'fitted_db')}}
+    return out
 
 
 def _decode_into(m, cls, bands_topic, node_ns, bands, spectra, octaves, speeds, changes,
@@ -220,6 +253,17 @@ def summary_text(s: Session) -> str:
         for span, spacing, coaches, df in geometry:
             print(f'  span {span:g} m, fastener spacing {spacing:g} m, {coaches:g} coach(es), '
                   f'df = {df:g} Hz', file=out)
+    if s.pad_estimates:
+        print(f'pad estimates: {len(s.pad_estimates)} (K at the identified frequency, 90 % '
+              'interval, declared; level):', file=out)
+        for ts, e in s.pad_estimates:
+            print(f'  {(ts - s.t0_ns) / 1e9:8.2f} s: '
+                  f'{e["stiffness_at_identified_n_per_m"]:.4g} N/m at '
+                  f'{e["identified_frequency_hz"]:.0f} Hz '
+                  f'({e["stiffness_at_identified_ci90_low"]:.4g} - '
+                  f'{e["stiffness_at_identified_ci90_high"]:.4g}), declared '
+                  f'{e["declared_stiffness_at_identified_n_per_m"]:.4g}; {e["level"]}: '
+                  f'{e["message"]}', file=out)
     print('band RMS over time (m/s2, low/medium/high):', file=out)
     comps = ('wheelset', 'rail', 'bridge')
     head = f'{"t (s)":>8} {"V m/s":>7} {"K0 N/m":>9} ' + ' '.join(
@@ -372,5 +416,103 @@ def plot_session(s: Session, path, at_s=None):
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format='png')
+    plt.close(fig)
+    atomic_write(path, buf.getvalue())
+
+
+def write_pads(s: Session, directory) -> list:
+    """
+    Write the pads' trend and the measured against predicted third octaves; return the paths.
+
+    ``pad_estimates.csv`` (:data:`PAD_COLUMNS`, then per fitted parameter its estimate,
+    ``.ci90_low``, ``.ci90_high``, ``.declared``), ``pad_trend.png`` (K at the identified
+    frequency and its 90 % interval per estimate against the declared value),
+    ``residuals.csv`` (one row per passage, component and band: measured, CS, FDS, fitted,
+    dB) and ``residual_<passage>.png`` per passage.  RecordingError if none was recorded.
+    """
+    from pathlib import Path
+    if not s.pad_estimates:
+        raise RecordingError(f'{s.files[0]}: no ~/pad_estimate recorded (no measured passage '
+                             'reached the node)')
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    fitted = sorted({k[:-len('.declared')] for _, e in s.pad_estimates for k in e
+                     if k.endswith('.declared')})
+    cols = list(PAD_COLUMNS) + [f'{n}{x}' for n in fitted
+                                for x in ('', '.ci90_low', '.ci90_high', '.declared')]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, extrasaction='ignore', lineterminator='\n')
+    w.writeheader()
+    for ts, e in s.pad_estimates:
+        w.writerow({'time_s': (ts - s.t0_ns) / 1e9, **e})
+    written = [out / 'pad_estimates.csv']
+    atomic_write(written[0], buf.getvalue())
+    rows = io.StringIO()
+    rw = csv.writer(rows, lineterminator='\n')
+    rw.writerow(['time_s', 'passage', 'component', 'band_hz', 'measured_db', 'cs_db', 'fds_db',
+                 'fitted_db'])
+    last = {}
+    for ts, comps in s.residuals:
+        for c, v in comps.items():
+            for i, b in enumerate(v['band_hz']):
+                levels = [repr(float(v[k][i]))
+                          for k in ('measured_db', 'cs_db', 'fds_db', 'fitted_db')]
+                rw.writerow([(ts - s.t0_ns) / 1e9, v['passage'], c, f'{b:g}', *levels])
+            last[v['passage']] = comps          # the latest fit's view of each passage
+    written.append(out / 'residuals.csv')
+    atomic_write(written[-1], rows.getvalue())
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    stamps = np.array([float(e['stamp']) for _, e in s.pad_estimates])
+    t = stamps - stamps[0]              # passage time: the stamp of the newest passage
+    k = np.array([e['stiffness_at_identified_n_per_m'] for _, e in s.pad_estimates]) / 1e6
+    lo = np.array([e['stiffness_at_identified_ci90_low'] for _, e in s.pad_estimates]) / 1e6
+    hi = np.array([e['stiffness_at_identified_ci90_high'] for _, e in s.pad_estimates]) / 1e6
+    kd = np.array([e['declared_stiffness_at_identified_n_per_m']
+                   for _, e in s.pad_estimates]) / 1e6
+    f = np.array([e['identified_frequency_hz'] for _, e in s.pad_estimates])
+    fig, (ax, axf) = plt.subplots(2, 1, figsize=(9, 6), sharex=True,
+                                  gridspec_kw={'height_ratios': [3, 1]})
+    ax.errorbar(t, k, yerr=[k - lo, hi - k], fmt='o', color='C3', capsize=3,
+                label='identified, 90 % interval')
+    ax.step(t, kd, 'k--', where='post', label='declared')
+    ax.set_ylabel('pad stiffness at the identified frequency (kN/mm)')
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    axf.plot(t, f, 'o-', color='C0')
+    axf.set_ylabel('identified f (Hz)')
+    axf.set_xlabel(f"passage time (s after {stamps[0]:.0f} s, the first estimate's stamp)")
+    axf.grid(True, alpha=0.3)
+    title = f'{s.section}: pad estimates per passage'
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    written.append(out / 'pad_trend.png')
+    _save_png(plt, fig, written[-1], title)
+    for pid, comps in last.items():
+        fig, axes = plt.subplots(1, len(comps), figsize=(4.2 * len(comps), 4), squeeze=False)
+        for ax, (c, v) in zip(axes[0], comps.items()):
+            ax.semilogx(v['band_hz'], v['measured_db'], 'ko', ms=4, label='measured')
+            for key, style, name in (('cs_db', 'C0--', 'CS declared'),
+                                     ('fds_db', 'C1--', 'FDS declared'),
+                                     ('fitted_db', 'C3-', 'FDS fitted')):
+                ax.semilogx(v['band_hz'], v[key], style, label=name)
+            ax.set_title(c.replace('_', ' '), fontsize=9)
+            ax.set_xlabel('band centre (Hz)')
+            ax.set_ylabel('level (dB re 1e-6 m/s^2)', fontsize=8)
+            ax.grid(True, which='both', alpha=0.3)
+        axes[0, 0].legend(fontsize=7)
+        title = f'{s.section}: passage {pid}, measured and modelled third octaves'
+        fig.suptitle(title, fontsize=10)
+        fig.tight_layout()
+        safe = ''.join(ch if ch.isalnum() or ch in '-_.' else '_' for ch in pid)
+        written.append(out / f'residual_{safe}.png')
+        _save_png(plt, fig, written[-1], title)
+    return written
+
+
+def _save_png(plt, fig, path, title):
+    buf = io.BytesIO()
+    fig.savefig(buf, format='png', metadata={'Title': title})
     plt.close(fig)
     atomic_write(path, buf.getvalue())

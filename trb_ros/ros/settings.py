@@ -18,6 +18,7 @@ from pathlib import PurePosixPath
 from typing import Any, Mapping
 
 from .interface import RECORDABLE_TOPICS
+from ..measurement import DEFAULT_FIT, FITTABLE
 from ..model import BANDS, COMPONENTS, PAD_SOLVERS, PARAMETER_SPECS
 from ..model.declare import FlatNames, parameter, ParameterError, ParameterGroup, ParamSpec
 from ..model.declare import spec_of
@@ -195,15 +196,90 @@ class AlarmLimits(ParameterGroup):
                     f'{list(w)} in the {BANDS[b]} band; allowed: >= warn or 0')
 
 
+@dataclass(frozen=True, kw_only=True)
+class PadDriftLimits(ParameterGroup):
+    """How far the identified pads may drift from the declared before ``~/pad_estimate`` warns."""
+
+    _prefix = 'alarm.pad_drift'
+    warn_ratio: float = _n(0.2, '', 'WARN when the identified dynamic stiffness at the '
+                           'identified frequency differs from the declared by this fraction '
+                           '(|K/K_declared - 1|); 0 disables', low=0.0, high=100.0)
+    error_ratio: float = _n(0.5, '', 'ERROR when it differs by this fraction; 0 disables',
+                            low=0.0, high=100.0)
+
+    def _check(self):
+        w, e = self.warn_ratio, self.error_ratio
+        if w > 0 and e > 0 and e < w:
+            raise ParameterError('alarm.pad_drift.error_ratio', e,
+                                 f'>= alarm.pad_drift.warn_ratio ({w:g}) or 0')
+
+
+@dataclass(frozen=True, kw_only=True)
+class ResidualLimits(ParameterGroup):
+    """How far the model may miss the measured levels before ``~/pad_estimate`` warns."""
+
+    _prefix = 'alarm.residual'
+    warn_db: float = _n(3.0, 'dB', 'WARN when the RMS residual of the fitted model (measured - '
+                        'model third-octave levels) reaches this; 0 disables', low=0.0,
+                        high=100.0)
+
+
 #: One AlarmLimits class per component (its prefix names the component).
 _ALARM_CLASSES = {c: type(f'AlarmLimits_{c}', (AlarmLimits,),
                           {'_prefix': f'alarm.{c}', '__doc__': f'Alarm limits of the {c}.'})
                   for c in COMPONENTS}
 #: ``alarm.<component>``: the alarm limits of every component.
 Alarms = dataclasses.make_dataclass(
-    'Alarms', [(c, AlarmLimits, field(default_factory=cls)) for c, cls in _ALARM_CLASSES.items()],
+    'Alarms', [(c, AlarmLimits, field(default_factory=cls)) for c, cls in _ALARM_CLASSES.items()]
+    + [('pad_drift', PadDriftLimits, field(default_factory=PadDriftLimits)),
+       ('residual', ResidualLimits, field(default_factory=ResidualLimits))],
     frozen=True, kw_only=True)
-Alarms.__doc__ = 'Alarm limits per component (fields in COMPONENTS order).'
+Alarms.__doc__ = ('Alarm limits per component (fields in COMPONENTS order), then of the '
+                  'identified pads (pad_drift) and of the residual.')
+
+
+@dataclass(frozen=True, kw_only=True)
+class MeasureSettings(ParameterGroup):
+    """Measured vibration: raw accelerations to passage spectra."""
+
+    _prefix = 'measure'
+    acceleration: tuple = _r((), '', 'Components whose raw vertical acceleration the node '
+                             'takes (sensor_msgs/Imu on acceleration/<component>, best effort); '
+                             'empty = none', kind='str_list', choices=COMPONENTS)
+    window_s: float = _n(0.0, 's', 'Passage window of the raw accelerations: 0 = while the train '
+                         'speed is at or above input.min_speed_mps, else windows of this length',
+                         low=0.0, high=600.0)
+    max_samples: int = _r(1_000_000, '', 'The most samples a component buffers for one window '
+                          '(a window longer is cut into passages of this many)', kind='int',
+                          low=1024, high=6_000_000)
+
+
+@dataclass(frozen=True, kw_only=True)
+class IdentifySettings(ParameterGroup):
+    """Identification of the pads' state from measured passages."""
+
+    _prefix = 'identify'
+    parameters: tuple = _n(DEFAULT_FIT, '', 'Pad parameters fitted to the measured passages',
+                           kind='str_list', choices=tuple(FITTABLE))
+    passages: int = _n(5, '', 'The fit uses the last this many measured passages', kind='int',
+                       low=1, high=1000)
+    excitation_offset: bool = _n(True, '', 'Fit a level offset (dB) per passage: the pads are '
+                                 "read from the spectra's shape, not their level (the roughness "
+                                 'of a real line is rarely known)', kind='bool')
+    max_evaluations: int = _n(100, '', 'The most model evaluations of one fit', kind='int',
+                              low=10, high=100000)
+    apply: bool = _n(False, '', 'Apply an estimate to the declared pads (as a fastener_params '
+                     'message would) when the pads moved by at least alarm.pad_drift.warn_ratio, '
+                     'the declared value lies outside its 90 % interval and the interval is '
+                     'narrow enough', kind='bool')
+    apply_max_interval_ratio: float = _n(1.2, '', 'identify.apply applies only an estimate '
+                                         'whose 90 % interval (high/low) is narrower than this',
+                                         low=1.0, high=100.0, low_open=True)
+
+    def _check(self):
+        if not self.parameters or len(set(self.parameters)) != len(self.parameters):
+            raise ParameterError('identify.parameters', list(self.parameters),
+                                 'one or more distinct of ' + ', '.join(FITTABLE))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -225,6 +301,8 @@ class NodeSettings(FlatNames):
     diagnostics: DiagnosticsSettings = field(default_factory=DiagnosticsSettings)
     record: RecordSettings = field(default_factory=RecordSettings)
     alarm: Alarms = field(default_factory=Alarms)
+    measure: MeasureSettings = field(default_factory=MeasureSettings)
+    identify: IdentifySettings = field(default_factory=IdentifySettings)
 
     def __post_init__(self):
         spec = spec_of('', dataclasses.fields(self)[0])
