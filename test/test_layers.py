@@ -89,7 +89,7 @@ def core_reaching_out(root):
 def plain_layers_reaching_ros(root):
     return [f'{f.relative_to(root).as_posix()}: {mod}'
             for f in sources(root, 'trb_ros/recording', 'trb_ros/studies', 'trb_ros/reference',
-                             'trb_ros/report', 'trb_ros/measurement')
+                             'trb_ros/report', 'trb_ros/measurement', 'trb_ros/line')
             for mod, _ in imports(f, root) if mod.startswith(('trb_ros.ros', 'trb_ros.cli'))]
 
 
