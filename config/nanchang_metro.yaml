@@ -62,9 +62,12 @@
       coach: 1  # Coach whose car body, leading bogie and leading wheelset are reported (1: the leading coach); rail and deck respond to the whole train
     # -- the ROS node only (trb-spectra skips these) ------------------------------------
     section_id: nanchang_channel_bridge  # Bridge/track section this node models; hardware_id of every output
+    section:
+      chainage_m: -1.0  # Chainage of the left bearing on the line (the span is bridge.span_m from it); -1 = not on a line (every speed message) [m]
     input:
       speed_tolerance_mps: 0.05  # A speed change smaller than this does not recompute [m/s]
       min_speed_mps: 1.0  # Below this speed the node keeps its last results (train stopped or absent) [m/s]
+      position_timeout_s: 10.0  # A train on the span not heard of on train_position for this long: its passage is closed as incomplete [s]
     fastener_fit:
       min_r_squared: 0.5  # A measured-stiffness fit (Eq. 28 in log-log) with a lower R^2 is rejected
     model:
@@ -83,7 +86,7 @@
       diagnostics_period_s: 10.0  # Record /diagnostics at most this often, and whenever a status level or message changes (it is published every diagnostics.period_s); 0 = every report [s]
       max_total_bytes: 200000000000  # Retention: delete this node's oldest finished files while its files in the directory hold more; the default holds a year of a 10 Hz feed on a metro line (docs/recording.md); 0 = no limit [B]
       max_age_s: 31622400.0  # Retention: delete this node's finished files older than this (by the UTC start stamp in the name; default a year); 0 = no limit [s]
-      topics: ['speed', 'fastener_params', 'roughness', 'measured_vibration', 'acceleration/car_body', 'acceleration/bogie', 'acceleration/wheelset', 'acceleration/rail', 'acceleration/bridge', '~/bands', '~/band_levels', '~/third_octave', '~/spectra', '~/pad_estimate', '~/residual', '/diagnostics', '/parameter_events']  # Topics to record (the node's own, names as given here)
+      topics: ['speed', 'fastener_params', 'roughness', 'train_position', 'measured_vibration', 'acceleration/car_body', 'acceleration/bogie', 'acceleration/wheelset', 'acceleration/rail', 'acceleration/bridge', '~/bands', '~/band_levels', '~/third_octave', '~/spectra', '~/passage', '~/pad_estimate', '~/residual', '/diagnostics', '/parameter_events']  # Topics to record (the node's own, names as given here)
     alarm:
       car_body:
         warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the car_body band RMS (low, medium, high) reaches this; 0 disables [m/s^2]

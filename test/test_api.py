@@ -13,7 +13,7 @@ def test_the_core_and_the_nodes_parts_load_without_rclpy():
             'trb_ros.studies.sweep, trb_ros.studies.calibration, trb_ros.ros.messages, '
             'trb_ros.ros.settings, trb_ros.cli.spectra, trb_ros.ros.interface, '
             'trb_ros.ros.worker, trb_ros.ros.health, trb_ros.ros.recording, trb_ros.ros.sections, '
-            'trb_ros.measurement, trb_ros.ros.identify, trb_ros.ros.acceleration; '
+            'trb_ros.measurement, trb_ros.ros.identify, trb_ros.ros.acceleration, trb_ros.line; '
             'print(sorted(m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosbags")))')
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
@@ -83,6 +83,7 @@ def test_requirements_split_runtime_from_development_and_agree_with_package_xml(
                 'geometry_msgs': 'ros-jazzy-common-interfaces',
                 'diagnostic_msgs': 'ros-jazzy-common-interfaces',
                 'sensor_msgs': 'ros-jazzy-common-interfaces',
+                'nav_msgs': 'ros-jazzy-common-interfaces',
                 'python3-numpy': 'numpy', 'python3-scipy': 'scipy', 'python3-yaml': 'pyyaml',
                 'python3-matplotlib': 'matplotlib', 'python3-pytest': 'pytest'}
     for key in exec_deps | pip_only:

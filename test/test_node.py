@@ -305,13 +305,15 @@ def test_live_graph_matches_the_declared_interface(ros, node):
         return [e for e in info if e.node_name == 'trb_spectra']
 
     # the raw acceleration inputs only where measure.acceleration lists them (none here;
-    # test_measured_node.py makes them)
-    made = [t for t in TOPICS.values() if not t.key.startswith('acceleration/')]
+    # test_measured_node.py makes them), train_position only on a line (test_line_node.py)
+    made = [t for t in TOPICS.values() if not t.key.startswith('acceleration/')
+            and t.key != 'train_position']
     assert ros.spin_until(lambda: all(endpoints(t) for t in made), 30)
     types = dict(probe.get_topic_names_and_types())
     assert {t.key for t in TOPICS.values()} == {
-        'speed', 'fastener_params', 'roughness', 'measured_vibration', '~/bands',
-        '~/band_levels', '~/third_octave', '~/spectra', '~/pad_estimate', '~/residual',
+        'speed', 'fastener_params', 'roughness', 'train_position', 'measured_vibration',
+        '~/bands', '~/band_levels', '~/third_octave', '~/spectra', '~/passage',
+        '~/pad_estimate', '~/residual',
         '/diagnostics', '/parameter_events', *(f'acceleration/{c}' for c in COMPONENTS)}
     assert not any(endpoints(t) for t in TOPICS.values() if t not in made)
     for t in made:

@@ -64,6 +64,7 @@ class Health:
     fastener: Rate = field(default_factory=Rate)
     roughness: Rate = field(default_factory=Rate)
     measured: Rate = field(default_factory=Rate)
+    position: Rate = field(default_factory=Rate)
     rejected: int = 0
     last_rejection: str = ''
     last_rejection_time: float = -math.inf
@@ -150,6 +151,8 @@ class Health:
             'roughness_messages': self.roughness.count,
             'measured_input_rate_hz': self.measured.hz(now),
             'measured_messages': self.measured.count,
+            'position_input_rate_hz': self.position.hz(now),
+            'position_messages': self.position.count,
             'rejected': self.rejected,
             'last_rejection': self.last_rejection,
             'malformed_messages': self.malformed_messages,

@@ -170,6 +170,10 @@ _TOPICS = (
     Topic('roughness', 'diagnostic_msgs/msg/DiagnosticArray', QoS(depth=10), 'in',
           'measured rail roughness: KeyValues wavelength_m and level_db (comma-separated '
           'third-octave levels in dB re 1 um, EN 15610)'),
+    Topic('train_position', 'nav_msgs/msg/Odometry', QoS(depth=10), 'in',
+          "where a train is: pose.pose.position.x its leading wheelset's chainage (m), "
+          'twist.twist.linear.x its speed (m/s, the sign its direction), child_frame_id the '
+          'train id; subscribed when section.chainage_m puts the section on a line'),
     Topic('measured_vibration', 'diagnostic_msgs/msg/DiagnosticArray', QoS(depth=10), 'in',
           'a measured passage: one status per component (name car_body, bogie, wheelset, rail '
           'or bridge; hardware_id the sensor), KeyValues band_hz (nominal third-octave '
@@ -187,6 +191,10 @@ _TOPICS = (
           'in the band_hz label)'),
     Topic('~/spectra', 'std_msgs/msg/Float64MultiArray', LATCHED, 'out',
           'row 0 the frequency axis (Hz), then A(f) (m/s^2) per model x component'),
+    Topic('~/passage', 'diagnostic_msgs/msg/DiagnosticArray', LATCHED, 'out',
+          'one record per train passage over the span, when the train has left: the ~/bands '
+          'statuses of the passage (the worst over its speeds) with train_id, direction, '
+          'entry_stamp, exit_stamp, speed_min_mps, speed_mean_mps, speed_max_mps, complete'),
     Topic('~/pad_estimate', 'diagnostic_msgs/msg/DiagnosticArray', LATCHED, 'out',
           "the pads' state identified from the last identify.passages measured passages: "
           'estimate, 90 % interval, identified frequency and stiffness there, residuals (dB), '

@@ -50,7 +50,8 @@ __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 
            'stamp_text', 'check_stamp', 'BAND_STATUS_PREFIX', 'STAMP_DIM', 'MAX_INPUT_POINTS',
            'passage_from_diagnostics', 'measured_vibration_message', 'pad_estimate_message',
            'pad_estimate_from_message', 'residual_message', 'PAD_ESTIMATE_STATUS',
-           'RESIDUAL_STATUS_PREFIX', 'MEASURED_KEYS']
+           'RESIDUAL_STATUS_PREFIX', 'MEASURED_KEYS', 'position_from_odometry',
+           'odometry_message', 'passage_message', 'PASSAGE_KEYS', 'MAX_TRAIN_ID_CHARS']
 _FASTENER_KEYS = ('stiffness_n_per_m', 'loss_factor', 'reference_frequency_hz', 'slope',
                   'spacing_m')
 _CURVE_KEYS = ('measured_frequency_hz', 'measured_stiffness_n_per_m')
@@ -846,4 +847,79 @@ def residual_message(estimate, passage_id: str, *, stamp, section_id: str) -> Di
                 _kv('measured_db', _csv(c.measured_db)), _kv('cs_db', _csv(c.cs_db)),
                 _kv('fds_db', _csv(c.fds_db)), _kv('fitted_db', _csv(c.fitted_db)),
                 *(_kv(f'residual_rms_{k}_db', v) for k, v in rms.items())]))
+    return arr
+
+
+# -- the line: train positions and passages (issue 24) -----------------------------------------
+#: the longest train id accepted (``child_frame_id``)
+MAX_TRAIN_ID_CHARS = 64
+
+
+def position_from_odometry(msg, received_s: float):
+    """
+    Read a :class:`trb_ros.line.PositionReport` from ``train_position`` (nav_msgs/Odometry).
+
+    ``pose.pose.position.x`` the leading wheelset's chainage (m), ``twist.twist.linear.x``
+    the speed (m/s, the sign the direction), ``child_frame_id`` the train id.  Raises
+    InputError (one line) for a non-finite number, an empty or overlong id.
+    """
+    from ..line import PositionReport
+    x, v = msg.pose.pose.position.x, msg.twist.twist.linear.x
+    for name, value in (('pose.pose.position.x', x), ('twist.twist.linear.x', v)):
+        if not math.isfinite(value):
+            raise InputError(f'train_position: {name} = {value!r}; allowed: a finite number')
+    train = msg.child_frame_id.strip()
+    if not train or len(train) > MAX_TRAIN_ID_CHARS:
+        raise InputError(f'train_position: child_frame_id = {_short(train)!r}; allowed: the '
+                         f'train id, 1 to {MAX_TRAIN_ID_CHARS} characters')
+    stamp = msg.header.stamp
+    return PositionReport(train_id=train, chainage_m=float(x), speed_mps=float(v),
+                          stamp_s=stamp.sec + 1e-9 * stamp.nanosec, received_s=received_s)
+
+
+def odometry_message(train_id: str, chainage_m: float, speed_mps: float, stamp=None):
+    """``train_position`` of one train (tools, tests, the line benchmark)."""
+    from nav_msgs.msg import Odometry
+    m = Odometry()
+    if stamp is not None:
+        m.header.stamp = stamp
+    m.header.frame_id = 'line'
+    m.child_frame_id = train_id
+    m.pose.pose.position.x = float(chainage_m)
+    m.twist.twist.linear.x = float(speed_mps)
+    return m
+
+
+def _stamp_of(seconds: float) -> str:
+    sec = math.floor(seconds)
+    return f'{sec}.{int(round((seconds - sec) * 1e9)):09d}'
+
+
+#: the KeyValues a ``~/passage`` status adds to the ``~/bands`` status it carries
+PASSAGE_KEYS = ('train_id', 'direction', 'entry_stamp', 'exit_stamp', 'speed_min_mps',
+                'speed_mean_mps', 'speed_max_mps', 'complete')
+
+
+def passage_message(passage, statuses, *, stamp) -> DiagnosticArray:
+    """
+    ``~/passage``: the ``~/bands`` ``statuses`` of a :class:`trb_ros.line.TrainPassage`.
+
+    Each status as ``~/bands`` has it (the worst of the passage's results), then the
+    KeyValues of :data:`PASSAGE_KEYS`; ``complete`` is ``true`` when the train left over the
+    far end of the span.
+    """
+    p = passage
+    extra = [_kv('train_id', p.train_id), _kv('direction', f'{p.direction:+d}'),
+             _kv('entry_stamp', _stamp_of(p.entry_stamp_s)),
+             _kv('exit_stamp', _stamp_of(p.exit_stamp_s)),
+             _kv('speed_min_mps', float(p.speed_min_mps)),
+             _kv('speed_mean_mps', float(p.speed_mean_mps)),
+             _kv('speed_max_mps', float(p.speed_max_mps)),
+             _kv('complete', 'true' if p.complete else 'false')]
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    for st in statuses:
+        arr.status.append(DiagnosticStatus(level=st.level, name=st.name,
+                                           hardware_id=st.hardware_id, message=st.message,
+                                           values=list(st.values) + extra))
     return arr

@@ -31,6 +31,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.time import Time as RosTime
 
 from . import messages as conv
 from .health import Health, truncate
@@ -42,6 +43,7 @@ from .settings import ALL_PARAMETER_SPECS, default_record_directory, startup_set
 from .settings import thresholds
 from .worker import ComputeShare, Job, ModelPool, RecomputeWorker
 from ..host import keep_freed_memory, limit_math_threads, process_age_s
+from ..line import LineError, SectionOccupancy, Span
 from ..measurement import check_bands, MeasurementError
 from ..model import check_cost, PARAMETER_SPECS, ParameterError, TRBParameters
 from ..recording.mcap import RecorderState
@@ -187,7 +189,7 @@ class TRBSpectraNode(Node):
     """
 
     def __init__(self, *, compute_share: ComputeShare | None = None,
-                 parameter_events: bool = True, **kwargs):
+                 parameter_events: bool = True, line_inputs: bool = True, **kwargs):
         """
         Declare the parameters, make the endpoints, start the first compute.
 
@@ -196,7 +198,9 @@ class TRBSpectraNode(Node):
         recomputes at once); ``parameter_events=False``: the node does not subscribe to
         ``/parameter_events`` itself, its owner hands it its own events
         (:meth:`record_parameter_event`; a fleet, so that each event is delivered once, not to
-        every section); ``kwargs`` go to ``rclpy.node.Node`` (``context``, ``namespace``,
+        every section); ``line_inputs=False``: a section on a line does not subscribe to
+        ``train_position`` itself, its owner routes it the reports that concern it
+        (:meth:`on_position`); ``kwargs`` go to ``rclpy.node.Node`` (``context``, ``namespace``,
         ``parameter_overrides``, ``cli_args``).  Raises StartupError (one line) for parameters
         the node cannot start with.
         """
@@ -244,6 +248,12 @@ class TRBSpectraNode(Node):
                     'roughness': self._on_roughness_raw,
                     'measured_vibration': self._on_measured_raw,
                     '/parameter_events': self._on_parameter_event_raw}
+        self._occupancy = None
+        self._line_lock = threading.Lock()
+        if self._settings.section.chainage_m >= 0:
+            self._occupancy = self._make_occupancy(self._core, self._settings)
+            if line_inputs:
+                handlers['train_position'] = self._on_position_raw
         self._windows = None
         if self._settings.measure.acceleration:
             from .acceleration import AccelerationWindows
@@ -288,6 +298,10 @@ class TRBSpectraNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = self.create_timer(self._settings.diagnostics.period_s,
                                              self._publish_health, clock=self._steady)
+        if self._occupancy is not None:     # silent trains: their passages close incomplete
+            period = min(1.0, self._settings.input.position_timeout_s / 4)
+            self._expire_timer = self.create_timer(period, self._expire_positions,
+                                                   clock=self._steady)
         self._submit(self.get_clock().now().to_msg(), 'start-up')
 
     # -- parameters ------------------------------------------------------------------------
@@ -333,7 +347,7 @@ class TRBSpectraNode(Node):
 
     def _apply_parameters(self, params):
         new_core, new_settings, core = self._candidate(params)
-        old = self._settings
+        old, old_core = self._settings, self._core
         with self._lock:
             self._core = new_core
             self._settings = new_settings
@@ -344,8 +358,20 @@ class TRBSpectraNode(Node):
             self.destroy_timer(self._diag_timer)
             self._diag_timer = self.create_timer(new_settings.diagnostics.period_s,
                                                  self._publish_health, clock=self._steady)
+        if self._occupancy is not None and (
+                new_core.bridge.span_m != old_core.bridge.span_m or
+                new_core.vehicle.wheel_positions_m() != old_core.vehicle.wheel_positions_m()):
+            self._reshape_span(new_core, new_settings)
         stamp = getattr(params[0], 'stamp', None) if params else None
         self._submit(stamp or self.get_clock().now().to_msg(), 'parameters')
+
+    def _reshape_span(self, core, settings):
+        """Close the passages under way as incomplete: the span or the train changed."""
+        with self._line_lock:
+            old, self._occupancy = self._occupancy, self._make_occupancy(core, settings)
+            gone = old.expire(math.inf)
+        for p in gone:
+            self._publish_passage(p)
 
     def _bound_parameter_requests(self):
         """
@@ -427,6 +453,116 @@ class TRBSpectraNode(Node):
         if msg is not None:
             self._recording.record('roughness', data, info)
             self._on_roughness(msg)
+
+    # -- the line ------------------------------------------------------------------------
+    @staticmethod
+    def _make_occupancy(core, settings):
+        c = settings.section.chainage_m
+        wheels = core.vehicle.wheel_positions_m()
+        try:
+            return SectionOccupancy(Span(settings.section_id, c, c + core.bridge.span_m),
+                                    max(wheels) - min(wheels),
+                                    speed_tolerance_mps=settings.input.speed_tolerance_mps,
+                                    position_timeout_s=settings.input.position_timeout_s)
+        except LineError as e:
+            raise StartupError(str(e)) from None
+
+    @property
+    def span(self):
+        """Give the section's :class:`trb_ros.line.Span` on its line (None when not on one)."""
+        return None if self._occupancy is None else self._occupancy.span
+
+    @property
+    def train_length_m(self) -> float:
+        """Give the length a train occupies, first to last wheelset (m)."""
+        return 0.0 if self._occupancy is None else self._occupancy.length
+
+    def _on_position_raw(self, data, info):
+        msg = self._decode('train_position', data)
+        if msg is None:
+            return
+        try:
+            conv.check_stamp(msg.header.stamp, 'train_position')
+            report = conv.position_from_odometry(msg, time.monotonic())
+        except conv.InputError as e:
+            self._reject(f'train_position rejected: {e}')
+            return
+        self.on_position(report, msg.header.stamp, data, info)
+
+    def on_position(self, report, stamp, data=None, info=None):
+        """
+        Take one train position report (a fleet routes here the ones that concern it).
+
+        A train entering the span computes, a speed change beyond
+        ``input.speed_tolerance_mps`` while on recomputes, a train leaving publishes its
+        ``~/passage``; the raw message ``data`` is recorded when it concerned the span.
+        """
+        self.health.position.tick(time.monotonic())
+        with self._line_lock:
+            event, passage = self._occupancy.update(report)
+        if event is None:
+            return
+        if data is not None:
+            self._recording.record('train_position', data, info)
+        if event in ('enter', 'speed'):
+            v = abs(report.speed_mps)
+            s = self._settings.input
+            if v < s.min_speed_mps:
+                self.health.holding = (f'train {report.train_id} at {v:.3g} m/s on the span, '
+                                       f'below input.min_speed_mps = {s.min_speed_mps:g} m/s: '
+                                       'keeping the last results')
+                return
+            self.health.holding = ''
+            with self._lock:
+                self._speed = v
+            self._submit(stamp, f'train {report.train_id} {event}')
+        elif event == 'exit':
+            self._publish_passage(passage)
+
+    def _expire_positions(self):
+        with self._line_lock:
+            gone = self._occupancy.expire(time.monotonic())
+        for p in gone:
+            self.get_logger().warning(
+                f'train {p.train_id}: no train_position for input.position_timeout_s = '
+                f'{self._settings.input.position_timeout_s:g} s while on the span; its '
+                'passage is closed as incomplete')
+            self._publish_passage(p)
+
+    def _keep_worst(self, bands_msg):
+        """Keep, for every train on the span, the worst ``~/bands`` status of each figure."""
+        if self._occupancy is None:
+            return
+
+        def rank(st):
+            v = conv.status_values(st)
+            return (st.level, sum(float(v[k]) for k in v if k.endswith('_rms_m_s2')))
+        with self._line_lock:
+            for p in self._occupancy.trains.values():
+                worst = p.worst or {}
+                for st in bands_msg.status:
+                    if st.name not in worst or rank(st) > rank(worst[st.name]):
+                        worst[st.name] = st
+                p.worst = worst
+
+    def _publish_passage(self, passage):
+        statuses = list((passage.worst or {}).values())
+        if not statuses:            # nothing computed while it was on: the last results
+            last = self._last_bands
+            statuses = list(last.status) if last is not None else []
+        exit_s = passage.exit_stamp_s
+        stamp = (RosTime(nanoseconds=int(round(exit_s * 1e9))).to_msg()
+                 if math.isfinite(exit_s) and exit_s >= 0 else self.get_clock().now().to_msg())
+        msg = conv.passage_message(passage, statuses, stamp=stamp)
+        data = serialize_message(msg)
+        self._pubs['~/passage'].publish(data)
+        self._recording.record('~/passage', data)
+        self.passages_published += 1
+
+    #: ``~/passage`` records published
+    passages_published = 0
+    #: the last ``~/bands`` message published (the statuses of a passage with no recompute)
+    _last_bands = None
 
     def _on_measured_raw(self, data, info):
         msg = self._decode('measured_vibration', data)
@@ -625,9 +761,11 @@ class TRBSpectraNode(Node):
 
     def _publish_result(self, job, result, solver):
         """Worker thread: the result messages, published and recorded."""
-        msgs = {'~/bands': conv.bands_message(result, stamp=job.stamp,
-                                              section_id=job.settings.section_id,
-                                              limits=thresholds(job.settings)),
+        bands = conv.bands_message(result, stamp=job.stamp, section_id=job.settings.section_id,
+                                   limits=thresholds(job.settings))
+        self._keep_worst(bands)
+        self._last_bands = bands
+        msgs = {'~/bands': bands,
                 '~/band_levels': conv.band_levels_message(result, stamp=job.stamp),
                 '~/third_octave': conv.third_octave_message(result, stamp=job.stamp),
                 '~/spectra': conv.spectra_message(result, stamp=job.stamp)}

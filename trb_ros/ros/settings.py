@@ -65,6 +65,30 @@ class InputSettings(ParameterGroup):
                                     'recompute', low=0.0, high=10.0)
     min_speed_mps: float = _n(1.0, 'm/s', 'Below this speed the node keeps its last results '
                               '(train stopped or absent)', low=0.0, high=150.0)
+    position_timeout_s: float = _n(10.0, 's', 'A train on the span not heard of on '
+                                   'train_position for this long: its passage is closed as '
+                                   'incomplete', low=0.1, high=3600.0)
+
+
+#: ``section.chainage_m`` of a section that is not on a line
+OFF_THE_LINE = -1.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class SectionSettings(ParameterGroup):
+    """Where the section is on its line."""
+
+    _prefix = 'section'
+    chainage_m: float = _r(OFF_THE_LINE, 'm', 'Chainage of the left bearing on the line (the '
+                           'span is bridge.span_m from it): the node then takes train_position '
+                           'and computes when a train is on its span; -1 = not on a line (every '
+                           'speed message)', low=-1.0, high=1.0e+8)
+
+    def _check(self):
+        c = self.chainage_m
+        if c < 0 and c != OFF_THE_LINE:
+            raise ParameterError('section.chainage_m', c, f'>= 0 m, or {OFF_THE_LINE:g} (not '
+                                 'on a line)')
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -295,6 +319,7 @@ class NodeSettings(FlatNames):
                          'models; hardware_id of every output and the prefix of its files',
                          kind='str', pattern=SECTION_ID_PATTERN,
                          pattern_text="1-64 letters, digits, '_' or '-'")
+    section: SectionSettings = field(default_factory=SectionSettings)
     input: InputSettings = field(default_factory=InputSettings)  # noqa: A003 - input.*
     fastener_fit: FitSettings = field(default_factory=FitSettings)
     model: ModelSettings = field(default_factory=ModelSettings)

@@ -1,0 +1,102 @@
+"""A section on a line, live (issue 24): train positions in, one ~/passage per passage out."""
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+import pytest
+from trb_ros.recording.mcap import read_messages
+from trb_ros.ros import messages as conv
+from trb_ros.ros.interface import LATCHED
+from trb_ros.ros.node import StartupError
+from trb_ros.testing import start_node
+
+CHAINAGE = 1000.0                   # the default 30 m span: 1000-1030 m
+
+
+class LineProbe:
+    def __init__(self, ros):
+        self.ros = ros
+        self.n = ros.node('line_feed')
+        self.passages, self.bands = [], []
+        self.n.create_subscription(DiagnosticArray, '/trb_spectra/passage',
+                                   self.passages.append, LATCHED.profile())
+        self.n.create_subscription(DiagnosticArray, '/trb_spectra/bands', self.bands.append,
+                                   LATCHED.profile())
+        self.pub = self.n.create_publisher(Odometry, 'train_position', 10)
+
+    def wait_connected(self):
+        assert self.ros.spin_until(lambda: self.pub.get_subscription_count() > 0, 30)
+        assert self.ros.spin_until(lambda: self.bands, 30)          # the start-up result
+
+    def drive(self, train, x0, v, t0, steps, dt=0.5):
+        """Publish a train's positions, one every ``dt`` s of its time (sent at once)."""
+        for k in range(steps):
+            t = t0 + k * dt
+            sec = int(t)
+            self.pub.publish(conv.odometry_message(train, x0 + v * k * dt, v,
+                                                   Time(sec=sec, nanosec=int((t - sec) * 1e9))))
+            self.ros.spin_for(0.02)
+
+
+def values(st):
+    return conv.status_values(st)
+
+
+def test_a_train_passing_computes_on_entry_and_publishes_one_passage_record(ros, tmp_path):
+    node = start_node(ros, tmp_path / 'rec', **{'section.chainage_m': CHAINAGE})
+    probe = LineProbe(ros)
+    probe.wait_connected()
+    recomputes = node.worker_stats.recomputes
+    # 40 s of a train at 20 m/s from 600 m: on the span from 1000 m to its rear past 1030 m
+    probe.drive('T101', 600.0, 20.0, t0=1_800_000_000.0, steps=80)
+    assert ros.spin_until(lambda: probe.passages, 30)
+    assert ros.spin_until(lambda: node.worker_stats.recomputes == recomputes + 1, 10)
+    ros.spin_for(0.5)
+    assert node.worker_stats.recomputes == recomputes + 1       # entry only: a steady speed
+    (msg,) = probe.passages
+    assert len(msg.status) == 10                                 # the statuses of ~/bands
+    st = {s.name: values(s) for s in msg.status}
+    ws = st['trb_spectra/FDS/wheelset']
+    assert ws['train_id'] == 'T101' and ws['direction'] == '+1' and ws['complete'] == 'true'
+    assert float(ws['speed_mps']) == 20.0                        # computed at the train's speed
+    assert float(ws['speed_min_mps']) == float(ws['speed_max_mps']) == 20.0
+    assert ws['entry_stamp'] == '1800000020.000000000'          # the front at 1000 m
+    assert float(ws['exit_stamp']) > float(ws['entry_stamp'])
+    assert msg.header.stamp.sec == int(float(ws['exit_stamp']))
+    node.finish()
+    topics = [m.topic for f in (tmp_path / 'rec').glob('*.mcap')
+              for m in read_messages(f).messages]
+    assert topics.count('/trb_spectra/passage') == 1
+    # only the reports that concerned the span are recorded (entry to exit), not the line's
+    assert 0 < topics.count('/train_position') < 80
+
+
+def test_trains_elsewhere_do_nothing(ros, tmp_path):
+    node = start_node(ros, tmp_path / 'rec', **{'section.chainage_m': CHAINAGE})
+    probe = LineProbe(ros)
+    probe.wait_connected()
+    recomputes = node.worker_stats.recomputes
+    probe.drive('T7', 3000.0, -20.0, t0=1_800_000_000.0, steps=40)    # 3000 -> 2620 m
+    assert ros.spin_until(lambda: node.health.position.count == 40, 10)
+    ros.spin_for(0.3)
+    assert node.worker_stats.recomputes == recomputes and not probe.passages
+
+
+def test_a_silent_position_feed_closes_the_passage_as_incomplete(ros, tmp_path):
+    node = start_node(ros, tmp_path / 'rec', **{'section.chainage_m': CHAINAGE,
+                                                'input.position_timeout_s': 1.0})
+    probe = LineProbe(ros)
+    probe.wait_connected()
+    probe.drive('T9', 990.0, 20.0, t0=1_800_000_000.0, steps=3)       # enters, then silence
+    assert ros.spin_until(lambda: probe.passages, 10)
+    ws = {s.name: values(s) for s in probe.passages[-1].status}['trb_spectra/CS/wheelset']
+    assert ws['complete'] == 'false' and ws['train_id'] == 'T9'
+    assert node.passages_published == 1
+
+
+@pytest.mark.parametrize('value, match', [
+    (-0.5, r'section.chainage_m = -0.5 is not allowed; allowed: >= 0 m, or -1 \(not on a line\)'),
+])
+def test_a_bad_chainage_is_refused_in_one_line_before_the_node_starts(ros, tmp_path, value,
+                                                                      match):
+    with pytest.raises(StartupError, match=match):
+        start_node(ros, tmp_path / 'rec', **{'section.chainage_m': value})
