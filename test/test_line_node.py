@@ -100,3 +100,60 @@ def test_a_bad_chainage_is_refused_in_one_line_before_the_node_starts(ros, tmp_p
                                                                       match):
     with pytest.raises(StartupError, match=match):
         start_node(ros, tmp_path / 'rec', **{'section.chainage_m': value})
+
+
+# -- a line of sections in one fleet ----------------------------------------------------------
+def line_sections(n, spacing_m=35.0, **extra):
+    from trb_ros.ros.sections import Section
+    return [Section(namespace=f'/line1/bridge_{i:03d}',
+                    parameters={'section.chainage_m': spacing_m * i, 'record.enabled': False,
+                                'model.pad_solver': 'sweep', **extra},
+                    remap={'train_position': '/line1/train_position'}) for i in range(n)]
+
+
+@pytest.mark.parametrize('n', [12, 48])
+def test_a_fleet_routes_each_position_to_the_sections_it_concerns_whatever_the_line(ros,
+                                                                                    tmp_path, n):
+    # a counting test, not a timing: a train over sections 5 and 6 of a line of n sections;
+    # what the fleet does per report is the same for 12 and 48 sections
+    from trb_ros.line import PositionReport
+    from trb_ros.testing import start_fleet
+    fleet = start_fleet(ros, tmp_path / 'rec', line_sections(n))
+    (line,) = fleet.lines.values()
+    assert set(fleet.lines) == {'/line1/train_position'}
+    touched = set()
+    for k in range(60):            # the front from 170 m to 288 m at 20 m/s
+        x = 170.0 + 2.0 * k
+        touched.update(line.route(PositionReport('T1', x, 20.0, 1.8e9 + 0.1 * k, 0.1 * k),
+                                  Time(sec=1_800_000_000)))
+    assert touched == {f'bridge_{i:03d}' for i in (4, 5, 6, 7, 8)}
+    assert line.routed <= 4 * 60 and line.index.visited <= 4 * 60
+    by_id = {n_.span.name: n_ for n_ in fleet.nodes}
+    assert by_id['bridge_005'].passages_published == 1
+    assert all(by_id[f'bridge_{i:03d}'].health.position.count == 0
+               for i in range(n) if i not in (4, 5, 6, 7, 8))
+
+
+def test_a_fleet_line_takes_positions_from_its_one_subscription(ros, tmp_path):
+    from trb_ros.testing import start_fleet
+    fleet = start_fleet(ros, tmp_path / 'rec', line_sections(6))
+    feed = ros.node('line_feed')
+    pub = feed.create_publisher(Odometry, '/line1/train_position', 10)
+    assert ros.spin_until(lambda: pub.get_subscription_count() == 1, 30)   # one, not six
+    assert ros.spin_until(lambda: all(n.last_result is not None for n in fleet.nodes), 60)
+    before = [n.worker_stats.recomputes for n in fleet.nodes]
+    pub.publish(conv.odometry_message('T1', 85.0, 15.0, Time(sec=1_800_000_000)))
+    assert ros.spin_until(lambda: fleet.nodes[2].worker_stats.recomputes == before[2] + 1, 30)
+    ros.spin_for(0.3)
+    after = [n.worker_stats.recomputes for n in fleet.nodes]
+    # the train over 67.5-85 m: on section 2 (70-100 m) only
+    assert [a - b for a, b in zip(after, before)] == [0, 0, 1, 0, 0, 0]
+
+
+def test_overlapping_spans_are_refused_in_one_line_before_any_section_starts(tmp_path):
+    from trb_ros.ros.sections import SectionsError, SectionsFile
+    sections = line_sections(3, spacing_m=25.0)           # 30 m spans every 25 m
+    with pytest.raises(SectionsError, match=r'/line1/train_position: sections section 1 '
+                       r'\(/line1/bridge_000\) \(0-30 m\) and section 2 \(/line1/bridge_001\) '
+                       r'\(25-55 m\) overlap'):
+        SectionsFile(sections=tuple(sections), directory=tmp_path).resolve(record_root=tmp_path)

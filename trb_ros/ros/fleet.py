@@ -18,7 +18,12 @@ topics, QoS, parameters, services, ``/diagnostics`` and recordings as a lone
 - one ``/parameter_events`` subscription, on the first section's node, that hands each
   section its own events to record: every section subscribing itself made each of the
   ~90 events a section publishes as it declares its parameters a delivery to every other
-  section, and the start-up quadratic in the sections.
+  section, and the start-up quadratic in the sections;
+- for the sections on a line (``section.chainage_m``), one ``train_position`` subscription
+  per topic they resolve it to (:class:`FleetLine`): a report is decoded once and handed to
+  the sections whose span it touches, and to those the train is on, so that what it costs
+  does not grow with the sections it does not concern; spans that overlap stop start-up
+  with one line.
 
 ``--ros-args`` apply to every section (``-p use_sim_time:=true``, ``--log-level``); a
 section's ``remap:`` is its own.  SIGINT, SIGTERM and SIGHUP stop every section, each
@@ -36,6 +41,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
 
+from . import messages as conv
 from .health import truncate
 from .interface import TOPICS
 from .node import ignore_stop_signals, parameter_overrides, spin_until_stopped, start_ros
@@ -43,6 +49,7 @@ from .node import StartupError, stop_on_hangup, STOP_TIMEOUT_S, TRBSpectraNode
 from .sections import record_budget_warnings, SectionsError, SectionsFile
 from .worker import ComputeShare
 from ..host import limit_math_threads
+from ..line import LineError, LineIndex
 
 __all__ = ['TRBSpectraFleet', 'main', 'FLEET_STOP_S']
 
@@ -86,7 +93,8 @@ class TRBSpectraFleet:
                 node = TRBSpectraNode(context=context, namespace=s.namespace,
                                       parameter_overrides=parameter_overrides(s.parameters),
                                       cli_args=s.ros_arguments() or None,
-                                      compute_share=self.share, parameter_events=False)
+                                      compute_share=self.share, parameter_events=False,
+                                      line_inputs=False)
             except StartupError as e:
                 self.destroy(timeout=STOP_TIMEOUT_S)
                 raise StartupError(f'{s.label}: {e}') from None
@@ -103,6 +111,31 @@ class TRBSpectraFleet:
             self.nodes[0].create_subscription(events.message_class(), events.name,
                                               self._route_parameter_event,
                                               events.qos.profile(), raw=True)
+        self.lines = self._make_lines()
+
+    def _make_lines(self) -> dict:
+        """
+        One :class:`FleetLine` per ``train_position`` topic the sections on a line resolve to.
+
+        Each gets one subscription (on its first section's node) and routes every report to
+        the sections whose span it touches, and to those the train is on (to see it leave).
+        Raises StartupError (one line) for spans that overlap.
+        """
+        groups: dict = {}
+        for n in self.nodes:
+            if n.span is not None:
+                groups.setdefault(n.resolve_topic_name('train_position'), []).append(n)
+        lines = {}
+        for topic, nodes in groups.items():
+            try:
+                line = FleetLine(nodes)
+            except LineError as e:
+                raise StartupError(f'{topic}: {e}') from None
+            t = TOPICS['train_position']
+            nodes[0].create_subscription(t.message_class(), topic, line.on_message,
+                                         t.qos.profile(), raw=True)
+            lines[topic] = line
+        return lines
 
     def _route_parameter_event(self, data, info):
         """Hand a ``/parameter_events`` message to the section it is of (one dict lookup)."""
@@ -150,6 +183,62 @@ class TRBSpectraFleet:
             destroyed += 1
         self.left_to_exit = len(self.nodes) - destroyed
         return self.left_to_exit
+
+
+class FleetLine:
+    """
+    The sections of one ``train_position`` topic, and the routing of its reports.
+
+    A report is decoded once, then handed to the sections whose span the train occupies
+    (:class:`trb_ros.line.LineIndex`: a bisection and a walk over those spans) and to the
+    sections it was on, so that they see it leave.  What a report costs does not depend on
+    the sections it does not concern: ``routed`` counts the sections reports were handed to,
+    ``index.visited`` the spans looked at.
+    """
+
+    def __init__(self, nodes):
+        self.nodes = {n.span.name: n for n in nodes}
+        self.index = LineIndex([n.span for n in nodes])
+        self.length = max(n.train_length_m for n in nodes)
+        self.on: dict = {}                  # train id -> names of the sections it is on
+        self.messages = 0
+        self.routed = 0
+        self.rejected = 0
+
+    def on_message(self, data, info):
+        """Decode one raw ``train_position`` message and route it."""
+        first = next(iter(self.nodes.values()))
+        try:
+            msg = deserialize_message(data, TOPICS['train_position'].message_class())
+            conv.check_stamp(msg.header.stamp, 'train_position')
+            report = conv.position_from_odometry(msg, time.monotonic())
+        except Exception as e:          # noqa: BLE001 - malformed CDR or values, never fatal
+            self.rejected += 1
+            why = (str(e) if isinstance(e, conv.InputError) else
+                   f'a {len(data)}-byte message that does not decode ({type(e).__name__})')
+            first.get_logger().warning(first.health.reject(f'train_position rejected: {why}'))
+            return
+        self.route(report, msg.header.stamp, data, info)
+
+    def route(self, report, stamp, data=None, info=None) -> list:
+        """Hand ``report`` to the sections it concerns; return their names."""
+        self.messages += 1
+        lo = report.chainage_m - self.length
+        hi = report.chainage_m + self.length        # either direction: the exact test is theirs
+        names = {s.name for s in self.index.touching(lo, hi)}
+        names |= self.on.get(report.train_id, set())
+        on = set()
+        for name in sorted(names):
+            node = self.nodes[name]
+            node.on_position(report, stamp, data, info)
+            if node.holds(report.train_id):
+                on.add(name)
+        self.routed += len(names)
+        if on:
+            self.on[report.train_id] = on
+        else:
+            self.on.pop(report.train_id, None)
+        return sorted(names)
 
 
 def _parse(argv):

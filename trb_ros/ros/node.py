@@ -472,6 +472,11 @@ class TRBSpectraNode(Node):
         """Give the section's :class:`trb_ros.line.Span` on its line (None when not on one)."""
         return None if self._occupancy is None else self._occupancy.span
 
+    def holds(self, train_id: str) -> bool:
+        """Tell whether the train is on the section's span (a passage under way)."""
+        with self._line_lock:
+            return self._occupancy is not None and train_id in self._occupancy.trains
+
     @property
     def train_length_m(self) -> float:
         """Give the length a train occupies, first to last wheelset (m)."""

@@ -307,7 +307,34 @@ class SectionsFile:
             out.append(ResolvedSection(index=i, namespace=s.namespace, section_id=sid,
                                        parameters=values, remap=dict(s.remap),
                                        settings=settings))
+        _check_lines(out)
         return out
+
+
+def _position_topic(s) -> str:
+    """Give the ``train_position`` topic a section resolves (its namespace and remap)."""
+    name = s.remap.get('train_position', 'train_position')
+    return name if name.startswith('/') else f'{s.namespace.rstrip("/")}/{name}'
+
+
+def _check_lines(resolved):
+    """Check the spans of the sections on each line do not overlap (before any starts)."""
+    from ..line import LineError, LineIndex, Span
+    from ..model import PARAMETER_SPECS
+    lines: dict = {}
+    for s in resolved:
+        c = s.settings.section.chainage_m
+        if c < 0:
+            continue
+        span = PARAMETER_SPECS['bridge.span_m'].check(
+            s.parameters.get('bridge.span_m', PARAMETER_SPECS['bridge.span_m'].default))
+        lines.setdefault(_position_topic(s), []).append(
+            Span(f'section {s.index} ({s.namespace})', c, c + span))
+    for topic, spans in lines.items():
+        try:
+            LineIndex(spans)
+        except LineError as e:
+            raise SectionsError(f'{topic}: {e}') from None
 
 
 def record_budget_warnings(sections, room_bytes=None) -> list:
