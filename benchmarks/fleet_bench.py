@@ -73,7 +73,8 @@ def _launch(mode, sections, workdir):
     if mode == 'fleet':
         path = Path(workdir) / 'sections.yaml'
         SectionsFile(base=str(CONFIG), sections=tuple(sections)).write(path)
-        return [subprocess.Popen([str(bindir / 'trb_spectra_fleet'), '--sections', str(path)],
+        return [subprocess.Popen([str(bindir / 'trb_spectra_fleet'), '--sections', str(path),
+                                  '--processes', '1'],                 # one process, as before
                                  cwd=workdir, env=env, **quiet)]
     procs = []
     for s in sections:

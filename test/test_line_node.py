@@ -157,3 +157,117 @@ def test_overlapping_spans_are_refused_in_one_line_before_any_section_starts(tmp
                        r'\(/line1/bridge_000\) \(0-30 m\) and section 2 \(/line1/bridge_001\) '
                        r'\(25-55 m\) overlap'):
         SectionsFile(sections=tuple(sections), directory=tmp_path).resolve(record_root=tmp_path)
+
+
+# -- all the cores, then more machines ---------------------------------------------------------
+def _resolved(n, spans):
+    from trb_ros.ros.sections import Section, SectionsFile
+    return SectionsFile(sections=tuple(
+        Section(namespace=f'/line1/b{i:02d}',
+                parameters={'bridge.span_m': spans[i % len(spans)], 'record.enabled': False})
+        for i in range(n))).resolve()
+
+
+def test_shards_are_balanced_deterministic_and_keep_identical_geometries_together():
+    from trb_ros.ros.sections import assign_shards, geometry_key
+    resolved = _resolved(12, [30.0, 30.0, 30.0, 24.0])          # 9 of one span, 3 of another
+    parts = assign_shards(resolved, 2)
+    assert [len(p) for p in parts] == [6, 6]
+    assert sorted(s.index for p in parts for s in p) == list(range(1, 13))   # each once
+    assert parts == assign_shards(_resolved(12, [30.0, 30.0, 30.0, 24.0]), 2)
+    geoms = [{geometry_key(s) for s in p} for p in parts]
+    assert len(geoms[0]) == 1 and len(geoms[1]) == 2             # the 9 split only where full
+    three = assign_shards(resolved, 3)
+    assert [len(p) for p in three] == [4, 4, 4]
+    assert [len({geometry_key(s) for s in p}) for p in three] == [1, 1, 2]
+    assert [len(p) for p in assign_shards(resolved[:1], 3)] == [1, 0, 0]
+
+
+def _line_file(tmp_path, n):
+    from trb_ros.ros.sections import Section, SectionsFile
+    spec = SectionsFile(directory=tmp_path, sections=tuple(
+        Section(namespace=f'/line1/b{i:02d}',
+                parameters={'bridge.span_m': (30.0, 24.0)[i % 2], 'model.pad_solver': 'sweep',
+                            'record.directory': str(tmp_path / 'rec' / f'b{i:02d}')})
+        for i in range(n)))
+    path = tmp_path / 'line.yaml'
+    spec.write(path)
+    return path
+
+
+def _fleet(path, *args):
+    import os
+    import subprocess
+    import sys
+    import tempfile
+    out = tempfile.TemporaryFile('w+')
+    p = subprocess.Popen([sys.executable, '-m', 'trb_ros.ros.fleet', '--sections', str(path),
+                          *args], stdout=out, stderr=out, text=True, env=os.environ.copy())
+    p.out = out
+    return p
+
+
+def _stop(p, timeout=30):
+    import signal
+    p.send_signal(signal.SIGTERM)
+    rc = p.wait(timeout=timeout)
+    p.out.seek(0)
+    return rc, p.out.read()
+
+
+def _answering(ros, n):
+    probe = ros.node('line_watch')
+    got = {i: [] for i in range(n)}
+    for i in range(n):
+        probe.create_subscription(DiagnosticArray, f'/line1/b{i:02d}/trb_spectra/bands',
+                                  got[i].append, LATCHED.profile())
+    return got
+
+
+def _finished_files(tmp_path, n):
+    out = {}
+    for i in range(n):
+        files = sorted((tmp_path / 'rec' / f'b{i:02d}').glob('*.mcap'))
+        out[i] = [read_messages(f).truncated for f in files]
+    return out
+
+
+def test_two_shards_as_two_machines_run_every_section_once_with_its_names(ros, tmp_path):
+    n = 4
+    path = _line_file(tmp_path, n)
+    shards = [_fleet(path, '--shard', '1/2'), _fleet(path, '--shard', '2/2')]
+    got = _answering(ros, n)
+    try:
+        assert ros.spin_until(lambda: all(got.values()), 120), {i: len(v) for i, v in got.items()}
+        # section i answers as b<i>: its hardware_id (section_id) and its span, whichever shard
+        for i in range(n):
+            st = {s.name: conv.status_values(s) for s in got[i][-1].status}
+            assert got[i][-1].status[0].hardware_id == f'b{i:02d}'
+            assert float(st['trb_spectra/CS/car_body']['span_m']) == (30.0, 24.0)[i % 2]
+    finally:
+        results = [_stop(p) for p in shards]
+    assert [rc for rc, _ in results] == [0, 0], results
+    files = _finished_files(tmp_path, n)
+    assert all(len(f) == 1 and f == [False] for f in files.values()), files   # one, finished
+
+
+def test_a_multi_process_fleet_stops_every_process_on_sigterm_with_files_finished(ros,
+                                                                                  tmp_path):
+    import os
+    n = 4
+    path = _line_file(tmp_path, n)
+    p = _fleet(path, '--processes', '2')
+    got = _answering(ros, n)
+    try:
+        assert ros.spin_until(lambda: all(got.values()), 120)
+        children = [int(c) for c in
+                    open(f'/proc/{p.pid}/task/{p.pid}/children').read().split()]
+        assert len(children) == 2                                  # two fleet processes
+    finally:
+        rc, text = _stop(p)
+    assert rc == 0, text
+    assert 'Traceback' not in text and '4 sections in 2 processes (2, 2 sections' in text
+    assert not any(os.path.exists(f'/proc/{c}') and
+                   open(f'/proc/{c}/stat').read().split()[2] != 'Z' for c in children)
+    files = _finished_files(tmp_path, n)
+    assert all(f == [False] for f in files.values()), files

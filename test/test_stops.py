@@ -111,7 +111,7 @@ def test_a_200_section_fleet_stops_within_5_s_with_every_file_finished(ros, tmp_
     # to the process's end (trb_ros.ros.fleet.FLEET_STOP_S).
     n = 200
     path = _write_line(tmp_path, n=n, **{'record.max_total_bytes': 10 ** 8})
-    proc = _start(path, tmp_path)
+    proc = _start(path, tmp_path, '--processes', '1')       # all 200 in one process
     root = tmp_path / 'trb_recordings'
     try:
         deadline = time.monotonic() + 240

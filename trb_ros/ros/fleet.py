@@ -1,7 +1,13 @@
 """
 ``trb_spectra_fleet``: one process hosting one ``trb_spectra`` node per bridge section.
 
-    trb_spectra_fleet --sections FILE.yaml [--workers N] [--ros-args ...]
+    trb_spectra_fleet --sections FILE.yaml [--workers N] [--processes N | --shard i/N]
+                      [--ros-args ...]
+
+``--processes N`` (default: the cores) runs the sections as N fleet processes, identical
+geometries together (:func:`~trb_ros.ros.sections.assign_shards`); ``--shard i/N`` runs part
+i of N in this process, so that one file serves several machines on one ROS domain.  A
+section's names, topics, parameters and files do not depend on where it runs.
 
 Each section (:mod:`trb_ros.ros.sections`) is a :class:`~trb_ros.ros.node.TRBSpectraNode` in its
 own namespace, with its own parameters, ``section_id`` and record directory, and the same
@@ -46,9 +52,10 @@ from .health import truncate
 from .interface import TOPICS
 from .node import ignore_stop_signals, parameter_overrides, spin_until_stopped, start_ros
 from .node import StartupError, stop_on_hangup, STOP_TIMEOUT_S, TRBSpectraNode
-from .sections import record_budget_warnings, SectionsError, SectionsFile
+from .sections import assign_shards, parse_shard, record_budget_warnings, SectionsError
+from .sections import SectionsFile
 from .worker import ComputeShare
-from ..host import limit_math_threads
+from ..host import available_cores, limit_math_threads
 from ..line import LineError, LineIndex
 
 __all__ = ['TRBSpectraFleet', 'main', 'FLEET_STOP_S']
@@ -241,6 +248,62 @@ class FleetLine:
         return sorted(names)
 
 
+#: how long a multi-process fleet waits for its processes after forwarding a stop (s)
+PROCESS_STOP_TIMEOUT_S = 30.0
+
+
+def run_processes(argv, opts, sections, processes: int, file_workers: int = 0) -> int:
+    """
+    Run the sections as ``processes`` fleet processes (``--shard k/N`` each); return the status.
+
+    The parts are :func:`~trb_ros.ros.sections.assign_shards`'s (identical geometries
+    together); each process gets ``--workers`` = the cores divided among them (or the given
+    ``--workers``) and the same ``--ros-args``.  SIGINT, SIGTERM and SIGHUP are passed to
+    every process, which finishes its recordings; the status is the worst of theirs (0 when
+    all stopped cleanly).  A process that fails at start-up stops the others.
+    """
+    import signal
+    import subprocess
+    parts = assign_shards(sections, min(processes, len(sections)))
+    n = len(parts)
+    workers = opts.workers or file_workers or max(1, available_cores() // n)
+    ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
+    children = []
+    stopping = []
+
+    def forward(signum, frame):
+        stopping.append(signum)
+        for c in children:
+            if c.poll() is None:
+                c.send_signal(signal.SIGTERM)
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, forward)
+    for k, part in enumerate(parts, 1):
+        if not part or stopping:
+            continue
+        children.append(subprocess.Popen(
+            [sys.executable, '-m', 'trb_ros.ros.fleet', '--sections', opts.sections,
+             '--shard', f'{k}/{n}', '--workers', str(workers), *ros_args]))
+    print(f'trb_spectra_fleet: {len(sections)} sections in {len(children)} processes '
+          f'({", ".join(str(len(p)) for p in parts if p)} sections; pids '
+          f'{" ".join(str(c.pid) for c in children)})', file=sys.stderr)
+    end = None
+    while any(c.poll() is None for c in children):
+        failed = [c for c in children if c.poll() not in (None, 0)]
+        if failed and not stopping:
+            forward(signal.SIGTERM, None)
+        if stopping and end is None:
+            end = time.monotonic() + PROCESS_STOP_TIMEOUT_S
+        if end is not None and time.monotonic() > end:
+            for c in children:
+                if c.poll() is None:
+                    c.kill()
+        time.sleep(0.05)
+    codes = [c.returncode for c in children]
+    bad = [rc for rc in codes if rc != 0]
+    return 0 if not bad else (bad[0] if bad[0] > 0 else 1)     # killed: 1
+
+
 def _parse(argv):
     from rclpy.utilities import remove_ros_args
 
@@ -254,6 +317,12 @@ def _parse(argv):
     ap.add_argument('--workers', type=int, default=None, metavar='N',
                     help="recomputes at once over all sections (default: the file's "
                          'workers:, else the cores)')
+    ap.add_argument('--processes', type=int, default=None, metavar='N',
+                    help='spread the sections over N processes, identical geometries together '
+                         '(default: the cores this process may use)')
+    ap.add_argument('--shard', default=None, metavar='i/N',
+                    help='run part i of N of the file (1 <= i <= N), as every machine of a line '
+                         'given the same file does; one process')
     ap.add_argument('--version', action='version', version=f'trb_spectra_fleet {__version__}')
     return ap.parse_args(remove_ros_args(list(argv))[1:])
 
@@ -265,13 +334,27 @@ def main(args=None) -> int:
     try:
         if opts.workers is not None and not 1 <= opts.workers <= 256:
             raise SectionsError(f'--workers = {opts.workers}; allowed: 1 to 256')
+        if opts.processes is not None and not 1 <= opts.processes <= 256:
+            raise SectionsError(f'--processes = {opts.processes}; allowed: 1 to 256')
+        shard = parse_shard(opts.shard) if opts.shard is not None else None
         spec = SectionsFile.read(opts.sections)
         sections = spec.resolve()
     except SectionsError as e:
         print(f'trb_spectra_fleet: error: {truncate(str(e), 300)}', file=sys.stderr)
         return 2
-    for line in record_budget_warnings(sections):
-        print(f'trb_spectra_fleet: warning: {line}', file=sys.stderr)
+    if shard is None:
+        for line in record_budget_warnings(sections):
+            print(f'trb_spectra_fleet: warning: {line}', file=sys.stderr)
+        processes = opts.processes or available_cores()
+        if processes > 1 and len(sections) > 1:
+            return run_processes(argv, opts, sections, processes, spec.workers)
+    else:
+        i, n = shard
+        sections = assign_shards(sections, n)[i - 1]
+        if not sections:
+            print(f'trb_spectra_fleet: shard {i}/{n} holds no section (the file has fewer '
+                  'than N); nothing to run', file=sys.stderr)
+            return 0
     if start_ros('trb_spectra_fleet', argv, 'bad --ros-args?'):
         return 2
     stop_on_hangup()

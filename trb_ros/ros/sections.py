@@ -40,7 +40,7 @@ from ..model import read_text_bounded, safe_load_bounded
 from ..model.declare import did_you_mean
 
 __all__ = ['Section', 'SectionsFile', 'ResolvedSection', 'SectionsError', 'MAX_SECTIONS',
-           'record_budget_warnings']
+           'record_budget_warnings', 'assign_shards', 'parse_shard', 'geometry_key']
 
 #: The most sections one fleet process hosts.
 MAX_SECTIONS = 1000
@@ -309,6 +309,47 @@ class SectionsFile:
                                        settings=settings))
         _check_lines(out)
         return out
+
+
+def geometry_key(section) -> tuple:
+    """Give what a section's solved geometry depends on (identical keys share one solve)."""
+    from ..model import PARAMETER_SPECS, TRBParameters
+    core = TRBParameters.from_flat({k: v for k, v in section.parameters.items()
+                                    if k in PARAMETER_SPECS})
+    return core.stage_keys()['geometry'], section.settings.model.pad_solver
+
+
+def assign_shards(resolved, n: int) -> list:
+    """
+    Split resolved sections into ``n`` parts of near-equal size, identical geometries together.
+
+    The sections are ordered by geometry (the largest group first, then file order) and cut
+    into ``n`` consecutive parts of ceil(len/n) or fewer: a geometry shares its solve within
+    each part it lands in, and is split only where a part is full.  Deterministic for a
+    file and ``n``, so that every machine given the same file and ``--shard i/N`` runs the
+    same part.  Returns ``n`` lists (some may be empty when there are fewer sections).
+    """
+    if not (isinstance(n, int) and n >= 1):
+        raise SectionsError(f'shards = {n!r}; allowed: an integer >= 1')
+    groups: dict = {}
+    for s in resolved:
+        groups.setdefault(geometry_key(s), []).append(s)
+    ordered = [s for g in sorted(groups.values(), key=lambda g: (-len(g), g[0].index))
+               for s in g]
+    size = -(-len(ordered) // n) if ordered else 0
+    return [ordered[k * size:(k + 1) * size] for k in range(n)]
+
+
+def parse_shard(text: str) -> tuple:
+    """Read ``--shard i/N`` (1 <= i <= N <= 256); return (i, N), or raise SectionsError."""
+    try:
+        i, n = (int(x) for x in str(text).split('/'))
+    except ValueError:
+        i = n = 0
+    if not 1 <= i <= n <= 256:
+        raise SectionsError(f'--shard = {str(text)[:40]!r}; allowed: i/N with 1 <= i <= N <= '
+                            '256 (part i of N)')
+    return i, n
 
 
 def _position_topic(s) -> str:
