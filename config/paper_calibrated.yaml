@@ -74,9 +74,12 @@
       coach: 1  # Coach whose car body, leading bogie and leading wheelset are reported (1: the leading coach); rail and deck respond to the whole train
     # -- the ROS node only (trb-spectra skips these) ------------------------------------
     section_id: nanchang_channel_bridge  # Bridge/track section this node models; hardware_id of every output
+    section:
+      chainage_m: -1.0  # Chainage of the left bearing on the line (the span is bridge.span_m from it); -1 = not on a line (every speed message) [m]
     input:
       speed_tolerance_mps: 0.05  # A speed change smaller than this does not recompute [m/s]
       min_speed_mps: 1.0  # Below this speed the node keeps its last results (train stopped or absent) [m/s]
+      position_timeout_s: 10.0  # A train on the span not heard of on train_position for this long: its passage is closed as incomplete [s]
     fastener_fit:
       min_r_squared: 0.5  # A measured-stiffness fit (Eq. 28 in log-log) with a lower R^2 is rejected
     model:
@@ -95,7 +98,7 @@
       diagnostics_period_s: 10.0  # Record /diagnostics at most this often, and whenever a status level or message changes (it is published every diagnostics.period_s); 0 = every report [s]
       max_total_bytes: 200000000000  # Retention: delete this node's oldest finished files while its files in the directory hold more; the default holds a year of a 10 Hz feed on a metro line (docs/recording.md); 0 = no limit [B]
       max_age_s: 31622400.0  # Retention: delete this node's finished files older than this (by the UTC start stamp in the name; default a year); 0 = no limit [s]
-      topics: ['speed', 'fastener_params', 'roughness', '~/bands', '~/band_levels', '~/third_octave', '~/spectra', '/diagnostics', '/parameter_events']  # Topics to record (the node's own, names as given here)
+      topics: ['speed', 'fastener_params', 'roughness', 'train_position', 'measured_vibration', 'acceleration/car_body', 'acceleration/bogie', 'acceleration/wheelset', 'acceleration/rail', 'acceleration/bridge', '~/bands', '~/band_levels', '~/third_octave', '~/spectra', '~/passage', '~/pad_estimate', '~/residual', '/diagnostics', '/parameter_events']  # Topics to record (the node's own, names as given here)
     alarm:
       car_body:
         warn_rms_m_s2: [0.0, 0.0, 0.0]  # WARN when the car_body band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
@@ -122,3 +125,19 @@
         error_rms_m_s2: [0.0, 0.0, 0.0]  # ERROR when the bridge band RMS (low, medium, high) reaches this; 0 disables [m/s^2]
         warn_vlz_db: 0.0  # WARN when the bridge VLz (vlz_max_db, the largest Wk-weighted third-octave level of 1-80 Hz, re 1e-6 m/s^2) reaches this; 0 disables [dB]
         error_vlz_db: 0.0  # ERROR when the bridge VLz (vlz_max_db) reaches this; 0 disables [dB]
+      pad_drift:
+        warn_ratio: 0.2  # WARN when the identified dynamic stiffness at the identified frequency differs from the declared by this fraction (|K/K_declared - 1|); 0 disables
+        error_ratio: 0.5  # ERROR when it differs by this fraction; 0 disables
+      residual:
+        warn_db: 3.0  # WARN when the RMS residual of the fitted model (measured - model third-octave levels) reaches this; 0 disables [dB]
+    measure:
+      acceleration: []  # Components whose raw vertical acceleration the node takes (sensor_msgs/Imu on acceleration/<component>); empty = none
+      window_s: 0.0  # Passage window of the raw accelerations: 0 = while the speed is at or above input.min_speed_mps, else windows of this length [s]
+      max_samples: 1000000  # The most samples a component buffers for one window
+    identify:
+      parameters: ['fastener.stiffness_n_per_m']  # Pad parameters fitted to the measured passages
+      passages: 5  # The fit uses the last this many measured passages
+      excitation_offset: true  # Fit a level offset (dB) per passage: the pads are read from the spectra's shape
+      max_evaluations: 100  # The most model evaluations of one fit
+      apply: false  # Apply an estimate to the declared pads when they moved by at least alarm.pad_drift.warn_ratio (docs/measurement.md)
+      apply_max_interval_ratio: 1.2  # identify.apply applies only an estimate whose 90 % interval (high/low) is narrower than this

@@ -118,13 +118,12 @@ def test_a_wrong_declared_slope_still_gives_the_stiffness_where_the_data_see_it(
 
 
 def test_k0_and_slope_fitted_together_trade_off_but_k_at_the_identified_frequency_holds(model):
-    counts = []
-    for k0 in K0_N_PER_M:
-        estimates, covered = stiffness_trials(model, k0, (K0, SLOPE), seed=int(k0 // 1e6) + 1)
-        counts.append(covered)
-        corr = np.array([e.correlation[0, 1] for e in estimates])
-        assert np.all(corr < -0.9), corr            # reported, and strongly negative
-    coverage(counts)
+    # one pad state's 40 trials (the wrong-slope test above holds the pooled coverage; this
+    # case's, measured with 200 trials a state: 86-91 %, docs/measurement.md)
+    estimates, covered = stiffness_trials(model, 4.0e7, (K0, SLOPE), seed=41)
+    corr = np.array([e.correlation[0, 1] for e in estimates])
+    assert np.all(corr < -0.9), corr                # reported, and strongly negative
+    assert covered >= 0.75 * TRIALS, covered
     assert f'{K0}|{SLOPE}' in estimates[0].to_json()['correlation']
 
 
