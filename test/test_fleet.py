@@ -433,7 +433,9 @@ def test_each_section_records_its_own_parameter_events_through_one_subscription(
     fleet = start_fleet(ros, tmp_path, sections)
     assert ros.spin_until(lambda: all(n.last_result is not None for n in fleet.nodes), 60)
     own = [n for n in fleet.nodes for s in n.subscriptions if s.topic_name == '/parameter_events']
-    assert own == [fleet.nodes[0]]                      # one subscription, on the first node
+    assert own == []                                    # no section subscribes itself ...
+    assert [s.topic_name for s in fleet.node.subscriptions].count('/parameter_events') == 1
+    # ... the fleet's own node does, once
     a, b, c = fleet.nodes
     assert b.set_parameters([Parameter('fastener.slope', value=0.2)])[0].successful
     assert c.set_parameters([Parameter('fastener.loss_factor', value=0.3)])[0].successful

@@ -68,6 +68,19 @@ def test_a_train_passing_computes_on_entry_and_publishes_one_passage_record(ros,
     assert topics.count('/trb_spectra/passage') == 1
     # only the reports that concerned the span are recorded (entry to exit), not the line's
     assert 0 < topics.count('/train_position') < 80
+    # trb-review lists the section's passages and draws them over time
+    import csv
+    import subprocess
+    import sys
+    files = [str(f) for f in (tmp_path / 'rec').glob('*.mcap')]
+    r = subprocess.run([sys.executable, '-m', 'trb_ros.cli.review', *files, '--passages',
+                        str(tmp_path / 'passages')], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert 'passages: 1 (train' in r.stdout and 'T101 +1 1800000020.000000000 -> ' in r.stdout
+    with open(tmp_path / 'passages' / 'passages.csv') as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 10 and {r_['train_id'] for r_ in rows} == {'T101'}
+    assert (tmp_path / 'passages' / 'passages.png').stat().st_size > 10_000
 
 
 def test_trains_elsewhere_do_nothing(ros, tmp_path):

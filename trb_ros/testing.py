@@ -124,6 +124,8 @@ def start_fleet(ros: RosHarness, record_dir, sections, workers: int | None = Non
                             workers=workers or sections.workers or None)
     for node in fleet.nodes:
         ros.add(node)
+    if fleet.node is not None:
+        ros.add(fleet.node)             # the fleet's own node: line inputs, housekeeping
     return fleet
 
 

@@ -2,7 +2,7 @@
 ``trb-review``: what a recording saw and computed, offline (no ROS graph needed).
 
     trb-review FILE.mcap [FILE.mcap ...] [--csv OUT.csv] [--plot OUT.png] [--at SECONDS]
-               [--recompute] [--pads DIR]
+               [--recompute] [--pads DIR] [--passages DIR]
 
 Prints a summary (time span, message counts, speeds and pad parameters seen), the band
 levels and the VLz over time.  ``--csv`` exports the band table with the Wk-weighted
@@ -13,9 +13,11 @@ recomputes every recorded result from the recorded inputs and parameters with th
 core and reports the largest difference; ``--pads DIR`` writes the pads' trend
 (pad_estimates.csv, pad_trend.png: K at the identified frequency and its interval per
 passage against the declared value) and the measured against predicted third octaves
-(residuals.csv, residual_<passage>.png).  A file that cannot be read, or is not a trb_spectra
-recording, is skipped and named; files of several sections are reviewed section by section
-(``--csv``/``--plot`` then write one file per section, the section's name appended).
+(residuals.csv, residual_<passage>.png); ``--passages DIR`` the section's train passages
+(passages.csv, passages.png: each passage's figures over time).  A file that cannot be
+read, or is not a trb_spectra recording, is skipped and named; files of several sections
+are reviewed section by section (``--csv``/``--plot`` then write one file per section, the
+section's name appended).
 """
 from __future__ import annotations
 
@@ -26,7 +28,7 @@ from .common import argument_parser, run_cli
 from ..host import check_output
 from ..recording.mcap import RecordingError
 from ..ros.review import (load_sessions, plot_session, recompute, summary_text, write_csv,
-                          write_pads)
+                          write_pads, write_passages)
 
 
 def _main(argv):
@@ -38,6 +40,8 @@ def _main(argv):
                     help='instant of the spectra plot (s from the start; default the last)')
     ap.add_argument('--pads', metavar='DIR',
                     help="the pads' trend and measured vs predicted third octaves (CSV, PNG)")
+    ap.add_argument('--passages', metavar='DIR',
+                    help="the section's train passages over time (CSV, PNG)")
     ap.add_argument('--recompute', action='store_true',
                     help='recompute the recorded results with the model core')
     args = ap.parse_args(argv)
@@ -73,6 +77,9 @@ def _review(s, args, suffix) -> int:
     if args.plot:
         plot_session(s, _with_suffix(args.plot, suffix), args.at)
         print(f'wrote {_with_suffix(args.plot, suffix)}')
+    if args.passages:
+        for path in write_passages(s, _with_suffix(args.passages, suffix)):
+            print(f'wrote {path}')
     if args.pads:
         for path in write_pads(s, _with_suffix(args.pads, suffix)):
             print(f'wrote {path}')

@@ -40,11 +40,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+import threading
 import time
 
 from rcl_interfaces.msg import ParameterEvent
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from . import messages as conv
@@ -101,7 +104,7 @@ class TRBSpectraFleet:
                                       parameter_overrides=parameter_overrides(s.parameters),
                                       cli_args=s.ros_arguments() or None,
                                       compute_share=self.share, parameter_events=False,
-                                      line_inputs=False)
+                                      line_inputs=False, timers=False)
             except StartupError as e:
                 self.destroy(timeout=STOP_TIMEOUT_S)
                 raise StartupError(f'{s.label}: {e}') from None
@@ -113,12 +116,26 @@ class TRBSpectraFleet:
                 raise
             self.nodes.append(node)
         self._by_name = {n.get_fully_qualified_name(): n for n in self.nodes}
+        #: the fleet's own node: the process-level inputs and the sections' housekeeping
+        self.node = None
+        self.lines = {}
         if self.nodes:
+            name = 'trb_spectra_fleet_' + self.sections[0].section_id.replace('-', '_')
+            self.node = Node(name, context=context)
             events = TOPICS['/parameter_events']
-            self.nodes[0].create_subscription(events.message_class(), events.name,
-                                              self._route_parameter_event,
-                                              events.qos.profile(), raw=True)
-        self.lines = self._make_lines()
+            self.node.create_subscription(events.message_class(), events.name,
+                                          self._route_parameter_event, events.qos.profile(),
+                                          raw=True)
+            self.lines = self._make_lines()
+            self.node.create_timer(HOUSEKEEPING_PERIOD_S, self._housekeep,
+                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _housekeep(self):
+        """Each section's /diagnostics when due, and its silent trains (one timer for all)."""
+        now = time.monotonic()
+        for n in self.nodes:
+            if n.context.ok():
+                n.housekeep(now)
 
     def _make_lines(self) -> dict:
         """
@@ -139,8 +156,8 @@ class TRBSpectraFleet:
             except LineError as e:
                 raise StartupError(f'{topic}: {e}') from None
             t = TOPICS['train_position']
-            nodes[0].create_subscription(t.message_class(), topic, line.on_message,
-                                         t.qos.profile(), raw=True)
+            self.node.create_subscription(t.message_class(), topic, line.on_message,
+                                          t.qos.profile(), raw=True)
             lines[topic] = line
         return lines
 
@@ -153,11 +170,20 @@ class TRBSpectraFleet:
         if node is not None:
             node.record_parameter_event(data, info)
 
-    def add_to(self, executor):
-        """Add every node to ``executor``; return it."""
+    def add_to(self, executor, own=None):
+        """
+        Add every section's node to ``executor``, and the fleet's own to ``own``; return both.
+
+        ``own`` None: the fleet's node goes to ``executor`` too.  Given an executor of its own
+        (spun on a thread of its own), the fleet's node keeps the line inputs and the
+        housekeeping out of the sections' executor: a wake-up of an executor costs a pass
+        over every entity it carries, and the fleet's node carries a handful.
+        """
         for n in self.nodes:
             executor.add_node(n)
-        return executor
+        if self.node is not None:
+            (own or executor).add_node(self.node)
+        return executor, own
 
     @property
     def compute_abandoned(self) -> bool:
@@ -183,6 +209,9 @@ class TRBSpectraFleet:
         for n in self.nodes:
             n.finish(timeout=max(0.0, end - time.monotonic()))
         destroyed = 0
+        if self.node is not None:
+            self.node.destroy_node()
+            self.node = None
         for n in self.nodes:
             if leave_by is not None and time.monotonic() >= leave_by:
                 break
@@ -248,6 +277,9 @@ class FleetLine:
         return sorted(names)
 
 
+#: the period of the fleet's one housekeeping timer (s): each section's /diagnostics when
+#: due (diagnostics.period_s), its silent trains
+HOUSEKEEPING_PERIOD_S = 0.1
 #: how long a multi-process fleet waits for its processes after forwarding a stop (s)
 PROCESS_STOP_TIMEOUT_S = 30.0
 
@@ -371,9 +403,20 @@ def main(args=None) -> int:
         if rclpy.ok():
             raise
         return 0                        # the context was shut down under the start-up
-    executor = fleet.add_to(SingleThreadedExecutor())
+    executor, own = fleet.add_to(SingleThreadedExecutor(), SingleThreadedExecutor())
+
+    def spin_own():
+        try:
+            own.spin()
+        except (ExternalShutdownException, KeyboardInterrupt):
+            pass
+        except Exception:               # noqa: BLE001 - shutdown under a callback
+            if rclpy.ok():
+                raise
+    threading.Thread(target=spin_own, name='trb-fleet', daemon=True).start()
 
     def stop():
+        own.shutdown(timeout_sec=STOP_TIMEOUT_S)        # no more routing or housekeeping
         left = fleet.destroy(timeout=STOP_TIMEOUT_S, leave_by=time.monotonic() + FLEET_STOP_S)
         if left:
             print(f'trb_spectra_fleet: every file finished; {left} of {len(fleet.nodes)} '

@@ -189,7 +189,8 @@ class TRBSpectraNode(Node):
     """
 
     def __init__(self, *, compute_share: ComputeShare | None = None,
-                 parameter_events: bool = True, line_inputs: bool = True, **kwargs):
+                 parameter_events: bool = True, line_inputs: bool = True,
+                 timers: bool = True, **kwargs):
         """
         Declare the parameters, make the endpoints, start the first compute.
 
@@ -200,7 +201,10 @@ class TRBSpectraNode(Node):
         (:meth:`record_parameter_event`; a fleet, so that each event is delivered once, not to
         every section); ``line_inputs=False``: a section on a line does not subscribe to
         ``train_position`` itself, its owner routes it the reports that concern it
-        (:meth:`on_position`); ``kwargs`` go to ``rclpy.node.Node`` (``context``, ``namespace``,
+        (:meth:`on_position`); ``timers=False``: the node makes no timers, its owner calls
+        :meth:`housekeep` (a fleet, from one timer of its own: every timer is a wake-up of the
+        executor that carries the node, and each wake-up costs a pass over every entity of
+        that executor); ``kwargs`` go to ``rclpy.node.Node`` (``context``, ``namespace``,
         ``parameter_overrides``, ``cli_args``).  Raises StartupError (one line) for parameters
         the node cannot start with.
         """
@@ -296,12 +300,14 @@ class TRBSpectraNode(Node):
         self._applied_estimate = None
         # /diagnostics on the steady clock: it keeps reporting with use_sim_time and no /clock
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._diag_timer = self.create_timer(self._settings.diagnostics.period_s,
-                                             self._publish_health, clock=self._steady)
-        if self._occupancy is not None:     # silent trains: their passages close incomplete
-            period = min(1.0, self._settings.input.position_timeout_s / 4)
-            self._expire_timer = self.create_timer(period, self._expire_positions,
-                                                   clock=self._steady)
+        self._diag_timer = None
+        self._next_health = time.monotonic() + self._settings.diagnostics.period_s
+        if timers:
+            self._diag_timer = self.create_timer(self._settings.diagnostics.period_s,
+                                                 self._publish_health, clock=self._steady)
+            if self._occupancy is not None:   # silent trains: their passages close incomplete
+                self.create_timer(min(1.0, self._settings.input.position_timeout_s / 4),
+                                  self._expire_positions, clock=self._steady)
         self._submit(self.get_clock().now().to_msg(), 'start-up')
 
     # -- parameters ------------------------------------------------------------------------
@@ -353,7 +359,8 @@ class TRBSpectraNode(Node):
             self._settings = new_settings
             if 'speed_mps' in core:
                 self._speed = new_core.speed_mps
-        if new_settings.diagnostics.period_s != old.diagnostics.period_s:
+        if new_settings.diagnostics.period_s != old.diagnostics.period_s and \
+                self._diag_timer is not None:
             self._diag_timer.cancel()
             self.destroy_timer(self._diag_timer)
             self._diag_timer = self.create_timer(new_settings.diagnostics.period_s,
@@ -523,6 +530,20 @@ class TRBSpectraNode(Node):
             self._submit(stamp, f'train {report.train_id} {event}')
         elif event == 'exit':
             self._publish_passage(passage)
+
+    def housekeep(self, now: float):
+        """
+        Do what the node's timers would at ``now`` (``time.monotonic()``), for an owner.
+
+        Publishes ``/diagnostics`` when ``diagnostics.period_s`` has passed since the last,
+        and closes the passages of silent trains.
+        """
+        if now >= self._next_health:
+            self._next_health = max(self._next_health + self._settings.diagnostics.period_s,
+                                    now)
+            self._publish_health()
+        if self._occupancy is not None:
+            self._expire_positions()
 
     def _expire_positions(self):
         with self._line_lock:

@@ -25,7 +25,13 @@ from ..recording.mcap import read_messages, RecordingError
 
 __all__ = ['CSV_COLUMNS', 'BandsRecord', 'Session', 'load_session', 'summary_text',
            'band_rows', 'write_csv', 'recompute', 'plot_session', 'load_sessions',
-           'PAD_COLUMNS', 'write_pads']
+           'PAD_COLUMNS', 'write_pads', 'PASSAGE_COLUMNS', 'write_passages']
+
+#: the columns of ``trb-review --passages DIR``'s passages.csv: one row per passage, model
+#: and component
+PASSAGE_COLUMNS = ('train_id', 'direction', 'entry_stamp', 'exit_stamp', 'speed_min_mps',
+                   'speed_mean_mps', 'speed_max_mps', 'complete', 'model', 'component',
+                   'speed_mps', *figure_names(BANDS))
 
 #: the columns of ``trb-review --pads DIR``'s pad_estimates.csv (one row per estimate; then
 #: the fitted parameters' estimate, interval and declared value)
@@ -69,6 +75,7 @@ class Session:
     section: str = ''           # the node whose ~/bands these are (its full name)
     pad_estimates: list = field(default_factory=list)   # (log_time_ns, decoded ~/pad_estimate)
     residuals: list = field(default_factory=list)       # (log_time_ns, {component: values})
+    passages: list = field(default_factory=list)        # (log_time_ns, {status name: values})
 
 
 def _bands_topics(rec) -> list:
@@ -135,7 +142,7 @@ def _session(recs, bands_topic, warnings) -> Session:
             snapshot = json.loads(r.metadata['trb_parameters']['json'])
             break
     counts, bands, spectra, octaves, speeds, changes, fast = {}, [], [], [], [], [], 0
-    pads, residuals = [], []
+    pads, residuals, passages = [], [], []
     cls_cache, undecodable = {}, {}
     for m in msgs:
         counts[m.topic] = counts.get(m.topic, 0) + 1
@@ -145,6 +152,10 @@ def _session(recs, bands_topic, warnings) -> Session:
             if m.topic == f'{node_ns}/pad_estimate':
                 pads.append((m.log_time_ns, conv.pad_estimate_from_message(
                     deserialize_message(m.data, cls_cache[m.type_name]))))
+            elif m.topic == f'{node_ns}/passage':
+                msg = deserialize_message(m.data, cls_cache[m.type_name])
+                passages.append((m.log_time_ns, {st.name: conv.status_values(st)
+                                                 for st in msg.status}))
             elif m.topic == f'{node_ns}/residual':
                 residuals.append((m.log_time_ns, _residual_values(
                     deserialize_message(m.data, cls_cache[m.type_name]))))
@@ -167,7 +178,7 @@ def _session(recs, bands_topic, warnings) -> Session:
                    parameter_changes=changes,
                    truncated=[(str(r.path), r.problem) for r in recs if r.truncated],
                    warnings=warnings, section=node_ns, pad_estimates=pads,
-                   residuals=residuals)
+                   residuals=residuals, passages=passages)
 
 
 def _residual_values(msg) -> dict:
@@ -253,6 +264,18 @@ def summary_text(s: Session) -> str:
         for span, spacing, coaches, df in geometry:
             print(f'  span {span:g} m, fastener spacing {spacing:g} m, {coaches:g} coach(es), '
                   f'df = {df:g} Hz', file=out)
+    if s.passages:
+        print(f'passages: {len(s.passages)} (train, direction, entry -> exit stamp, speeds '
+              'min/mean/max m/s, complete; FDS wheelset VLz dB):', file=out)
+        for _, p in s.passages:
+            v = p.get(f'{conv.BAND_STATUS_PREFIX}/FDS/wheelset') or next(iter(p.values()), {})
+            print(f'  {v.get("train_id", "?")} {v.get("direction", "?")} '
+                  f'{v.get("entry_stamp", "?")} -> {v.get("exit_stamp", "?")}, '
+                  f'{float(v.get("speed_min_mps", "nan")):.2f}/'
+                  f'{float(v.get("speed_mean_mps", "nan")):.2f}/'
+                  f'{float(v.get("speed_max_mps", "nan")):.2f}, '
+                  f'complete {v.get("complete", "?")}; '
+                  f'VLz {float(v.get("vlz_max_db", "nan")):.1f}', file=out)
     if s.pad_estimates:
         print(f'pad estimates: {len(s.pad_estimates)} (K at the identified frequency, 90 % '
               'interval, declared; level):', file=out)
@@ -516,3 +539,61 @@ def _save_png(plt, fig, path, title):
     fig.savefig(buf, format='png', metadata={'Title': title})
     plt.close(fig)
     atomic_write(path, buf.getvalue())
+
+
+def write_passages(s: Session, directory) -> list:
+    """
+    Write the section's passages: ``passages.csv`` and ``passages.png``; return the paths.
+
+    One CSV row per passage, model and component (:data:`PASSAGE_COLUMNS`); the figure
+    shows, per passage against its exit time, the FDS wheelset and bridge VLz and the
+    bridge's high-band RMS (an incomplete passage as an open marker).  RecordingError when
+    no ``~/passage`` was recorded.
+    """
+    from pathlib import Path
+    if not s.passages:
+        raise RecordingError(f'{s.files[0]}: no ~/passage recorded (is section.chainage_m '
+                             'set, and did a train pass?)')
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=PASSAGE_COLUMNS, extrasaction='ignore',
+                       lineterminator='\n')
+    w.writeheader()
+    for _, p in s.passages:
+        for name, v in p.items():
+            model, comp = name.split('/')[-2:]
+            w.writerow({**v, 'model': model, 'component': comp})
+    written = [out / 'passages.csv']
+    atomic_write(written[0], buf.getvalue())
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    prefix = conv.BAND_STATUS_PREFIX
+    rows = [(float(p[f'{prefix}/FDS/wheelset']['exit_stamp']), p) for _, p in s.passages
+            if f'{prefix}/FDS/wheelset' in p]
+    t0 = rows[0][0] if rows else 0.0
+    fig, (ax, axr) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for comp, colour in (('wheelset', 'C1'), ('bridge', 'C0')):
+        for done, marker in (('true', 'o'), ('false', 'o')):
+            pts = [(t - t0, float(p[f'{prefix}/FDS/{comp}'].get('vlz_max_db', 'nan')))
+                   for t, p in rows if p[f'{prefix}/FDS/{comp}']['complete'] == done]
+            if pts:
+                ax.plot(*zip(*pts), marker, color=colour,
+                        mfc=colour if done == 'true' else 'none',
+                        label=f'{comp} ({"complete" if done == "true" else "incomplete"})')
+    ax.set_ylabel('FDS VLz (dB re 1e-6 m/s^2)')
+    ax.legend(fontsize=7)
+    ax.grid(True, alpha=0.3)
+    pts = [(t - t0, float(p[f'{prefix}/FDS/bridge']['high_rms_m_s2'])) for t, p in rows]
+    if pts:
+        axr.plot(*zip(*pts), 'o', color='C0')
+    axr.set_ylabel('bridge high-band RMS (m/s^2)')
+    axr.set_xlabel(f'passage exit (s after {t0:.0f} s)')
+    axr.grid(True, alpha=0.3)
+    title = f'{s.section}: {len(s.passages)} passages'
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    written.append(out / 'passages.png')
+    _save_png(plt, fig, written[-1], title)
+    return written
