@@ -6,7 +6,8 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.trb_ros-installed
 
-.PHONY: demo test test-under-load bench latency startup sweep-bench fleet-bench record-rate \
+.PHONY: demo test test-under-load bench latency startup sweep-bench fleet-bench line-bench \
+        identify-bench record-rate \
         spectra paper venv clean
 
 venv: $(STAMP)
@@ -50,6 +51,12 @@ sweep-bench: $(STAMP)
 
 fleet-bench: $(STAMP)
 	$(PY) -m benchmarks.fleet_bench
+
+line-bench: $(STAMP)
+	$(PY) -m benchmarks.line_bench
+
+identify-bench: $(STAMP)
+	$(PY) -m benchmarks.identify_bench
 
 record-rate: $(STAMP)
 	$(PY) -m benchmarks.record_rate
