@@ -54,6 +54,9 @@ IDENTIFIABLE_FACTOR = 2.0
 IDENTIFIABLE_SLOPE = 0.25
 #: the forward-difference step of the Jacobian, in the search coordinates
 _STEP = 1e-4
+#: the search's tolerances: 1e-4 in ln K0 is 0.01 % of K0, a hundredth of what 1 dB of noise
+#: leaves on three passages (1 %); tighter costs 35-45 % more evaluations for < 0.01 %
+_XTOL, _FTOL = 1e-4, 1e-6
 _FDS = MODELS.index('FDS')
 _CS = MODELS.index('CS')
 
@@ -386,7 +389,7 @@ def identify_pads(params: TRBParameters, passages, *, fit=DEFAULT_FIT,
         res = optimize.least_squares(fun, np.clip(x0, lo, hi), jac=jac, bounds=(lo, hi),
                                      method='trf', x_scale=1.0,
                                      max_nfev=max(1, limit[0] // (len(names) + 1)),
-                                     xtol=1e-6, ftol=1e-8, gtol=1e-8)
+                                     xtol=_XTOL, ftol=_FTOL, gtol=_FTOL)
         x, converged = res.x, bool(res.status > 0)
     except _Budget:
         converged = False
