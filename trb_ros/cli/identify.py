@@ -58,7 +58,7 @@ def _main(argv):
         print('\n'.join(estimate.report_lines()))
     if args.plot:
         from ..report.plots import plot_measured
-        for path in plot_measured(estimate, args.plot, f'{args.measured}'):
+        for path in plot_measured(estimate.per_component, args.plot, f'{args.measured}'):
             print(f'wrote {path}', file=sys.stderr)
     return 0
 

@@ -196,19 +196,21 @@ def _vlz(plt, result, out, written):
     _save(plt, fig, out / 'vlz.png', case_title(result), written)
 
 
-def plot_measured(estimate, out_dir, title: str = '') -> list[Path]:
+def plot_measured(levels, out_dir, title: str = '', prefix: str = 'passage') -> list[Path]:
     """
     Write measured against predicted third octaves, one PNG per passage; return the paths.
 
-    ``estimate`` is a :class:`trb_ros.measurement.PadEstimate`: per component, the measured
-    levels, CS and FDS with the declared pads and the fitted FDS (offsets included), and
-    below each the residual (measured - model, dB).
+    ``levels`` are :class:`trb_ros.measurement.ComponentLevels` (a PadEstimate's
+    ``per_component``, or those trb-review decodes from ``~/residual``): per component, the
+    measured levels, CS and FDS with the declared pads and the fitted FDS (offsets
+    included), and below each the residual (measured - model, dB).  Files are
+    ``<prefix>_<passage>.png``.
     """
     plt = pyplot()
     out, written = Path(out_dir), []
     out.mkdir(parents=True, exist_ok=True)
     by_passage: dict = {}
-    for c in estimate.per_component:
+    for c in levels:
         by_passage.setdefault(c.passage_id, []).append(c)
     for pid, comps in by_passage.items():
         fig, axes = plt.subplots(2, len(comps), figsize=(4.2 * len(comps), 5.5), squeeze=False,
@@ -231,7 +233,7 @@ def plot_measured(estimate, out_dir, title: str = '') -> list[Path]:
             low.grid(True, which='both', alpha=0.3)
         axes[0, 0].legend(fontsize=7)
         name = ''.join(ch if ch.isalnum() or ch in '-_.' else '_' for ch in str(pid))
-        _save(plt, fig, out / f'passage_{name}.png',
+        _save(plt, fig, out / f'{prefix}_{name}.png',
               f'passage {pid}: measured and modelled third octaves' +
               (f'; {title}' if title else ''), written)
     return written

@@ -512,25 +512,13 @@ def write_pads(s: Session, directory) -> list:
     fig.tight_layout()
     written.append(out / 'pad_trend.png')
     _save_png(plt, fig, written[-1], title)
-    for pid, comps in last.items():
-        fig, axes = plt.subplots(1, len(comps), figsize=(4.2 * len(comps), 4), squeeze=False)
-        for ax, (c, v) in zip(axes[0], comps.items()):
-            ax.semilogx(v['band_hz'], v['measured_db'], 'ko', ms=4, label='measured')
-            for key, style, name in (('cs_db', 'C0--', 'CS declared'),
-                                     ('fds_db', 'C1--', 'FDS declared'),
-                                     ('fitted_db', 'C3-', 'FDS fitted')):
-                ax.semilogx(v['band_hz'], v[key], style, label=name)
-            ax.set_title(c.replace('_', ' '), fontsize=9)
-            ax.set_xlabel('band centre (Hz)')
-            ax.set_ylabel('level (dB re 1e-6 m/s^2)', fontsize=8)
-            ax.grid(True, which='both', alpha=0.3)
-        axes[0, 0].legend(fontsize=7)
-        title = f'{s.section}: passage {pid}, measured and modelled third octaves'
-        fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
-        safe = ''.join(ch if ch.isalnum() or ch in '-_.' else '_' for ch in pid)
-        written.append(out / f'residual_{safe}.png')
-        _save_png(plt, fig, written[-1], title)
+    from ..measurement import ComponentLevels
+    from ..report.plots import plot_measured
+    levels = [ComponentLevels(passage_id=pid, component=c, band_hz=tuple(v['band_hz']),
+                              measured_db=v['measured_db'], cs_db=v['cs_db'],
+                              fds_db=v['fds_db'], fitted_db=v['fitted_db'])
+              for pid, comps in last.items() for c, v in comps.items()]
+    written += plot_measured(levels, out, s.section, prefix='residual')
     return written
 
 
