@@ -297,7 +297,6 @@ class TRBSpectraNode(Node):
         self._identifier = PadIdentifier(
             self._publish_estimate, self._worker.pool,
             on_error=lambda text: self._reject(text))
-        self._applied_estimate = None
         # /diagnostics on the steady clock: it keeps reporting with use_sim_time and no /clock
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = None

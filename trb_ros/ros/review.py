@@ -508,8 +508,6 @@ def write_pads(s: Session, directory) -> list:
     axf.set_xlabel(f"passage time (s after {stamps[0]:.0f} s, the first estimate's stamp)")
     axf.grid(True, alpha=0.3)
     title = f'{s.section}: pad estimates per passage'
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     written.append(out / 'pad_trend.png')
     _save_png(plt, fig, written[-1], title)
     from ..measurement import ComponentLevels
@@ -523,6 +521,9 @@ def write_pads(s: Session, directory) -> list:
 
 
 def _save_png(plt, fig, path, title):
+    """Title ``fig``, lay it out and write it to ``path`` (the title in the PNG too), whole."""
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format='png', metadata={'Title': title})
     plt.close(fig)
@@ -580,8 +581,6 @@ def write_passages(s: Session, directory) -> list:
     axr.set_xlabel(f'passage exit (s after {t0:.0f} s)')
     axr.grid(True, alpha=0.3)
     title = f'{s.section}: {len(s.passages)} passages'
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     written.append(out / 'passages.png')
     _save_png(plt, fig, written[-1], title)
     return written
