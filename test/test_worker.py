@@ -173,3 +173,55 @@ def test_keep_freed_memory_serves_large_arrays_from_the_heap():
     assert out['default'][0] >= 24 << 20        # the default: a mapping of its own
     assert out['kept'][0] < 1 << 20             # kept: from the heap ...
     assert out['kept'][1] >= 24 << 20           # ... and still the process's once freed
+
+
+def test_keep_freed_memory_keeps_one_heap_per_core_not_per_thread():
+    # What glibc keeps is kept per heap ("arena"), and it gives each thread that allocates
+    # a heap of its own up to eight per core: eight long-lived threads (a fleet's section
+    # workers), each in turn allocating and freeing 64 MB, kept 8 x 64 MB; keep_freed_memory
+    # limits the heaps to one per core (at least 2): here two cores (the process's affinity
+    # set to two, so that the bound is the same on any machine).  'unlimited' sets the same
+    # thresholds without the limit, to show the test tells the two apart.  Each case in a
+    # fresh process.
+    code = """if True:
+        import ctypes, os, sys, threading, numpy as np
+        from trb_ros.host import available_cores, keep_freed_memory
+
+        def rss():
+            return int(open('/proc/self/statm').read().split()[1]) * os.sysconf('SC_PAGE_SIZE')
+        os.sched_setaffinity(0, sorted(os.sched_getaffinity(0))[:2])
+        if sys.argv[1] == 'kept':
+            assert keep_freed_memory() is True
+        else:
+            libc = ctypes.CDLL(None)
+            assert libc.mallopt(-3, 32 << 20) and libc.mallopt(-1, 1 << 30)
+        turns = [threading.Event() for _ in range(9)]
+        turns[0].set()
+        done = threading.Event()
+
+        def work(i):
+            turns[i].wait()
+            arrays = [np.ones((8 << 20) // 8) for _ in range(8)]      # 64 MB, 8 MB each
+            del arrays
+            turns[i + 1].set()
+            done.wait()
+        base = rss()
+        threads = [threading.Thread(target=work, args=(i,)) for i in range(8)]
+        for t in threads:
+            t.start()
+        turns[8].wait()
+        grown = rss() - base
+        done.set()
+        for t in threads:
+            t.join()
+        print(grown >> 20, available_cores())
+    """
+    out = {}
+    for case in ('unlimited', 'kept'):
+        r = subprocess.run([sys.executable, '-c', code, case], capture_output=True, text=True,
+                           timeout=120)
+        assert r.returncode == 0, r.stderr
+        out[case] = [int(v) for v in r.stdout.split()]
+    assert out['unlimited'][0] >= 6 * 64                # a heap per thread, each at its peak
+    assert out['kept'][1] <= 2
+    assert out['kept'][0] <= 3 * 64                     # one peak per heap, two heaps

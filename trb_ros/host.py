@@ -61,8 +61,8 @@ def limit_math_threads(n: int):
         return info
 
 
-#: glibc mallopt parameters (malloc.h): M_TRIM_THRESHOLD, M_MMAP_THRESHOLD.
-_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+#: glibc mallopt parameters (malloc.h): M_TRIM_THRESHOLD, M_MMAP_THRESHOLD, M_ARENA_MAX.
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD, _M_ARENA_MAX = -1, -3, -8
 #: Allocations below this come from the heap, not from their own mapping (glibc's maximum).
 KEEP_MMAP_THRESHOLD_BYTES = 32 << 20
 #: Free memory the heap keeps at its top before it gives any back to the system.
@@ -83,6 +83,13 @@ def keep_freed_memory() -> bool:
     :data:`KEEP_MMAP_THRESHOLD_BYTES` from the heap and keeps up to
     :data:`KEEP_TRIM_THRESHOLD_BYTES` of freed heap for reuse, so the resident memory stays
     at the peak the process has reached (which the memory bound already allows for).
+
+    What is kept is kept per heap (glibc "arena"), and glibc gives threads that allocate at
+    once up to eight heaps per core: in a fleet every section's worker and recorder thread
+    held a heap of its own at its own peak (200 sections: 4.4 GB resident, against 1.8 GB
+    with one heap per core).  So the heaps are limited to one per core this process may run
+    on (:func:`available_cores`, at least 2); numpy allocates with the GIL held, so
+    threads sharing a heap seldom wait for it.
 
     It also stops numpy asking for transparent huge pages for its arrays: on a virtual
     machine whose host backs guest memory only when it is first touched, a 2 MB page comes
@@ -107,7 +114,8 @@ def keep_freed_memory() -> bool:
             if platform.libc_ver()[0] == 'glibc':
                 libc = ctypes.CDLL(None)
                 ok = bool(libc.mallopt(_M_MMAP_THRESHOLD, KEEP_MMAP_THRESHOLD_BYTES)) and \
-                    bool(libc.mallopt(_M_TRIM_THRESHOLD, KEEP_TRIM_THRESHOLD_BYTES))
+                    bool(libc.mallopt(_M_TRIM_THRESHOLD, KEEP_TRIM_THRESHOLD_BYTES)) and \
+                    bool(libc.mallopt(_M_ARENA_MAX, max(2, available_cores())))
         except (OSError, AttributeError):        # pragma: no cover - no usable C library
             ok = False
         _keep_applied.append(ok)

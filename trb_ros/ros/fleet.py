@@ -58,7 +58,7 @@ from .node import StartupError, stop_on_hangup, STOP_TIMEOUT_S, TRBSpectraNode
 from .sections import assign_shards, parse_shard, record_budget_warnings, SectionsError
 from .sections import SectionsFile
 from .worker import ComputeShare
-from ..host import available_cores, limit_math_threads
+from ..host import available_cores, keep_freed_memory, limit_math_threads
 from ..line import LineError, LineIndex
 
 __all__ = ['TRBSpectraFleet', 'main', 'FLEET_STOP_S']
@@ -387,6 +387,7 @@ def main(args=None) -> int:
             print(f'trb_spectra_fleet: shard {i}/{n} holds no section (the file has fewer '
                   'than N); nothing to run', file=sys.stderr)
             return 0
+    keep_freed_memory()             # before the middleware's threads take heaps of their own
     if start_ros('trb_spectra_fleet', argv, 'bad --ros-args?'):
         return 2
     stop_on_hangup()

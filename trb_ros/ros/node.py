@@ -1104,6 +1104,7 @@ def main(args=None) -> int:
     done = own_arguments('trb_spectra_node', args, NODE_USAGE)
     if done is not None:
         return done
+    keep_freed_memory()             # before the middleware's threads take heaps of their own
     if start_ros('trb_spectra_node', args, 'bad --ros-args or parameter file?'):
         return 2
     stop_on_hangup()
