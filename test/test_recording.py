@@ -289,6 +289,34 @@ def test_disk_full_reported_and_resumed(tmp_path):
     assert len(read_messages(st.files[-1]).messages) >= 1
 
 
+def test_an_idle_recorder_makes_no_fsync_and_notices_a_removed_file(tmp_path, monkeypatch):
+    # every section of a fleet has a recorder: one fsync per flush period each, written or
+    # not, was 200 a second in an idle 200-section fleet
+    calls = []
+    real = os.fsync
+    monkeypatch.setattr(os, 'fsync', lambda fd: (calls.append(time.monotonic()), real(fd)))
+    rec = McapRecorder(tmp_path, flush_period_s=0.05, serialize=serialize_message)
+    rec.add_channel('/x/d', 'diagnostic_msgs/msg/DiagnosticArray', QoS().to_metadata())
+    assert rec.write('/x/d', _diag(1), time.time_ns())
+    deadline = time.monotonic() + 5
+    while not calls and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert len(calls) == 1                          # the message made durable in a period
+    time.sleep(0.5)                                 # ten periods with nothing written
+    assert len(calls) == 1
+    assert rec.write('/x/d', _diag(2), time.time_ns())
+    deadline = time.monotonic() + 5
+    while len(calls) < 2 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert len(calls) == 2
+    Path(rec.status().file).unlink()                # and while idle, a removal is seen
+    deadline = time.monotonic() + 5
+    while rec.status().state != 'error' and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert rec.status().state == 'error' and 'removed while recording' in rec.status().reason
+    rec.close()
+
+
 def test_killed_writer_loses_at_most_the_flush_period(tmp_path):
     script = textwrap.dedent(f"""
         import sys, time

@@ -375,12 +375,21 @@ class TRBParameters(FlatNames):
                                  f'(0, {b.span_m / 2:g}] m, at least two pads on the deck')
 
     def stage_keys(self) -> dict[str, tuple]:
-        """``{stage: values of all parameters of that stage}`` (for caching), in one pass."""
-        keys: dict[str, list] = {}
-        for n, v in self.to_flat().items():
-            keys.setdefault(PARAMETER_SPECS[n].stage, []).append(
-                (n, tuple(v) if isinstance(v, list) else v))
-        return {k: tuple(v) for k, v in keys.items()}
+        """
+        ``{stage: values of all parameters of that stage}`` (for caching), in one pass.
+
+        Worked out once per instance (it is frozen, its values immutable) and kept with it:
+        every ``/diagnostics`` message and every compute asks for it.  A new dict each call.
+        """
+        keys = self.__dict__.get('_stage_keys')
+        if keys is None:
+            lists: dict[str, list] = {}
+            for n, v in self.to_flat().items():
+                lists.setdefault(PARAMETER_SPECS[n].stage, []).append(
+                    (n, tuple(v) if isinstance(v, list) else v))
+            keys = {k: tuple(v) for k, v in lists.items()}
+            object.__setattr__(self, '_stage_keys', keys)      # not a field: eq, hash as before
+        return dict(keys)
 
 
 _TOP_SPEC = {f.name: spec_of('', f) for f in dataclasses.fields(TRBParameters)

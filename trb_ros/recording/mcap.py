@@ -355,7 +355,7 @@ class McapRecorder:
         self._last_flush = time.monotonic()
         while True:
             try:
-                item = self._q.get(timeout=min(self.flush_period_s, 0.5))
+                item = self._q.get(timeout=self._wait_s(time.monotonic()))
             except queue.Empty:
                 item = ()
             if item is None:
@@ -393,13 +393,26 @@ class McapRecorder:
         self._write(*item)
         return True
 
+    def _wait_s(self, now) -> float:
+        """How long the writer may wait for the next message: until the next flush is due."""
+        if self._file is None:
+            return self.flush_period_s
+        return min(self.flush_period_s, max(0.01, self._last_flush + self.flush_period_s - now))
+
     def _flush_if_due(self, now):
-        """Close the open chunk and fsync every flush_period_s."""
+        """
+        Close the open chunk and fsync every flush_period_s, if anything was written since.
+
+        The file's presence is checked at every period, written or not; an idle recorder
+        makes no fsync (a fleet of 200 idle sections made 200 a second).
+        """
         if self._file is None or now - self._last_flush < self.flush_period_s:
             return
         self._last_flush = now
         if not self._file.path.exists():
             raise FileNotFoundError(f'{self._file.path} was removed while recording')
+        if self._file.flushed == self._file.count:
+            return
         self._file.writer.flush()
         os.fsync(self._file.stream.fileno())
         self._file.flushed = self._file.count
