@@ -86,10 +86,10 @@ def keep_freed_memory() -> bool:
 
     What is kept is kept per heap (glibc "arena"), and glibc gives threads that allocate at
     once up to eight heaps per core: in a fleet every section's worker and recorder thread
-    held a heap of its own at its own peak (200 sections: 4.4 GB resident, against 1.8 GB
-    with one heap per core).  So the heaps are limited to one per core this process may run
-    on (:func:`available_cores`, at least 2); numpy allocates with the GIL held, so
-    threads sharing a heap seldom wait for it.
+    held a heap of its own at its own peak (docs/benchmarks.md, "Design studies", has the
+    resident memory of 200 sections both ways).  So the heaps are limited to one per core
+    this process may run on (:func:`available_cores`, at least 2); numpy allocates with
+    the GIL held, so threads sharing a heap seldom wait for it.
 
     It also stops numpy asking for transparent huge pages for its arrays: on a virtual
     machine whose host backs guest memory only when it is first touched, a 2 MB page comes

@@ -404,7 +404,7 @@ class McapRecorder:
         Close the open chunk and fsync every flush_period_s, if anything was written since.
 
         The file's presence is checked at every period, written or not; an idle recorder
-        makes no fsync (a fleet of 200 idle sections made 200 a second).
+        makes no fsync (every idle section of a fleet made one every period).
         """
         if self._file is None or now - self._last_flush < self.flush_period_s:
             return
