@@ -53,6 +53,7 @@ from trb_ros.ros.process import process_memory_mb
 
 TOPIC = '/bench/train_position'
 TRAIN_M = 17.5          # the default coach, first to last wheelset
+PITCH_M = 30.0          # the sections' pitch along the viaduct
 
 
 def _cpu_s(pids):
@@ -76,6 +77,15 @@ def _pids(proc):
     return [proc.pid] + [int(k) for k in kids]
 
 
+def _report(pub, train_id, chainage_m, speed_mps, now_ns, k) -> int:
+    """Publish one train's position stamped ``now_ns + k`` (one stamp a train); return it."""
+    from trb_ros.ros import messages as conv
+    sec, nsec = divmod(now_ns + k, 10 ** 9)
+    pub.publish(conv.odometry_message(train_id, chainage_m, speed_mps,
+                                      Time(sec=sec, nanosec=nsec)))
+    return now_ns + k
+
+
 def _train_id(passage_msg) -> str:
     for kv in passage_msg.status[0].values if passage_msg.status else ():
         if kv.key == 'train_id':
@@ -93,16 +103,15 @@ def _two_sections(ros, probe, pub, index, spans, n, trains, pids, idle_rate,
     spread over the viaduct; they then jump off the line, which closes their passages.
     """
     from trb_ros.line import occupied_interval
-    from trb_ros.ros import messages as conv
-    joints = [round((n - 1) * (k + 0.5) / trains) for k in range(trains)]
-    x = [30.0 * j + (spans[j] + 30.0) / 2 + TRAIN_M / 2 for j in joints]   # leading wheelset
+    # joint j is between sections j and j + 1 (the last section has none after it)
+    joints = [min(n - 2, round((n - 1) * (k + 0.5) / trains)) for k in range(trains)]
+    x = [PITCH_M * j + (spans[j] + PITCH_M) / 2 + TRAIN_M / 2 for j in joints]  # leading
     for xk in x:
         lo, hi = occupied_interval(xk, 1, TRAIN_M)
         assert len(index.touching(lo, hi)) == 2, (xk, index.touching(lo, hi))
 
     def send(k, chainage):
-        sec, nsec = divmod(probe.get_clock().now().nanoseconds + k, 10 ** 9)
-        pub.publish(conv.odometry_message(f'P{k}', chainage, 0.0, Time(sec=sec, nanosec=nsec)))
+        _report(pub, f'P{k}', chainage, 0.0, probe.get_clock().now().nanoseconds, k)
     for _ in range(10):                                 # on: the entries, held
         for k in range(trains):
             send(k, x[k])
@@ -132,7 +141,7 @@ def run_case(n, geometries, trains, line_m, speed, rate, duration, processes, wo
     from trb_ros.ros.sections import Section, SectionsFile
     from trb_ros.ros.worker import EigenState
     from trb_ros.testing import RosHarness
-    pitch = 30.0
+    pitch = PITCH_M
     line_m = max(line_m, pitch * n)
     spans = [pitch - (i % geometries) for i in range(n)]
     sections = [Section(namespace=f'/bench/s{i:03d}', parameters={
@@ -208,17 +217,15 @@ def run_case(n, geometries, trains, line_m, speed, rate, duration, processes, wo
             step = 1.0 / rate
             next_t = start
             while time.monotonic() - start < duration:
-                now_ros = probe.get_clock().now()
+                now_ns = probe.get_clock().now().nanoseconds
                 for k in range(trains):
-                    sec, nsec = divmod(now_ros.nanoseconds + k, 10 ** 9)   # one stamp each
-                    st = Time(sec=sec, nanosec=nsec)
-                    pub.publish(conv.odometry_message(f'T{k}', x[k], v[k], st))
+                    stamp_ns = _report(pub, f'T{k}', x[k], v[k], now_ns, k)
                     sent += 1
                     lo, hi = occupied_interval(x[k], 1 if v[k] > 0 else -1, TRAIN_M)
                     now_on = {s.name for s in index.touching(lo, hi)}
                     touched += len(now_on)
                     for name in now_on - on[k]:
-                        entries.append((name, sec * 10 ** 9 + nsec, time.monotonic()))
+                        entries.append((name, stamp_ns, time.monotonic()))
                     ended += len(on[k] - now_on)
                     on[k] = now_on
                     x[k] = (x[k] + v[k] * step) % line_m
@@ -279,7 +286,8 @@ def _main(argv):
         print(f'S={n:4d} ({r["processes"]} proc): start {r["startup_s"]:.1f} s, '
               f'{r["memory_mb"]:.0f} MB; entry->result p50 {r["latency_p50_ms"]:.0f} ms, p99 '
               f'{r["latency_p99_ms"]:.0f} ms, {100 * r["answered"]:.0f} % of {r["entries"]} '
-              f'entries ({100 * r["answered_own_stamp"]:.0f} % with their own stamp); passages {r["passages_received"]}/{r["passages_ended"]}; CPU per '
+              f'entries ({100 * r["answered_own_stamp"]:.0f} % with their own stamp); '
+              f'passages {r["passages_received"]}/{r["passages_ended"]}; CPU per '
               f'position message {r["cpu_per_message_ms"]:.2f} ms (net of idle '
               f'{r["cpu_per_message_net_ms"]:.2f} ms; idle {100 * r["idle_cpu_share"]:.0f} % '
               f'of a core; {r["touched_per_message"]:.2f} sections touched per message); '

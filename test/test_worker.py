@@ -134,6 +134,20 @@ def test_health_says_computing_when_a_compute_runs_long():
     assert float({kv.key: kv.value for kv in s.values}['computing_s']) >= 5.0
 
 
+def _malloc_cases(code, cases):
+    """Run ``code`` once per case in a fresh process (glibc's thresholds move with use)."""
+    import platform
+    if platform.libc_ver()[0] != 'glibc':
+        pytest.fail("this package is tested on glibc (Linux): mallopt is glibc's")
+    out = {}
+    for case in cases:
+        r = subprocess.run([sys.executable, '-c', code, case], capture_output=True, text=True,
+                           timeout=120)
+        assert r.returncode == 0, r.stderr
+        out[case] = [int(v) for v in r.stdout.split()]
+    return out
+
+
 def test_keep_freed_memory_serves_large_arrays_from_the_heap():
     # glibc maps a block over its mmap threshold on its own and unmaps it when freed; with
     # keep_freed_memory a 24 MB array comes from the heap (mallinfo2: no new mapped bytes)
@@ -161,15 +175,7 @@ def test_keep_freed_memory_serves_large_arrays_from_the_heap():
         del a
         print(mapped, libc.mallinfo2().fordblks)
     """
-    import platform
-    if platform.libc_ver()[0] != 'glibc':
-        pytest.fail("this package is tested on glibc (Linux): mallopt is glibc's")
-    out = {}
-    for case in ('default', 'kept'):
-        r = subprocess.run([sys.executable, '-c', code, case], capture_output=True, text=True,
-                           timeout=60)
-        assert r.returncode == 0, r.stderr
-        out[case] = [int(v) for v in r.stdout.split()]
+    out = _malloc_cases(code, ('default', 'kept'))
     assert out['default'][0] >= 24 << 20        # the default: a mapping of its own
     assert out['kept'][0] < 1 << 20             # kept: from the heap ...
     assert out['kept'][1] >= 24 << 20           # ... and still the process's once freed
@@ -216,12 +222,7 @@ def test_keep_freed_memory_keeps_one_heap_per_core_not_per_thread():
             t.join()
         print(grown >> 20, available_cores())
     """
-    out = {}
-    for case in ('unlimited', 'kept'):
-        r = subprocess.run([sys.executable, '-c', code, case], capture_output=True, text=True,
-                           timeout=120)
-        assert r.returncode == 0, r.stderr
-        out[case] = [int(v) for v in r.stdout.split()]
+    out = _malloc_cases(code, ('unlimited', 'kept'))
     assert out['unlimited'][0] >= 6 * 64                # a heap per thread, each at its peak
     assert out['kept'][1] <= 2
     assert out['kept'][0] <= 3 * 64                     # one peak per heap, two heaps
