@@ -623,8 +623,12 @@ def test_replay_round_trip(tmp_path, ros):
                                    '--topics', '/speed', '/fastener_params', '/roughness',
                                    '--rate', '1'],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        assert ros.spin_until(lambda: replay.poll() is not None and len(seen) >= 9, 90)
+        done = ros.spin_until(lambda: replay.poll() is not None and len(seen) >= 9, 90)
+        if not done and replay.poll() is None:
+            replay.kill()
         out, err = replay.communicate()
+        assert done, (f'{len(seen)} of 9 results; replay exit {replay.returncode}; '
+                      f'{out[-1000:]} {err[-2000:]}')
         assert replay.returncode == 0, err
         assert 'deprecated' not in err, err              # rcl's remap-syntax warning
         # 4 speeds, 1 fastener, 1 roughness; 2 service calls; the 2 changes the node made
