@@ -139,7 +139,7 @@ def run_case(n, geometries, trains, line_m, speed, rate, duration, processes, wo
     from trb_ros.ros import messages as conv
     from trb_ros.ros.interface import LATCHED, TOPICS
     from trb_ros.ros.sections import Section, SectionsFile
-    from trb_ros.ros.worker import EigenState
+    from trb_ros.live.worker import EigenState
     from trb_ros.testing import RosHarness
     pitch = PITCH_M
     line_m = max(line_m, pitch * n)

@@ -5,9 +5,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
 import numpy as np
 import pytest
+from trb_ros.live.alarms import thresholds
 from trb_ros.model import compute_spectra, TRBParameters
 from trb_ros.ros import messages as conv
-from trb_ros.ros.settings import NODE_PARAMETER_SPECS, thresholds, validate_node_values
+from trb_ros.ros.settings import NODE_PARAMETER_SPECS, validate_node_values
 
 
 @pytest.fixture(scope='module')

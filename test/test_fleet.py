@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy
+from trb_ros.live.worker import ComputeShare, ModelPool
 from trb_ros.model import GeometryCache, TRBModel, TRBParameters
 from trb_ros.recording.mcap import read_messages
 from trb_ros.ros.interface import LATCHED, TOPICS
 from trb_ros.ros.messages import fastener_message, twist_message
 from trb_ros.ros.sections import record_budget_warnings, Section, SectionsError, SectionsFile
-from trb_ros.ros.worker import ComputeShare, ModelPool
 from trb_ros.testing import start_fleet
 
 ROOT = Path(__file__).resolve().parents[1]

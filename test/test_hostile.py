@@ -112,7 +112,7 @@ def test_a_non_finite_result_is_an_error_and_the_last_results_stay(ros, tmp_path
     probe.wait_connected()
     assert ros.spin_until(lambda: probe.bands, 20)
     before = node.last_result
-    pool = node._worker.pool
+    pool = node.section.worker.pool
     real = pool.compute
 
     def poisoned(params, *a, **kw):                      # a fault: NaN out of the model
@@ -184,3 +184,38 @@ def test_wrong_types_and_bad_stamps_are_counted_and_said(ros, tmp_path):
     assert 'header.stamp.nanosec = 4000000000' in node.health.last_rejection
     ros.spin_for(0.5)
     assert not any(b.header.stamp.nanosec >= 1_000_000_000 for b in probe.bands)
+
+
+def test_an_exception_planted_in_every_kind_of_callback_leaves_the_node_answering(
+        ros, tmp_path, monkeypatch):
+    # issue 32: no exception leaves a callback.  Each input's handler and both timers raise
+    # once; the node counts each as an unexpected error and answers a speed within a second.
+    from nav_msgs.msg import Odometry
+    node = make_node(ros, tmp_path, **{'diagnostics.period_s': 0.2, 'section.chainage_m': 0.0})
+    probe = Probe(ros)
+    probe.wait_connected()
+    assert ros.spin_until(lambda: probe.bands, 20)
+    planted = []
+
+    def boom_once(name, real):
+        def boom(*args, **kwargs):
+            if name not in planted:
+                planted.append(name)
+                raise RuntimeError(f'planted in {name}')
+            return real(*args, **kwargs)
+        return boom
+    for name in ('on_speed', 'on_fastener', 'on_position', 'housekeep'):
+        monkeypatch.setattr(node.section, name, boom_once(name, getattr(node.section, name)))
+    monkeypatch.setattr(node.health, 'status', boom_once('status', node.health.status))
+    pos = probe.n.create_publisher(Odometry, 'train_position', 10)
+    assert ros.spin_until(lambda: pos.get_subscription_count() > 0, 10)
+    probe.send_speed(13.0, sec=1)
+    probe.send_fastener(sec=2, slope='0.15')
+    pos.publish(conv.odometry_message('T1', 5.0, 13.0))
+    assert ros.spin_until(lambda: len(planted) == 5, 10), planted
+    assert node.health.unexpected_errors >= 5
+    t0 = time.monotonic()
+    probe.send_speed(17.0, sec=3)
+    assert ros.spin_until(lambda: probe.bands_with_stamp(3), 10)
+    assert time.monotonic() - t0 < 1.0 * 3      # a second (x3 for a loaded machine)
+    assert ros.spin_until(lambda: _health(probe)[1].get('unexpected_errors', '0') != '0', 5)

@@ -93,6 +93,13 @@ def plain_layers_reaching_ros(root):
             for mod, _ in imports(f, root) if mod.startswith(('trb_ros.ros', 'trb_ros.cli'))]
 
 
+def live_core_reaching_ros(root):
+    """Find live-core imports of rclpy, a message package, ``ros/`` or ``cli/``."""
+    return [f'{f.relative_to(root).as_posix()}: {mod}' for f in sources(root, 'trb_ros/live')
+            for mod, _ in imports(f, root)
+            if is_ros(mod) or mod.startswith(('trb_ros.ros', 'trb_ros.cli'))]
+
+
 def private_imports_across_packages(root):
     bad = []
     for f in sources(root, 'trb_ros', 'benchmarks'):
@@ -136,6 +143,11 @@ def test_the_file_format_and_the_studies_need_no_ros_side():
     assert not bad, bad
 
 
+def test_the_live_core_imports_no_ros():
+    bad = live_core_reaching_ros(ROOT)
+    assert not bad, bad
+
+
 def test_nothing_outside_a_package_imports_its_private_modules():
     # the package code and the benchmarks; the tests of a component may reach into it
     bad = private_imports_across_packages(ROOT)
@@ -166,6 +178,9 @@ def test_every_console_script_is_a_main_of_trb_ros_cli_or_a_ros_node():
      ros_outside_the_ros_side),
     ('trb_ros/model/x.py', 'from ..ros.interface import TOPICS\n', core_reaching_out),
     ('trb_ros/recording/x.py', 'from ..ros import node\n', plain_layers_reaching_ros),
+    ('trb_ros/live/x.py', 'from ..ros.messages import InputError\n', live_core_reaching_ros),
+    ('trb_ros/live/x.py', 'import rclpy.node\n', live_core_reaching_ros),
+    ('trb_ros/live/x.py', 'from std_msgs.msg import Header\n', live_core_reaching_ros),
     ('trb_ros/studies/x.py', 'from ..model._rail import rail_waves\n',
      private_imports_across_packages),
     ('benchmarks/x.py', 'from trb_ros.model import _params\n', private_imports_across_packages),

@@ -6,7 +6,7 @@ import pytest
 from trb_ros.recording.mcap import read_messages
 from trb_ros.ros import messages as conv
 from trb_ros.ros.interface import LATCHED
-from trb_ros.ros.node import StartupError
+from trb_ros.ros.launch import StartupError
 from trb_ros.testing import start_node
 
 CHAINAGE = 1000.0                   # the default 30 m span: 1000-1030 m

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from rcl_interfaces.msg import ParameterEvent
 from sensor_msgs.msg import Imu
+from trb_ros.live.stamps import stamp_text
 from trb_ros.recording.mcap import read_messages
 from trb_ros.ros import messages as conv
 from trb_ros.ros.interface import LATCHED, SENSOR_DATA
@@ -127,7 +128,7 @@ def test_fe_passages_give_the_pad_estimate_within_5_percent_and_warn_35_percent_
     csv_path, params = tmp_path / 'passages.csv', tmp_path / 'case.yaml'
     rows = ['passage,speed_mps,component,band_hz,level_db']
     for i, p in enumerate(passages):
-        pid = conv.stamp_text(Time(sec=1_800_000_000 + 60 * i))
+        pid = stamp_text(Time(sec=1_800_000_000 + 60 * i))
         rows += [f'{pid},{p.speed_mps!r},{s.component},{b:g},{lv!r}'
                  for s in p.spectra for b, lv in zip(s.band_hz, s.level_db)]
     csv_path.write_text('\n'.join(rows) + '\n')
@@ -256,7 +257,7 @@ def imu(t, z, frame='axlebox_3'):
 
 def test_a_speed_gated_window_of_raw_accelerations_becomes_a_measured_passage():
     from trb_ros.model import TRBParameters
-    from trb_ros.ros.acceleration import AccelerationWindows
+    from trb_ros.live.acceleration import AccelerationWindows
     from trb_ros.ros.settings import NodeSettings
     s = NodeSettings.from_flat({'measure.acceleration': ['wheelset']})
     w = AccelerationWindows(s)
@@ -266,7 +267,8 @@ def test_a_speed_gated_window_of_raw_accelerations_becomes_a_measured_passage():
     p = TRBParameters()
     out = []
     for ti, ai in zip(t, a):
-        out += w.add('wheelset', imu(ti, ai), 20.0 if ti < t0 + 30 else 0.0, p)
+        sample = conv.sample_from_imu(imu(ti, ai), 'wheelset')
+        out += w.add('wheelset', sample, 20.0 if ti < t0 + 30 else 0.0, p)
     (passage, stamp), = out
     assert stamp.sec == int(t0) and passage.speed_mps == 20.0
     (spec,) = passage.spectra
@@ -279,7 +281,7 @@ def test_a_speed_gated_window_of_raw_accelerations_becomes_a_measured_passage():
 def test_a_raw_window_with_a_gap_is_refused():
     from trb_ros.measurement import MeasurementError
     from trb_ros.model import TRBParameters
-    from trb_ros.ros.acceleration import AccelerationWindows
+    from trb_ros.live.acceleration import AccelerationWindows
     from trb_ros.ros.settings import NodeSettings
     w = AccelerationWindows(NodeSettings.from_flat({'measure.acceleration': ['rail'],
                                                     'measure.window_s': 10.0}))
@@ -287,7 +289,7 @@ def test_a_raw_window_with_a_gap_is_refused():
     t[3000:] += 0.5                                            # half a second lost
     with pytest.raises(MeasurementError, match='acceleration/rail: a gap of 0.502 s'):
         for ti in t:
-            w.add('rail', imu(ti, 0.0), 20.0, TRBParameters())
+            w.add('rail', conv.sample_from_imu(imu(ti, 0.0), 'rail'), 20.0, TRBParameters())
 
 
 def test_the_raw_acceleration_inputs_are_made_where_measure_acceleration_lists_them(

@@ -286,7 +286,8 @@ def _bands_file(directory, section, result, n=3):
     from diagnostic_msgs.msg import DiagnosticArray  # noqa: F401 - the type recorded
     from builtin_interfaces.msg import Time
     from trb_ros.ros import messages as conv
-    from trb_ros.ros.settings import NodeSettings, thresholds
+    from trb_ros.live.alarms import thresholds
+    from trb_ros.ros.settings import NodeSettings
     rec = McapRecorder(directory, prefix=f'trb_{section}')
     topic = f'/{section}/trb_spectra/bands'
     rec.add_channel(topic, 'diagnostic_msgs/msg/DiagnosticArray', QoS().to_metadata())

@@ -15,7 +15,8 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
 from test_node import make_node, Probe
 from trb_ros.ros import messages as conv
-from trb_ros.ros.node import MAX_PARAMETERS_PER_REQUEST, StartupError
+from trb_ros.ros.launch import StartupError
+from trb_ros.ros.parameters import MAX_PARAMETERS_PER_REQUEST
 from trb_ros.testing import start_node
 
 
@@ -83,7 +84,7 @@ def test_a_huge_parameter_request_is_refused_at_once_and_duplicates_are_folded(r
     assert probe.get('fastener.slope')[0].double_value == pytest.approx(0.1306)
     # within the bound: the last entry of each name is applied, once; every entry answered
     ros.spin_for(0.5)
-    computed = node._worker.stats.recomputes
+    computed = node.section.worker.stats.recomputes
     req = SetParameters.Request(parameters=[
         Parameter('fastener.slope', value=v).to_parameter_msg() for v in (0.11, 0.12, 0.13)]
         + [ParameterMsg(name='fastener.loss_factor',
@@ -92,7 +93,7 @@ def test_a_huge_parameter_request_is_refused_at_once_and_duplicates_are_folded(r
     assert len(resp.results) == 4 and all(r.successful for r in resp.results)
     assert probe.get('fastener.slope')[0].double_value == 0.13
     ros.spin_for(1.0)
-    assert node._worker.stats.recomputes - computed <= 2      # 2 parameters set, not 4
+    assert node.section.worker.stats.recomputes - computed <= 2      # 2 parameters set, not 4
 
 
 def test_an_oversized_input_is_refused_in_one_line_without_blocking(ros, tmp_path):
@@ -139,3 +140,21 @@ def test_a_lone_nodes_budget_beyond_its_disk_is_said_at_start_up(ros, tmp_path):
     assert line.startswith('record.max_total_bytes of the 1 section recording on the disk of')
     assert start_node(ros, tmp_path / 'b', namespace='/b',
                       **{'record.max_total_bytes': 1 << 20}).budget_warnings == []
+
+
+@pytest.mark.parametrize('name, value, given', [
+    ('section.chainage_m', 'x', 'string'),
+    ('record.max_total_bytes', 'lots', 'string'),
+    ('section.chainage_m', '12x', 'string'),
+    ('record.enabled', 1, 'integer'),
+    ('measure.acceleration', 3.0, 'double'),
+])
+def test_a_start_up_value_of_the_wrong_type_stops_the_node_in_one_line(ros, tmp_path, name,
+                                                                       value, given):
+    # issue 32: -p section.chainage_m:=x (or a params-file "12x") started the node on the
+    # default (off the line) without a word, and the value is read-only
+    with pytest.raises(StartupError) as e:
+        start_node(ros, tmp_path / 'rec', **{name: value})
+    line = str(e.value)
+    assert '\n' not in line and line.startswith(f'parameter {name} = {value!r} given as {given}')
+    assert 'allowed: ' in line

@@ -41,7 +41,7 @@ def test_blocks_of_other_nodes_and_rclpys_own_keys_are_left_alone(tmp_path):
                  '/**:\n  ros__parameters:\n    use_sim_time: false\n'
                  '    qos_overrides:\n      /speed:\n        subscription:\n'
                  '          depth: 5\n')
-    from trb_ros.ros.node import _check_params_files
+    from trb_ros.ros.launch import check_params_files as _check_params_files
     argv = ['trb_spectra_node', '--ros-args', '--params-file', str(f), '-r',
             '__ns:=/line1/bridge_a']
     assert _check_params_files(argv) == ''

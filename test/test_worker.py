@@ -7,10 +7,11 @@ import time
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
+from trb_ros.live.alarms import Level
+from trb_ros.live.health import Health, REJECTION_WARN_S
+from trb_ros.live.worker import EigenState, Job, ModelPool, RecomputeWorker, WorkerStats
 from trb_ros.model import TRBModel, TRBParameters
-from trb_ros.ros.health import Health, REJECTION_WARN_S
 from trb_ros.ros.settings import NodeSettings
-from trb_ros.ros.worker import EigenState, Job, ModelPool, RecomputeWorker, WorkerStats
 
 # a coarse grid keeps the eigen set-up short; the default layout mirrors (30 m = 50 x 0.6 m);
 # from 2 Hz, so that every third-octave band holds a point of the 0.5 Hz grid
@@ -110,19 +111,24 @@ def test_health_levels():
     st = WorkerStats(recomputes=3)
     ok = h.status(name='n: health', section_id='s', stats=st, speed_mps=20.0,
                   pad_solver='sweep', eigen_state='building')
-    assert ok.level == b'\x00' and ok.message == 'ok'
-    values = {kv.key: kv.value for kv in ok.values}
-    assert values['recomputes'] == '3' and values['eigen_solver_state'] == 'building'
+    assert ok.level == Level.OK and ok.message == 'ok'
+    assert ok.values['recomputes'] == 3 and ok.values['eigen_solver_state'] == 'building'
     h.reject('speed rejected: x')
     assert h.status(name='n', section_id='s', stats=st, speed_mps=1.0, pad_solver='sweep',
-                    eigen_state='').level == DiagnosticStatus.WARN
+                    eigen_state='').level == Level.WARN
     later = time.monotonic() + REJECTION_WARN_S + 1
     assert h.status(name='n', section_id='s', stats=st, speed_mps=1.0, pad_solver='sweep',
-                    eigen_state='', now=later).level == b'\x00'
+                    eigen_state='', now=later).level == Level.OK
     st.error = 'recompute failed: boom'
     err = h.status(name='n', section_id='s', stats=st, speed_mps=1.0, pad_solver='sweep',
                    eigen_state='')
-    assert err.level == b'\x02' and err.message == 'recompute failed: boom'
+    assert err.level == Level.ERROR and err.message == 'recompute failed: boom'
+
+
+def test_the_core_levels_are_the_diagnostic_status_bytes():
+    # the live core names the levels without the message package; they must be its bytes
+    for level in Level:
+        assert level.byte() == getattr(DiagnosticStatus, level.name)
 
 
 def test_health_says_computing_when_a_compute_runs_long():
@@ -131,7 +137,7 @@ def test_health_says_computing_when_a_compute_runs_long():
     s = h.status(name='n', section_id='s', stats=st, speed_mps=1.0, pad_solver='sweep',
                  eigen_state='', stale_after_s=1.0)
     assert s.message.startswith('computing for 5.') and 'stale' in s.message
-    assert float({kv.key: kv.value for kv in s.values}['computing_s']) >= 5.0
+    assert float(s.values['computing_s']) >= 5.0
 
 
 def _malloc_cases(code, cases):

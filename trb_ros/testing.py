@@ -100,7 +100,8 @@ def start_node(ros: RosHarness, record_dir, namespace: str | None = None, **para
     ``parameters`` are dotted names (``**{'fastener.slope': 0.2}``); ``record.directory``
     defaults to ``record_dir`` so that a test never writes into the working directory.
     """
-    from .ros.node import parameter_overrides, TRBSpectraNode
+    from .ros.node import TRBSpectraNode
+    from .ros.parameters import parameter_overrides
     parameters.setdefault('record.directory', str(record_dir))
     kw = {'namespace': namespace} if namespace else {}
     return ros.add(TRBSpectraNode(context=ros.context,

@@ -21,7 +21,7 @@ Conventions (SI units):
 from __future__ import annotations
 
 import bisect
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import math
 
 __all__ = ['LineError', 'Span', 'LineIndex', 'TrainPassage', 'SectionOccupancy',
@@ -101,8 +101,9 @@ class TrainPassage:
     """
     One train's passage over one section, from entry to exit.
 
-    ``direction`` +1 or -1; stamps in s; ``speeds_mps`` every reported |speed| while on the
-    span; ``complete`` is None while it runs.
+    ``direction`` +1 or -1; stamps in s; the reported |speed| while on the span is kept as
+    its count, sum, lowest and highest (:meth:`add_speed`: bounded, however long the train
+    stays); ``complete`` is None while it runs.
     """
 
     train_id: str
@@ -110,26 +111,31 @@ class TrainPassage:
     entry_stamp_s: float
     last_stamp_s: float
     last_received_s: float
-    speeds_mps: list = field(default_factory=list)
+    speed_count: int = 0
+    speed_sum_mps: float = 0.0
+    speed_min_mps: float = math.nan
+    speed_max_mps: float = math.nan
     exit_stamp_s: float = math.nan
     complete: bool | None = None
     #: what the section keeps of the passage's results (the node's business)
     worst: object = None
 
-    @property
-    def speed_min_mps(self) -> float:
-        """Give the lowest speed reported on the span (m/s)."""
-        return min(self.speeds_mps) if self.speeds_mps else math.nan
-
-    @property
-    def speed_max_mps(self) -> float:
-        """Give the highest speed reported on the span (m/s)."""
-        return max(self.speeds_mps) if self.speeds_mps else math.nan
+    def add_speed(self, speed_mps: float) -> None:
+        """Count one reported |speed| (m/s) while on the span."""
+        v = float(speed_mps)
+        self.speed_count += 1
+        self.speed_sum_mps += v
+        self.speed_min_mps = v if self.speed_count == 1 else min(self.speed_min_mps, v)
+        self.speed_max_mps = v if self.speed_count == 1 else max(self.speed_max_mps, v)
 
     @property
     def speed_mean_mps(self) -> float:
         """Give the mean of the speeds reported on the span (m/s)."""
-        return sum(self.speeds_mps) / len(self.speeds_mps) if self.speeds_mps else math.nan
+        return self.speed_sum_mps / self.speed_count if self.speed_count else math.nan
+
+
+#: the most train ids whose last direction a section remembers (the newest kept)
+MAX_REMEMBERED_TRAINS = 1024
 
 
 class SectionOccupancy:
@@ -151,7 +157,9 @@ class SectionOccupancy:
         self.tolerance, self.timeout = speed_tolerance_mps, position_timeout_s
         self.trains: dict = {}              # train id -> TrainPassage under way
         self._last_speed: dict = {}         # train id -> the speed its last compute was for
-        self._direction: dict = {}          # train id -> its last direction (kept when stopped)
+        #: train id -> its last direction (kept when stopped), for trains near the span only
+        #: and at most MAX_REMEMBERED_TRAINS of them (the oldest forgotten first)
+        self._direction: dict = {}
 
     def direction_of(self, r: PositionReport) -> int:
         """Give a report's direction: its speed's sign, else the train's last (default +1)."""
@@ -161,25 +169,37 @@ class SectionOccupancy:
             d = -1
         else:
             d = self._direction.get(r.train_id, 1)
-        self._direction[r.train_id] = d
         return d
+
+    def _remember(self, train_id: str, direction: int, near: bool) -> None:
+        """Keep a train's direction while it is near the span; forget it elsewhere."""
+        self._direction.pop(train_id, None)
+        if near:
+            self._direction[train_id] = direction           # the newest last
+            while len(self._direction) > MAX_REMEMBERED_TRAINS:
+                del self._direction[next(iter(self._direction))]
 
     def update(self, r: PositionReport):
         """Apply one position report of any train; return (event, passage)."""
         d = self.direction_of(r)
         lo, hi = occupied_interval(r.chainage_m, d, self.length)
         on = hi >= self.span.start_m and lo <= self.span.end_m
+        # near: within a train length of the span (a train stopped there may turn back)
+        margin = self.length + (self.span.end_m - self.span.start_m)
+        self._remember(r.train_id, d, hi >= self.span.start_m - margin and
+                       lo <= self.span.end_m + margin)
         p = self.trains.get(r.train_id)
         if on:
             v = abs(r.speed_mps)
             if p is None:
                 p = self.trains[r.train_id] = TrainPassage(
                     train_id=r.train_id, direction=d, entry_stamp_s=r.stamp_s,
-                    last_stamp_s=r.stamp_s, last_received_s=r.received_s, speeds_mps=[v])
+                    last_stamp_s=r.stamp_s, last_received_s=r.received_s)
+                p.add_speed(v)
                 self._last_speed[r.train_id] = v
                 return 'enter', p
             p.last_stamp_s, p.last_received_s = r.stamp_s, r.received_s
-            p.speeds_mps.append(v)
+            p.add_speed(v)
             if abs(v - self._last_speed[r.train_id]) >= self.tolerance:
                 self._last_speed[r.train_id] = v
                 return 'speed', p

@@ -34,6 +34,13 @@ class MeasurementError(ValueError):
     """A measurement the identification cannot use (one line names what and why)."""
 
 
+#: the band levels a measured spectrum may hold (dB re 1e-6 m/s^2): 300 dB is 1e9 m/s^2, far
+#: over any shock; -300 dB is 1e-21 m/s^2, the floor of a band a raw record computes as
+#: numerically empty (a pure tone gives about -180 dB an octave away).  Within it a fit's
+#: squared residuals stay finite; a huge finite level (1e308) would make them inf.
+LEVEL_DB_RANGE = (-300.0, 300.0)
+
+
 def _finite(name, values):
     a = np.asarray(values, float)
     bad = np.flatnonzero(~np.isfinite(a))
@@ -72,6 +79,11 @@ class MeasuredSpectrum:
                                    + ', '.join(COMPONENTS))
         bands = tuple(float(b) for b in _finite(f'{self.component} band_hz', self.band_hz))
         levels = tuple(float(v) for v in _finite(f'{self.component} level_db', self.level_db))
+        lo, hi = LEVEL_DB_RANGE
+        out = [i for i, v in enumerate(levels) if not lo <= v <= hi]
+        if out:
+            raise MeasurementError(f'{self.component} level_db[{out[0]}] = {levels[out[0]]!r}; '
+                                   f'allowed: [{lo:g}, {hi:g}] dB re 1e-6 m/s^2')
         if len(bands) != len(levels):
             raise MeasurementError(
                 f'{self.component}: {len(bands)} band_hz but {len(levels)} level_db; allowed: '

@@ -12,7 +12,7 @@ section's names, topics, parameters and files do not depend on where it runs.
 Each section (:mod:`trb_ros.ros.sections`) is a :class:`~trb_ros.ros.node.TRBSpectraNode` in its
 own namespace, with its own parameters, ``section_id`` and record directory, and the same
 topics, QoS, parameters, services, ``/diagnostics`` and recordings as a lone
-``trb_spectra_node``.  What the nodes share (:class:`~trb_ros.ros.worker.ComputeShare`):
+``trb_spectra_node``.  What the nodes share (:class:`~trb_ros.live.worker.ComputeShare`):
 
 - identical geometries are solved once (the speed- and pad-independent rail-bridge system,
   and its eigensolutions): every later stage stays each section's own, so a pad or speed
@@ -51,15 +51,16 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from . import messages as conv
-from .health import truncate
 from .interface import TOPICS
-from .node import ignore_stop_signals, parameter_overrides, spin_until_stopped, start_ros
-from .node import StartupError, stop_on_hangup, STOP_TIMEOUT_S, TRBSpectraNode
+from .launch import ignore_stop_signals, run, Running, StartupError
+from .node import STOP_TIMEOUT_S, TRBSpectraNode
+from .parameters import parameter_overrides
 from .sections import assign_shards, parse_shard, record_budget_warnings, SectionsError
 from .sections import SectionsFile
-from .worker import ComputeShare
-from ..host import available_cores, keep_freed_memory, limit_math_threads
+from ..host import available_cores, limit_math_threads
 from ..line import LineError, LineIndex
+from ..live.health import truncate
+from ..live.worker import ComputeShare
 
 __all__ = ['TRBSpectraFleet', 'main', 'FLEET_STOP_S']
 
@@ -124,11 +125,33 @@ class TRBSpectraFleet:
             self.node = Node(name, context=context)
             events = TOPICS['/parameter_events']
             self.node.create_subscription(events.message_class(), events.name,
-                                          self._route_parameter_event, events.qos.profile(),
-                                          raw=True)
+                                          self._guard(self._route_parameter_event),
+                                          events.qos.profile(), raw=True)
             self.lines = self._make_lines()
-            self.node.create_timer(HOUSEKEEPING_PERIOD_S, self._housekeep,
+            self.node.create_timer(HOUSEKEEPING_PERIOD_S, self._guard(self._housekeep, timer=True),
                                    clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    #: exceptions no callback of the fleet's own node expected (each logged, counted)
+    unexpected_errors = 0
+
+    def log_unexpected(self, error: BaseException, where: str = 'fleet'):
+        """Count and log, in one line, an exception no callback expected (a bug)."""
+        self.unexpected_errors += 1
+        if self.node is not None:
+            self.node.get_logger().error(truncate(
+                f'{where}: unexpected {type(error).__name__}: {error}; the fleet goes on'))
+
+    def _guard(self, callback, timer: bool = False):
+        """Wrap ``callback`` for the fleet's own node so that no exception leaves it."""
+        def call(*args):
+            try:
+                callback(*args)
+            except Exception as e:      # noqa: BLE001 - the fleet's thread never dies
+                if self.node is not None and self.node.context.ok():
+                    self.log_unexpected(e, getattr(callback, '__name__', 'fleet'))
+        if timer:
+            return lambda: call()
+        return lambda data, info: call(data, info)   # rclpy passes MessageInfo to two
 
     def _housekeep(self):
         """Each section's /diagnostics when due, and its silent trains (one timer for all)."""
@@ -156,8 +179,9 @@ class TRBSpectraFleet:
             except LineError as e:
                 raise StartupError(f'{topic}: {e}') from None
             t = TOPICS['train_position']
-            self.node.create_subscription(t.message_class(), topic, line.on_message,
-                                          t.qos.profile(), raw=True)
+            self.node.create_subscription(t.message_class(), topic,
+                                          self._guard(line.on_message), t.qos.profile(),
+                                          raw=True)
             lines[topic] = line
         return lines
 
@@ -387,33 +411,26 @@ def main(args=None) -> int:
             print(f'trb_spectra_fleet: shard {i}/{n} holds no section (the file has fewer '
                   'than N); nothing to run', file=sys.stderr)
             return 0
-    keep_freed_memory()             # before the middleware's threads take heaps of their own
-    if start_ros('trb_spectra_fleet', argv, 'bad --ros-args?'):
-        return 2
-    stop_on_hangup()
-    try:
-        fleet = TRBSpectraFleet(sections, workers=opts.workers or spec.workers or None)
-    except StartupError as e:
-        print(f'trb_spectra_fleet: error: {e}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        rclpy.try_shutdown()            # stopped while starting: the files are finished
-        return 0
-    except Exception:
-        if rclpy.ok():
-            raise
-        return 0                        # the context was shut down under the start-up
+    return run('trb_spectra_fleet', argv, 'bad --ros-args?',
+               lambda: _running(sections, opts.workers or spec.workers or None))
+
+
+def _running(sections, workers) -> Running:
+    """Build the fleet and its two executors (its own node on a thread of its own)."""
+    fleet = TRBSpectraFleet(sections, workers=workers)
     executor, own = fleet.add_to(SingleThreadedExecutor(), SingleThreadedExecutor())
 
     def spin_own():
-        try:
-            own.spin()
-        except (ExternalShutdownException, KeyboardInterrupt):
-            pass
-        except Exception:               # noqa: BLE001 - shutdown under a callback
-            if rclpy.ok():
-                raise
+        while True:             # the fleet's own thread: routing, housekeeping, events
+            try:
+                own.spin()
+                return
+            except (ExternalShutdownException, KeyboardInterrupt):
+                return
+            except Exception as e:      # noqa: BLE001 - restart the loop, never die
+                if not rclpy.ok():
+                    return
+                fleet.log_unexpected(e)
     threading.Thread(target=spin_own, name='trb-fleet', daemon=True).start()
 
     def stop():
@@ -423,10 +440,8 @@ def main(args=None) -> int:
             print(f'trb_spectra_fleet: every file finished; {left} of {len(fleet.nodes)} '
                   'sections leave the graph with the process (the DDS lease drops them)',
                   file=sys.stderr)
-
-    return spin_until_stopped(executor.spin, stop,
-                              lambda: fleet.compute_abandoned or fleet.left_to_exit,
-                              close=executor.shutdown)
+    return Running(executor.spin, stop, lambda: fleet.compute_abandoned or fleet.left_to_exit,
+                   close=executor.shutdown)
 
 
 if __name__ == '__main__':

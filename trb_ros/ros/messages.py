@@ -27,7 +27,6 @@ and the tests decode through these, never ad hoc.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import enum
 import math
 import re
 
@@ -36,6 +35,8 @@ import numpy as np
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 from .interface import BAND_STATUS_PREFIX
+from ..live.alarms import alarm_levels, Level
+from ..live.stamps import seconds_text, stamp_ns, stamp_seconds, stamp_text
 from ..model import A_REF_M_S2
 
 __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 'FitResult',
@@ -44,10 +45,10 @@ __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 
            'bands_message', 'bands_from_message', 'BandsMessage', 'band_levels_message',
            'band_levels_from_message', 'spectra_message', 'spectra_from_message',
            'SpectraMessage', 'spectra_rows', 'third_octave_message', 'third_octave_from_message',
-           'ThirdOctaveMessage', 'CASE_VALUE_KEYS', 'case_parameters', 'Level', 'alarm_levels',
+           'ThirdOctaveMessage', 'CASE_VALUE_KEYS', 'case_parameters',
            'health_status',
            'status_values', 'parameter_value',
-           'stamp_text', 'check_stamp', 'BAND_STATUS_PREFIX', 'STAMP_DIM', 'MAX_INPUT_POINTS',
+           'check_stamp', 'sample_from_imu', 'BAND_STATUS_PREFIX', 'STAMP_DIM', 'MAX_INPUT_POINTS',
            'passage_from_diagnostics', 'measured_vibration_message', 'pad_estimate_message',
            'pad_estimate_from_message', 'residual_message', 'PAD_ESTIMATE_STATUS',
            'RESIDUAL_STATUS_PREFIX', 'MEASURED_KEYS', 'position_from_odometry',
@@ -92,11 +93,6 @@ def check_stamp(stamp, topic: str):
     if not 0 <= stamp.nanosec < 1_000_000_000:
         raise InputError(f'{topic}: header.stamp.nanosec = {stamp.nanosec} is not a time; '
                          'allowed: [0, 1000000000)')
-
-
-def stamp_text(stamp) -> str:
-    """``sec.nanosec`` of a ``builtin_interfaces/Time`` (nanosec zero-padded to 9 digits)."""
-    return f'{stamp.sec}.{stamp.nanosec:09d}'
 
 
 @dataclass(frozen=True)
@@ -332,62 +328,13 @@ CASE_VALUE_KEYS = {'speed_mps': 'speed_mps',
                    'df_hz': 'analysis.df_hz'}
 
 
-class Level(enum.IntEnum):
-    """The level of a DiagnosticStatus as an int (the message's byte constants)."""
-
-    OK = DiagnosticStatus.OK[0]
-    WARN = DiagnosticStatus.WARN[0]
-    ERROR = DiagnosticStatus.ERROR[0]
-    STALE = DiagnosticStatus.STALE[0]
-
-    def byte(self) -> bytes:
-        """Return the level as ``DiagnosticStatus.level`` holds it."""
-        return bytes([self.value])
-
-
-def alarm_levels(result, limits):
-    """
-    Alarm :class:`Level` of every model x component, and one-line messages.
-
-    ``limits`` is a :class:`trb_ros.ros.settings.Thresholds`: band RMS limits (component x
-    band, m/s^2) and VLz limits (component, dB, on ``vlz_max_db``); 0 disables a limit.
-    """
-    rms = result.bands.rms_m_s2
-    weighted = result.third_octave.weighted
-    levels = np.full(rms.shape[:2], Level.OK, int)
-    msgs = [['OK'] * rms.shape[1] for _ in range(rms.shape[0])]
-
-    def check(worst, value, warn, error, say):
-        """Add (level, text) when ``value`` reaches a limit; ``say(kind, limit)`` words it."""
-        if error > 0 and value >= error:
-            worst.append((Level.ERROR, say('error', error)))
-        elif warn > 0 and value >= warn:
-            worst.append((Level.WARN, say('warn', warn)))
-    for i, m in enumerate(result.models):
-        for j, c in enumerate(result.components):
-            worst = []
-            for k, b in enumerate(result.band_names):
-                r = rms[i, j, k]
-                check(worst, r, limits.warn_rms[j, k], limits.error_rms[j, k],
-                      lambda kind, lim: f'{b} band RMS {r:.3g} m/s2 >= {kind} {lim:.3g}')
-            if weighted is not None:
-                v = weighted.vlz_max_db[i, j]
-                check(worst, v, limits.warn_vlz[j], limits.error_vlz[j],
-                      lambda kind, lim: f'VLz {v:.1f} dB >= {kind} {lim:.1f} dB')
-            if worst:
-                lvl = max(w_[0] for w_ in worst)
-                levels[i, j] = lvl
-                msgs[i][j] = '; '.join(t for l_, t in worst if l_ == lvl)
-    return levels, msgs
-
-
 def bands_message(result, *, stamp, section_id: str, limits) -> DiagnosticArray:
     """
     ``~/bands``: one status per model × component, named ``trb_spectra/<model>/<comp>``.
 
     Values: the figures (:func:`trb_ros.model.figure_names`), the speed and the pad
     parameters (:data:`CASE_VALUE_KEYS`) and ``pad_model``.  ``limits``:
-    :class:`trb_ros.ros.settings.Thresholds`.
+    :class:`trb_ros.live.alarms.Thresholds`.
     """
     flat = result.parameters.to_flat()
     case = [_kv(key, float(flat[name])) for key, name in CASE_VALUE_KEYS.items()]
@@ -693,10 +640,6 @@ def parameter_value(value):
 MEASURED_KEYS = ('band_hz', 'level_db', 'speed_mps')
 
 
-def _stamp_ns(stamp) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
 def passage_from_diagnostics(msg):
     """
     Build a measured passage (:class:`trb_ros.measurement.Passage`) from ``measured_vibration``.
@@ -737,7 +680,7 @@ def passage_from_diagnostics(msg):
                          'passage; allowed: the same in every status')
     try:
         return Passage(passage_id=stamp_text(msg.header.stamp), speed_mps=speeds[0],
-                       spectra=spectra, stamp_ns=_stamp_ns(msg.header.stamp))
+                       spectra=spectra, stamp_ns=stamp_ns(msg.header.stamp))
     except MeasurementError as e:
         raise InputError(f'{topic}: {e}') from None
 
@@ -874,7 +817,22 @@ def position_from_odometry(msg, received_s: float):
                          f'train id, 1 to {MAX_TRAIN_ID_CHARS} characters')
     stamp = msg.header.stamp
     return PositionReport(train_id=train, chainage_m=float(x), speed_mps=float(v),
-                          stamp_s=stamp.sec + 1e-9 * stamp.nanosec, received_s=received_s)
+                          stamp_s=stamp_seconds(stamp), received_s=received_s)
+
+
+def sample_from_imu(msg, component: str):
+    """
+    Read an :class:`trb_ros.live.acceleration.AccelerationSample` from ``acceleration/<c>``.
+
+    ``linear_acceleration.z`` (m/s^2) timed by ``header.stamp``, the sensor its ``frame_id``.
+    Raises InputError (one line) for a non-finite acceleration.
+    """
+    from ..live.acceleration import AccelerationSample
+    a = float(msg.linear_acceleration.z)
+    if not math.isfinite(a):
+        raise InputError(f'linear_acceleration.z = {a!r}; allowed: a finite number (m/s^2)')
+    return AccelerationSample(stamp=msg.header.stamp, t_s=stamp_seconds(msg.header.stamp),
+                              z_m_s2=a, sensor=msg.header.frame_id[:MAX_TRAIN_ID_CHARS])
 
 
 def odometry_message(train_id: str, chainage_m: float, speed_mps: float, stamp=None):
@@ -888,11 +846,6 @@ def odometry_message(train_id: str, chainage_m: float, speed_mps: float, stamp=N
     m.pose.pose.position.x = float(chainage_m)
     m.twist.twist.linear.x = float(speed_mps)
     return m
-
-
-def _stamp_of(seconds: float) -> str:
-    sec = math.floor(seconds)
-    return f'{sec}.{int(round((seconds - sec) * 1e9)):09d}'
 
 
 #: the KeyValues a ``~/passage`` status adds to the ``~/bands`` status it carries
@@ -910,8 +863,8 @@ def passage_message(passage, statuses, *, stamp) -> DiagnosticArray:
     """
     p = passage
     extra = [_kv('train_id', p.train_id), _kv('direction', f'{p.direction:+d}'),
-             _kv('entry_stamp', _stamp_of(p.entry_stamp_s)),
-             _kv('exit_stamp', _stamp_of(p.exit_stamp_s)),
+             _kv('entry_stamp', seconds_text(p.entry_stamp_s)),
+             _kv('exit_stamp', seconds_text(p.exit_stamp_s)),
              _kv('speed_min_mps', float(p.speed_min_mps)),
              _kv('speed_mean_mps', float(p.speed_mean_mps)),
              _kv('speed_max_mps', float(p.speed_max_mps)),

@@ -12,7 +12,7 @@ import time
 
 from . import messages as conv
 from .interface import TOPICS
-from .messages import Level
+from ..live.alarms import Level
 from ..model import TRBParameters
 from ..recording.mcap import McapRecorder, RecorderState
 

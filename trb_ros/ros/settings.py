@@ -27,8 +27,6 @@ __all__ = ['NODE_PARAMETER_SPECS', 'ALL_PARAMETER_SPECS', 'DEFAULT_RECORD_ROOT',
            'SECTION_ID_PATTERN', 'default_record_directory', 'NODE_ONLY_PARAMETERS',
            'NodeSettings', 'validate_node_values', 'MIN_FILE_BYTES', 'MIN_FILE_DURATION_S',
            'startup_settings', 'parameter_tables', 'memory_bound', 'load_case',
-           'thresholds',
-           'Thresholds',
            'RECORDABLE_TOPICS']
 
 
@@ -363,31 +361,6 @@ def startup_settings(values: Mapping[str, Any]):
                                        if n in NODE_PARAMETER_SPECS})
     check_cost(core, settings.model.max_memory_bytes)
     return core, settings
-
-
-@dataclass(frozen=True)
-class Thresholds:
-    """
-    Alarm limits as arrays; 0 = disabled.
-
-    ``warn_rms``, ``error_rms``: (component, band) in m/s^2; ``warn_vlz``, ``error_vlz``:
-    (component,) in dB.
-    """
-
-    warn_rms: Any
-    error_rms: Any
-    warn_vlz: Any
-    error_vlz: Any
-
-
-def thresholds(settings: NodeSettings) -> Thresholds:
-    """Return the alarm limits of ``settings`` as arrays (:class:`Thresholds`)."""
-    import numpy as np
-    lim = [getattr(settings.alarm, c) for c in COMPONENTS]
-    return Thresholds(warn_rms=np.array([a.warn_rms_m_s2 for a in lim], float),
-                      error_rms=np.array([a.error_rms_m_s2 for a in lim], float),
-                      warn_vlz=np.array([a.warn_vlz_db for a in lim], float),
-                      error_vlz=np.array([a.error_vlz_db for a in lim], float))
 
 
 #: Names a parameter file may hold for the ROS node only; the offline tools skip them.

@@ -13,9 +13,9 @@ import math
 import threading
 import time
 
-from . import messages as conv
+from .alarms import Level
 
-__all__ = ['Rate', 'Health', 'REJECTION_WARN_S', 'truncate']
+__all__ = ['Rate', 'Health', 'HealthReport', 'REJECTION_WARN_S', 'truncate']
 
 #: A rejection keeps the health at WARN this long (s).
 REJECTION_WARN_S = 10.0
@@ -50,6 +50,17 @@ class Rate:
         return len(self.times) / self.window
 
 
+@dataclass(frozen=True)
+class HealthReport:
+    """A section's health as ``/diagnostics`` shows it: its level, one line and its values."""
+
+    name: str
+    section_id: str
+    level: Level
+    message: str
+    values: dict
+
+
 @dataclass
 class Health:
     """
@@ -75,7 +86,30 @@ class Health:
     last_malformed_time: float = -math.inf
     _malformed_logged_at: float = -math.inf
     _malformed_since_log: int = 0
+    #: exceptions no handler expected (a bug): counted, the section keeps answering
+    unexpected_errors: int = 0
+    last_unexpected: str = ''
+    last_unexpected_time: float = -math.inf
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+
+    #: the input key each arrival counter counts
+    _RATES = {'speed': 'speed', 'fastener_params': 'fastener', 'roughness': 'roughness',
+              'measured_vibration': 'measured', 'train_position': 'position'}
+
+    def arrived(self, key: str, now: float | None = None) -> None:
+        """Count one message of the input ``key`` (its rate and count); others are not."""
+        rate = self._RATES.get(key)
+        if rate is not None:
+            getattr(self, rate).tick(time.monotonic() if now is None else now)
+
+    def unexpected(self, where: str, error: BaseException) -> str:
+        """Count an exception no handler expected in ``where``; return the line to log."""
+        line = truncate(f'{where}: unexpected {type(error).__name__}: {error}; the section '
+                        'keeps its last results and goes on')
+        with self._lock:
+            self.unexpected_errors += 1
+            self.last_unexpected, self.last_unexpected_time = line, time.monotonic()
+        return line
 
     def reject(self, reason: str) -> str:
         """Count one rejection; return ``reason`` truncated (the line to log)."""
@@ -112,7 +146,7 @@ class Health:
                ready: tuple | None = None, stale_after_s: float = 1.0, clock: str = '',
                identify=None):
         """
-        Render the ``<name>`` DiagnosticStatus.
+        Give the ``<name>`` status as a :class:`HealthReport`.
 
         ``clock`` says which clock stamps the outputs (the ``clock`` value; left out if '');
         ``identify`` the pad identifier's stats (the ``pad_fits*`` values).
@@ -121,18 +155,20 @@ class Health:
         :data:`REJECTION_WARN_S` of a rejection, else OK.
         """
         now = time.monotonic() if now is None else now
-        level, msg = conv.Level.OK, 'ok'
+        level, msg = Level.OK, 'ok'
         since = stats.computing_since
         computing = 0.0 if since is None else max(0.0, now - since)
         if stats.error:
-            level, msg = conv.Level.ERROR, stats.error
+            level, msg = Level.ERROR, stats.error
+        elif now - self.last_unexpected_time < REJECTION_WARN_S:
+            level, msg = Level.ERROR, self.last_unexpected
         elif self.holding:
-            level, msg = conv.Level.WARN, self.holding
+            level, msg = Level.WARN, self.holding
         elif now - self.last_rejection_time < REJECTION_WARN_S:
-            level, msg = conv.Level.WARN, self.last_rejection
+            level, msg = Level.WARN, self.last_rejection
         elif now - self.last_malformed_time < REJECTION_WARN_S:
-            level, msg = conv.Level.WARN, self.last_malformed
-        if computing > stale_after_s and level == conv.Level.OK:
+            level, msg = Level.WARN, self.last_malformed
+        if computing > stale_after_s and level == Level.OK:
             msg = (f'computing for {computing:.1f} s: the published results are stale until '
                    'it ends')
         values = {
@@ -156,6 +192,8 @@ class Health:
             'rejected': self.rejected,
             'last_rejection': self.last_rejection,
             'malformed_messages': self.malformed_messages,
+            'unexpected_errors': self.unexpected_errors,
+            'last_unexpected': self.last_unexpected,
             'last_malformed': self.last_malformed,
             'holding': self.holding,
             'pad_solver': pad_solver,
@@ -176,5 +214,5 @@ class Health:
             values.update(fit_stiffness_n_per_m=f.stiffness_n_per_m, fit_slope=f.slope,
                           fit_r_squared=f.r_squared, fit_rms_log10_residual=f.rms_log10_residual,
                           fit_points=f.n_points)
-        return conv.health_status(name=name, section_id=section_id, level=level, message=msg,
-                                  values=values)
+        return HealthReport(name=name, section_id=section_id, level=level, message=msg,
+                            values=values)

@@ -23,7 +23,8 @@ import threading
 import time
 from typing import Callable
 
-from .messages import stamp_text
+from .latest import LatestJobThread, StopJobThread
+from .stamps import stamp_text
 from ..host import available_cores
 from ..model import ComputeAborted, estimate_cost, GeometryCache, TRBModel, TRBParameters
 
@@ -56,24 +57,38 @@ class ComputeShare:
         if self.slots < 1 or builds < 1:
             raise ValueError(f'slots = {slots!r}, builds = {builds!r}: allowed: >= 1')
         self.geometries = GeometryCache()
-        self._compute = threading.BoundedSemaphore(self.slots)
         self._build = threading.BoundedSemaphore(int(builds))
-        self._count = threading.Lock()
+        self._cond = threading.Condition()  # guards active, peak_active, _first_waiting
+        self._first_waiting = 0
         self.active = 0
         self.peak_active = 0
 
     @contextmanager
-    def compute_slot(self):
-        """Hold one of the ``slots`` for a recompute (waits while all are taken)."""
-        with self._compute:
-            with self._count:
-                self.active += 1
-                self.peak_active = max(self.peak_active, self.active)
+    def compute_slot(self, background: bool = False):
+        """
+        Hold one of the ``slots`` (waits while all are taken).
+
+        A ``background`` holder (a pad fit's evaluation) also waits while a recompute
+        waits: the answer to a speed or pad input goes first, so that fits running back to
+        back delay it by one evaluation at the most.
+        """
+        with self._cond:
+            if not background:
+                self._first_waiting += 1
             try:
-                yield
+                self._cond.wait_for(lambda: self.active < self.slots and (
+                    not background or self._first_waiting == 0))
             finally:
-                with self._count:
-                    self.active -= 1
+                if not background:
+                    self._first_waiting -= 1
+            self.active += 1
+            self.peak_active = max(self.peak_active, self.active)
+        try:
+            yield
+        finally:
+            with self._cond:
+                self.active -= 1
+                self._cond.notify_all()
 
     @contextmanager
     def build_slot(self):
@@ -156,7 +171,9 @@ class ModelPool:
         self._unavailable = set()           # geometry keys where 'eigen' falls back
         self._cond = threading.Condition()  # guards the fields above and _eigen_status
         self._stop = False
-        self._builder = None
+        self._builder = (LatestJobThread('trb-eigen-builder', lambda key: self._build_one(),
+                                         on_error=self._on_event, start=False)
+                         if background else None)
         self._eigen_status = (EigenState.NOT_REQUESTED, '')
 
     @property
@@ -236,12 +253,9 @@ class ModelPool:
                 return
             self._wanted = (key, params)
             self._eigen_status = (EigenState.BUILDING, '')
-            self._cond.notify()
-            if self._background and (self._builder is None or not self._builder.is_alive()):
-                self._builder = threading.Thread(target=self._build_loop, daemon=True,
-                                                 name='trb-eigen-builder')
-                self._builder.start()
-        if not self._background:
+        if self._builder is not None:
+            self._builder.submit(key)
+        else:
             self._build_one()
 
     def _wants(self, key) -> bool:
@@ -258,15 +272,6 @@ class ModelPool:
             self._wanted = None
             self._eigen = self._eigen_key = None
             self._eigen_status = (state, detail)
-
-    def _build_loop(self):
-        while True:
-            with self._cond:
-                while self._wanted is None and not self._stop:
-                    self._cond.wait()
-                if self._stop:
-                    return
-            self._build_one()
 
     def _build_one(self):
         with self._cond:
@@ -316,9 +321,8 @@ class ModelPool:
         with self._cond:
             self._stop = True
             self._wanted = None
-            self._cond.notify_all()
-        if self._builder is not None and self._builder.is_alive():
-            self._builder.join(timeout)
+        if self._builder is not None:
+            self._builder.close(timeout)
 
 
 class RecomputeWorker:
@@ -343,75 +347,65 @@ class RecomputeWorker:
         self.pool = pool
         self.stats = WorkerStats()
         self.last_result = None
-        self._job: Job | None = None
-        self._cond = threading.Condition()
-        self._stop = False
-        self._thread = threading.Thread(target=self._run, name='trb-spectra-worker', daemon=True)
-        self._thread.start()
+        self._thread = LatestJobThread('trb-spectra-worker', self._compute,
+                                       on_error=self._failed)
 
     def submit(self, job: Job):
         """Compute ``job`` next; a job still waiting is replaced (coalesced)."""
-        with self._cond:
-            self._job = job
-            self._cond.notify()
+        self._thread.submit(job)
 
     @property
     def stopping(self) -> bool:
         """Tell whether :meth:`close` was called."""
-        return self._stop
+        return self._thread.stopping
 
     @property
     def alive(self) -> bool:
         """Tell whether the worker thread still runs (a compute it could not leave)."""
-        return self._thread.is_alive()
+        return self._thread.alive
 
-    def _run(self):
-        while True:
-            with self._cond:
-                while self._job is None and not self._stop:
-                    self._cond.wait()
-                if self._stop:
-                    return
-                job, self._job = self._job, None
+    def _failed(self, line: str):
+        self.stats.error = line
+        self.stats.computing_since = None
+        self._on_error(line)
+
+    def _compute(self, job: Job):
+        """Job thread: compute, check, publish; a failure keeps the last good results."""
+        try:
+            with self.pool.share.compute_slot():    # waits while the process's are taken
+                t0 = self.stats.computing_since = time.monotonic()
+                result, solver = self.pool.compute(job.params, job.settings.model.pad_solver,
+                                                   job.settings.model.max_memory_bytes)
+            result.check_finite()              # never publish NaN or inf
+            if self.stopping:
+                raise StopJobThread
+            # last_result first: whoever receives the messages may look at it at once
+            previous, self.last_result = self.last_result, result
             try:
-                with self.pool.share.compute_slot():    # waits while the process's are taken
-                    t0 = self.stats.computing_since = time.monotonic()
-                    result, solver = self.pool.compute(job.params, job.settings.model.pad_solver,
-                                                       job.settings.model.max_memory_bytes)
-                result.check_finite()              # never publish NaN or inf
-                if self._stop:
-                    return
-                # last_result first: whoever receives the messages may look at it at once
-                previous, self.last_result = self.last_result, result
-                try:
-                    self._publish(job, result, solver)
-                except Exception:
-                    self.last_result = previous
-                    raise
-            except Exception as e:          # noqa: BLE001 - keep the last good results
-                self.stats.error = f'recompute failed: {e}'
-                self.stats.computing_since = None
-                self._on_error(self.stats.error)
-                continue
-            t1 = time.monotonic()
-            st = self.stats
-            st.recomputes += 1
-            st.last_compute_s, st.last_latency_s = t1 - t0, t1 - job.received
-            st.last_stamp = stamp_text(job.stamp)
-            st.last_cause, st.last_pad_solver, st.error = job.cause, solver, ''
-            st.computing_since = None
-            if st.first_result_at is None:
-                st.first_result_at = t1
+                self._publish(job, result, solver)
+            except Exception:
+                self.last_result = previous
+                raise
+        except StopJobThread:
+            raise
+        except Exception as e:          # noqa: BLE001 - keep the last good results
+            self._failed(f'recompute failed: {e}'.splitlines()[0])
+            return
+        t1 = time.monotonic()
+        st = self.stats
+        st.recomputes += 1
+        st.last_compute_s, st.last_latency_s = t1 - t0, t1 - job.received
+        st.last_stamp = stamp_text(job.stamp)
+        st.last_cause, st.last_pad_solver, st.error = job.cause, solver, ''
+        st.computing_since = None
+        if st.first_result_at is None:
+            st.first_result_at = t1
 
     def request_stop(self):
         """Ask the thread to stop after the compute under way, without waiting."""
-        with self._cond:
-            self._stop = True
-            self._cond.notify()
+        self._thread.request_stop()
 
     def close(self, timeout: float = 10.0):
         """Stop after the compute under way (if any); stop the pool's builder too."""
-        self.request_stop()
-        if self._thread.is_alive():
-            self._thread.join(timeout)
-        self.pool.close(0.0 if self._thread.is_alive() else timeout)
+        self._thread.close(timeout)
+        self.pool.close(0.0 if self._thread.alive else timeout)

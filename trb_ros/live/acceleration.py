@@ -20,6 +20,7 @@ MeasurementError when it closes: the node counts it as a rejected input.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 
 import numpy as np
@@ -27,7 +28,22 @@ import numpy as np
 from ..measurement import MeasuredSpectrum, MeasurementError, Passage, window_levels
 from ..model import ThirdOctaveBands
 
-__all__ = ['AccelerationWindows']
+__all__ = ['AccelerationWindows', 'AccelerationSample']
+
+
+@dataclass(frozen=True)
+class AccelerationSample:
+    """
+    One decoded raw sample.
+
+    Its stamp, its time ``t_s`` (s), the vertical acceleration ``z_m_s2`` (m/s^2, gravity
+    included) and the sensor (``header.frame_id``).
+    """
+
+    stamp: object
+    t_s: float
+    z_m_s2: float
+    sensor: str
 
 
 class AccelerationWindows:
@@ -47,16 +63,18 @@ class AccelerationWindows:
         self._start = None          # (seconds, stamp) of the window's first sample
         self._speeds = []
 
-    def add(self, component: str, msg, speed_mps: float, params) -> list:
+    def add(self, component: str, sample: AccelerationSample, speed_mps: float,
+            params) -> list:
         """
-        Take one Imu sample; return the passages its arrival closed, ``[(Passage, stamp)]``.
+        Take one :class:`AccelerationSample`; return the passages its arrival closed.
+
+        Each closed passage is ``(Passage, stamp)``.
 
         ``speed_mps`` is the node's current train speed, ``params`` its current case (the
         analysis range gives the bands).  Raises MeasurementError for a non-finite sample,
         or for a closed window that gives no usable levels.
         """
-        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        a = float(msg.linear_acceleration.z)
+        t, a = float(sample.t_s), float(sample.z_m_s2)
         if not (math.isfinite(a) and math.isfinite(t)):
             raise MeasurementError(f'acceleration/{component}: linear_acceleration.z = {a!r}; '
                                    'allowed: a finite number (m/s^2)')
@@ -69,10 +87,10 @@ class AccelerationWindows:
                 done += self._close(None, params)
             return done
         if self._start is None:
-            self._start = (t, msg.header.stamp)
+            self._start = (t, sample.stamp)
         self._t[component].append(t)
         self._a[component].append(a)
-        self._sensor[component] = msg.header.frame_id
+        self._sensor[component] = sample.sensor
         self._speeds.append(speed_mps)
         if len(self._t[component]) >= self.max_samples:
             done += self._close(speed_mps if self.window_s > 0 else None, params)

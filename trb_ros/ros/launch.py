@@ -1,0 +1,268 @@
+"""
+The life of a ROS process of ours, written once: a lone node's and a fleet's.
+
+:func:`run` does every step in order: ``--help``/``--version`` without ROS
+(:func:`own_arguments`), the parameter files checked before rcl reads them
+(:func:`start_ros`), SIGHUP made a stop (:func:`stop_on_hangup`), the node or fleet built
+(a :class:`StartupError` is one line and exit 2; a stop signal during the start-up exits 0
+with no traceback), spun until a stop signal, stopped with every file finished
+(:func:`spin_until_stopped`).  ``trb_spectra_node`` and ``trb_spectra_fleet`` are both
+:func:`run` with their own ``build``.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
+from .interface import NODE_NAME
+from .settings import ALL_PARAMETER_SPECS
+from ..host import keep_freed_memory
+from ..live.health import truncate
+
+__all__ = ['StartupError', 'Running', 'run', 'start_ros', 'stop_on_hangup',
+           'ignore_stop_signals', 'spin_until_stopped', 'own_arguments', 'STOP_SIGNALS',
+           'RCLPY_PARAMETERS', 'check_params_files']
+
+
+class StartupError(ValueError):
+    """The node cannot start with its parameters (one line says which and why)."""
+
+
+#: parameters rclpy declares on every node, allowed in a node's block of a parameter file
+RCLPY_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+
+def _full_name(argv) -> str:
+    """Return the node's full name after ``-r __ns:=`` / ``-r __node:=`` remaps in ``argv``."""
+    ns, name = '/', NODE_NAME
+    for a in argv:
+        a = a.removeprefix(f'{NODE_NAME}:')         # a remap meant for this node only
+        if a.startswith('__ns:='):
+            ns = a[len('__ns:='):]
+        elif a.startswith('__node:='):
+            name = a[len('__node:='):]
+    return '/' + '/'.join(t for t in (ns.strip('/'), name) if t)
+
+
+def _applies(key, full_name: str) -> bool:
+    """Tell whether a parameter file's block ``key`` applies to the node ``full_name`` (rcl)."""
+    import re
+    # '/**' is any number of namespace tokens, none included; '*' one token
+    parts = re.split(r'(/\*\*|\*)', '/' + str(key).lstrip('/'))
+    regex = ''.join('(/.*)?' if p == '/**' else '[^/]*' if p == '*' else re.escape(p)
+                    for p in parts)
+    return re.fullmatch(regex, full_name) is not None
+
+
+def check_params_files(argv) -> str:
+    """
+    Read every ``--params-file`` of ``argv`` the way rcl will; return the problem, or ''.
+
+    rcl prints its own lines for a file it cannot parse; checked first, the user gets one.
+    Every key of a block that applies to this node (``/**``, its name, its full name, their
+    wildcards) must be a parameter it declares: rcl would set an undeclared one nowhere, and
+    the node would run on the default without a word.
+    """
+    from ..model import FileFormatError, flatten_parameters, read_text_bounded
+    from ..model import safe_load_bounded
+    from ..model.declare import unknown_parameter
+    argv = list(argv)
+    full_name = _full_name(argv)
+    for i, a in enumerate(argv[:-1]):
+        if a == '--params-file':
+            path = argv[i + 1]
+            try:                        # a regular file within the bound: rcl reads it next
+                doc = safe_load_bounded(read_text_bounded(path, 'parameter file'), path)
+            except FileFormatError as e:
+                return truncate(str(e), 300)
+            if not isinstance(doc, dict):
+                continue                # rcl says what is wrong with it
+            for key, body in doc.items():
+                if not (isinstance(body, dict) and isinstance(body.get('ros__parameters'), dict)
+                        and _applies(key, full_name)):
+                    continue
+                for name in flatten_parameters(body['ros__parameters']):
+                    if name in ALL_PARAMETER_SPECS or name in RCLPY_PARAMETERS or \
+                            name.startswith('qos_overrides.'):
+                        continue
+                    e = unknown_parameter(name, None, ALL_PARAMETER_SPECS)
+                    return truncate(f'{path}: {key}: {e.args[0]} (the node would run without '
+                                    'it)', 300)
+    return ''
+
+
+def start_ros(prog: str, args, hint: str) -> int:
+    """
+    Check ``args``' parameter files, then start rclpy with them; return 0, or 2 after one line.
+
+    ``hint`` says in that line what a bad argument may be (``bad --ros-args?``).
+    """
+    problem = check_params_files(sys.argv if args is None else args)
+    if problem:
+        print(f'{prog}: error: {problem}', file=sys.stderr)
+        return 2
+    try:
+        rclpy.init(args=args)
+    except Exception as e:              # noqa: BLE001 - e.g. rcl cannot parse --params-file
+        text = ' '.join(str(e).split()) or type(e).__name__
+        print(f'{prog}: error: cannot start ROS ({hint}): {truncate(text, 300)}',
+              file=sys.stderr)
+        return 2
+    return 0
+
+
+#: the signals that stop a node or a fleet: rclpy's two, and SIGHUP (a closed terminal)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def stop_on_hangup():
+    """
+    Make SIGHUP stop the process as SIGTERM does (rclpy handles SIGINT and SIGTERM only).
+
+    Call in the main thread.  Whichever thread the signal reaches (the maths library's
+    threads included), Python's handler writes its number to a wake-up pipe; a thread
+    reading it shuts rclpy's context down, which wakes and ends ``spin`` at once, as a
+    SIGTERM does.
+    """
+    read_end, write_end = os.pipe()
+    os.set_blocking(write_end, False)
+    signal.signal(signal.SIGHUP, lambda signum, frame: None)    # not the default: death
+    signal.set_wakeup_fd(write_end, warn_on_full_buffer=False)
+
+    def wait():
+        while True:
+            if signal.SIGHUP in os.read(read_end, 64):
+                rclpy.try_shutdown()
+    threading.Thread(target=wait, name='trb-sighup', daemon=True).start()
+
+
+def ignore_stop_signals():
+    """Let no further SIGINT/SIGTERM/SIGHUP interrupt a stop under way (main thread)."""
+    for s in STOP_SIGNALS:
+        try:
+            signal.signal(s, signal.SIG_IGN)
+        except ValueError:              # not the main thread: nothing to protect here
+            return
+
+
+def spin_until_stopped(spin, stop, abandoned, close=lambda: None) -> int:
+    """
+    Run ``spin()`` until SIGINT/SIGTERM/SIGHUP or shutdown; then ``stop()`` and shut down.
+
+    Once the stop begins, further stop signals are ignored, so that every file is finished.
+
+    ``stop`` finishes the nodes (their recordings); when ``abandoned()`` says the process
+    must end now (a compute thread in C code that could not be left must not hold it up, or
+    a fleet left nodes to the process's end), it exits at once, else ``close()`` and
+    ``rclpy.try_shutdown()``.  Returns the exit status, 0.
+    """
+    try:
+        spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # a signal shuts the context down asynchronously: a callback that was running may
+        # then fail to publish.  That is shutdown, not an error; anything else is.
+        if rclpy.ok():
+            raise
+    finally:
+        # stop means stop: within 2 s at any moment, the recording finished, exit 0
+        ignore_stop_signals()
+        stop()
+        if abandoned():
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0)
+        close()
+        rclpy.try_shutdown()
+    return 0
+
+
+NODE_USAGE = """\
+usage: trb_spectra_node [-h] [--version] [--ros-args ROS_ARGUMENTS ...]
+
+The trb_spectra node: CS and FDS spectra of a metro train on a rail on a bridge, recomputed
+from train speed and rail-fastener inputs; band summaries on ~/bands, recorded to MCAP.
+
+ROS arguments (after --ros-args), e.g.:
+  --params-file config/nanchang_metro.yaml   the case and the node's settings
+  -p fastener.stiffness_n_per_m:=3.0e+7      one parameter (docs/parameters.md)
+  -r __ns:=/line1/bridge_a                   a namespace
+
+Topics, parameters and files: docs/node.md, docs/parameters.md, docs/recording.md."""
+
+
+def own_arguments(prog: str, args, usage: str) -> int | None:
+    """
+    Answer ``-h``/``--help`` and ``--version`` before ``--ros-args``, without starting ROS.
+
+    Returns the exit status when the process should end here (0 after help or version, 2
+    for an argument it does not know), else None.
+    """
+    from .. import __version__
+    argv = list(sys.argv if args is None else args)[1:]
+    own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    if '-h' in own or '--help' in own:
+        print(usage)
+        return 0
+    if '--version' in own:
+        print(f'{prog} {__version__}')
+        return 0
+    if own:
+        print(f'{prog}: error: unrecognized arguments: {truncate(" ".join(own), 200)} (ROS '
+              'arguments go after --ros-args; see --help)', file=sys.stderr)
+        return 2
+    return None
+
+
+class Running:
+    """
+    What :func:`run` spins and stops.
+
+    ``spin()``, ``stop()`` (finish every file), ``abandoned()`` (exit at once: a compute
+    could not be left) and ``close()``.
+    """
+
+    def __init__(self, spin: Callable, stop: Callable, abandoned: Callable,
+                 close: Callable = lambda: None):
+        self.spin, self.stop, self.abandoned, self.close = spin, stop, abandoned, close
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def run(prog: str, args, hint: str, build: Callable[[], Running]) -> int:
+    """
+    Start ROS with ``args``, ``build()`` the node or fleet, spin it until a stop; exit status.
+
+    ``args`` are rclpy's (``sys.argv`` when None); ``hint`` says in a bad argument's line
+    what may be wrong.  A :class:`StartupError` from ``build`` is one line and 2; a stop
+    signal at any moment of the start-up is 0 with no traceback.
+    """
+    keep_freed_memory()             # before the middleware's threads take heaps of their own
+    for s in (signal.SIGTERM, signal.SIGHUP):   # until rclpy's own: a stop, not a death
+        signal.signal(s, _interrupt)
+    try:
+        if start_ros(prog, args, hint):
+            return 2
+        stop_on_hangup()
+        running = build()
+    except StartupError as e:
+        print(f'{prog}: error: {e}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rclpy.try_shutdown()            # stopped while starting: nothing is left open
+        return 0
+    except Exception:
+        if rclpy.ok():
+            raise
+        return 0                        # the context was shut down under the start-up
+    return spin_until_stopped(running.spin, running.stop, running.abandoned, running.close)
