@@ -31,8 +31,8 @@ setup(
     entry_points={
         'console_scripts': [
             'trb-spectra = trb_ros.cli.spectra:main',
-            'trb_spectra_node = trb_ros.ros.node:main',
-            'trb_spectra_fleet = trb_ros.ros.fleet:main',
+            'trb_spectra_node = trb_ros.cli.node:main',
+            'trb_spectra_fleet = trb_ros.cli.fleet:main',
             'trb-demo = trb_ros.cli.demo:main',
             'trb-review = trb_ros.cli.review:main',
             'trb-replay = trb_ros.cli.replay:main',

@@ -56,3 +56,38 @@ def test_the_default_case_fits_with_both_solvers():
     est = check_cost(TRBParameters(), GIB, 'eigen')
     assert (est.n_pads, est.n_frequencies) == (84, 1593)
     assert est.bytes_for('eigen') < GIB
+
+
+@pytest.mark.parametrize('changes', [
+    {**COARSE},                                      # one coach, 4 wheelsets
+    {**COARSE, 'vehicle.coaches': 3, 'bridge.approach_length_m': 25.0},   # 12 wheelsets
+])
+def test_the_cost_of_one_more_speed_is_within_a_factor_of_the_measured(changes):
+    # a pad fit evaluates all its passages' speeds in one run: what each adds is bounded
+    # before the fit (identify.passages, trb-identify --max-memory-bytes)
+    p = TRBParameters().replace(**changes)
+    model = TRBModel(pad_solver='sweep')
+    model.compute(p)
+    peaks = {}
+    for n in (10, 40):
+        tracemalloc.start()
+        try:
+            model.compute_many([p.replace(speed_mps=10.0 + 0.1 * i) for i in range(n)])
+            _, peaks[n] = tracemalloc.get_traced_memory()
+        finally:
+            tracemalloc.stop()
+    per_speed = (peaks[40] - peaks[10]) / 30
+    want = estimate_cost(p).speed_bytes
+    assert 0.7 * per_speed <= want <= 1.5 * per_speed, (want, per_speed)
+
+
+def test_a_fit_of_more_passages_than_fit_is_refused_saying_how_many_fit():
+    from trb_ros.model import check_speeds_cost
+    p = TRBParameters()
+    est = check_speeds_cost(p, 10, GIB)
+    fit = (GIB - est.sweep_bytes) // est.speed_bytes
+    check_speeds_cost(p, fit, GIB)
+    with pytest.raises(ParameterError, match=rf'identify.passages = {fit + 1}: passages need '
+                       rf'about .* allowed: at '
+                       rf'most {fit} passages within model.max_memory_bytes'):
+        check_speeds_cost(p, fit + 1, GIB)

@@ -284,3 +284,67 @@ def test_a_multi_process_fleet_stops_every_process_on_sigterm_with_files_finishe
                    open(f'/proc/{c}/stat').read().split()[2] != 'Z' for c in children)
     files = _finished_files(tmp_path, n)
     assert all(f == [False] for f in files.values()), files
+
+
+def _children_of(pid):
+    try:
+        return [int(c) for c in open(f'/proc/{pid}/task/{pid}/children').read().split()]
+    except OSError:
+        return []
+
+
+def _alive(pid):
+    import os
+    return os.path.exists(f'/proc/{pid}') and open(f'/proc/{pid}/stat').read().split()[2] != 'Z'
+
+
+def test_a_supervised_fleet_restarts_a_killed_shard_reports_a_stopped_one_and_dies_with_it(
+        ros, tmp_path):
+    # issue 32: after a SIGKILL of the --processes parent its children ran on as orphans; a
+    # child stopped by SIGTERM finished and exited 0 while the parent ran on and said nothing
+    import os
+    import signal
+    n = 4
+    p = _fleet(_line_file(tmp_path, n), '--processes', '2')
+    got = _answering(ros, n)
+    shards = []
+    ros.node('shard_watch').create_subscription(
+        DiagnosticArray, '/diagnostics',
+        lambda m: shards.append({s.name: conv.status_values(s) for s in m.status
+                                 if s.name.startswith('trb_spectra_fleet: shard')}) or None,
+        10)
+
+    def shard(k):
+        return next((d[f'trb_spectra_fleet: shard {k}/2'] for d in reversed(shards)
+                     if f'trb_spectra_fleet: shard {k}/2' in d), {})
+    try:
+        assert ros.spin_until(lambda: all(got.values()), 120)
+        first, second = sorted(_children_of(p.pid), key=lambda c: open(
+            f'/proc/{c}/cmdline').read().split('\0').index('--shard'))
+        by_pid = {int(shard(k).get('pid', 0)): k for k in (1, 2)} if ros.spin_until(
+            lambda: shard(1) and shard(2), 20) else {}
+        k_first = by_pid[first]
+        os.kill(first, signal.SIGKILL)                      # an unexpected end: restarted
+        assert ros.spin_until(lambda: shard(k_first).get('restarts') == '1' and
+                              shard(k_first).get('state') == 'running', 60), shard(k_first)
+        assert int(shard(k_first)['pid']) != first and shard(k_first)['last_exit'] == '-9'
+        for v in got.values():
+            v.clear()           # the restarted shard's sections answer again (the others held)
+        assert ros.spin_until(lambda: sum(map(bool, got.values())) == n // 2, 120), got
+        os.kill(second, signal.SIGTERM)                     # an operator's stop: reported
+        k_second = 3 - k_first
+        assert ros.spin_until(lambda: shard(k_second).get('state') == 'stopped', 60)
+        assert shard(k_second)['last_exit'] == '0'
+        left = _children_of(p.pid)
+        assert len(left) == 1
+        os.kill(p.pid, signal.SIGKILL)                      # the parent dies: so do they
+        p.wait(10)
+        assert ros.spin_until(lambda: not any(_alive(c) for c in left), 20), left
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait(10)
+    p.out.seek(0)
+    text = p.out.read()
+    assert 'ended unexpectedly (killed by signal 9); restarting in 1 s' in text, text
+    assert 'stopped by itself with its files finished' in text and 'Traceback' not in text

@@ -8,6 +8,7 @@ and 0.2), three speeds, every component.  The tests add seeded 1 dB noise (norma
 and an unknown +4 dB excitation offset, and fit with the model.  The truth is the FE input.
 """
 from pathlib import Path
+import re
 
 from fe_data import fe_passages, measured, OFFSET_DB
 import numpy as np
@@ -354,3 +355,38 @@ def test_trb_identify_prints_a_table_and_refuses_bad_input_in_one_line(tmp_path)
         r = trb_identify(*argv)
         assert r.returncode == 2 and 'Traceback' not in r.stderr
         assert r.stderr.count('\n') == 1 and message in r.stderr, r.stderr
+
+
+def _csv_of(path, rows):
+    path.write_text('passage,speed_mps,component,band_hz,level_db\n'
+                    + '\n'.join(','.join(map(str, r)) for r in rows) + '\n')
+    return path
+
+
+def test_trb_identify_is_bounded_and_hostile_files_are_one_line(tmp_path):
+    # issue 32: a field over 131,072 characters and a level of 1e308 ended in tracebacks; a
+    # 1 MB file of 13,000 passages needed over 3 GB and named an option it did not have
+    bands = (50, 63, 80, 100)
+    huge_field = _csv_of(tmp_path / 'field.csv', [('x' * 200_000, 20, 'wheelset', 50, 90)])
+    huge_level = _csv_of(tmp_path / 'level.csv',
+                         [('a', 20, 'wheelset', b, 1e308 if b == 63 else 90) for b in bands])
+    many = _csv_of(tmp_path / 'many.csv', [(f'p{i}', 10 + (i % 100) / 10, 'wheelset', b, 90)
+                                           for i in range(1000) for b in bands])
+    for path, args, message in [
+            (huge_field, (), 'field larger than field limit'),
+            (huge_level, (), 'level_db[1] = 1e+308; allowed: [-300, 300]'),
+            (many, ('--max-memory-bytes', str(300 * 2 ** 20)),
+             r'passages = 1000: passages need about \d+ MB .*; allowed: at most \d+ passages '
+             r'within --max-memory-bytes = 315 MB')]:
+        r = trb_identify('--params', str(CONFIG), '--measured', str(path), *args)
+        assert r.returncode == 2 and 'Traceback' not in r.stderr, r.stderr
+        assert r.stderr.count('\n') == 1, r.stderr
+        assert message in r.stderr or re.search(message, r.stderr), r.stderr
+
+
+def test_distinct_passage_ids_write_distinct_plots(tmp_path):
+    # issue 32: passage ids a/b, a_b and 'a b' all wrote passage_a_b.png
+    from trb_ros.report.plots import file_safe
+    names = {file_safe(n) for n in ('a/b', 'a_b', 'a b', 'a.b', '..', '/', 'ä')}
+    assert len(names) == 7 and file_safe('60kmh') == '60kmh'
+    assert all('/' not in n and n not in ('.', '..') for n in names)

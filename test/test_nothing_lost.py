@@ -498,3 +498,32 @@ def test_a_scheduler_without_workers_is_one_line_not_a_hang():
         else:
             raise AssertionError('ran')
         assert time.monotonic() - t0 < 30
+
+
+def test_the_lock_file_is_never_written_through_a_hard_link(tmp_path):
+    # issue 32: .trb_record.lock opened with O_NOFOLLOW refused a symlink but not a hard
+    # link; the recorder truncated it and wrote its name and pid into the linked file
+    victim = tmp_path / 'precious.txt'
+    victim.write_text('keep me\n')
+    rec_dir = tmp_path / 'rec'
+    rec_dir.mkdir()
+    os.link(victim, rec_dir / LOCK_NAME)
+    r = McapRecorder(rec_dir, prefix='trb_a', name='/trb_spectra')
+    r.add_channel('/x/levels', TYPE, QoS().to_metadata())
+    _record(r, 3)
+    deadline = time.monotonic() + 10
+    while r.status().state != RecorderState.RECORDING and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert r.status().state == RecorderState.RECORDING      # it records all the same
+    r.close()
+    assert victim.read_text() == 'keep me\n'
+    # its own lock file (one link) does say who holds it
+    own = tmp_path / 'own'
+    own.mkdir()
+    r = McapRecorder(own, prefix='trb_a', name='/trb_spectra')
+    r.add_channel('/x/levels', TYPE, QoS().to_metadata())
+    _record(r, 1)
+    while r.status().state != RecorderState.RECORDING and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert (own / LOCK_NAME).read_text().startswith('/trb_spectra (pid')
+    r.close()

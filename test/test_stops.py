@@ -132,3 +132,18 @@ def test_a_200_section_fleet_stops_within_5_s_with_every_file_finished(ros, tmp_
     assert 'could not be written' not in text, text[-2000:]
     files, cut = _files_finished(root)
     assert len(files) == n and not cut, cut
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_a_stop_signal_at_any_moment_of_the_start_up_exits_0_without_a_traceback(
+        tmp_path, sig):
+    # issue 32: SIGINT or SIGTERM in the first 0.3-2.5 s of a node gave a
+    # KeyboardInterrupt/RCLError traceback and exit -2 or 1
+    for k, delay in enumerate((0.1, 0.3, 0.6, 1.0, 1.6, 2.5)):
+        proc = start_node(record_dir=str(tmp_path / f'rec{k}'))
+        time.sleep(delay)
+        proc.send_signal(sig)
+        rc, text = _wait(proc)
+        assert rc == 0 and 'Traceback' not in text, (delay, rc, text)
+        _, cut = _files_finished(tmp_path / f'rec{k}')
+        assert not cut, (delay, cut)

@@ -3,6 +3,7 @@
 
     trb-identify --params FILE.yaml --measured PASSAGES.csv [--node NAME]
                  [--fit NAME,NAME...] [--no-offset] [--max-evaluations N]
+                 [--max-memory-bytes B]
                  [--json OUT.json] [--plot DIR]
 
 PASSAGES.csv: a header row and the columns ``passage,speed_mps,component,band_hz,level_db``
@@ -22,8 +23,8 @@ from .common import argument_parser, run_cli
 from ..host import atomic_write
 from ..measurement import (check_fit_names, DEFAULT_FIT, identify_pads, MeasurementError,
                            read_passages_csv)
-from ..model import load_parameter_file
-from ..ros.settings import NODE_ONLY_PARAMETERS
+from ..model import check_cost, check_speeds_cost, load_parameter_file
+from ..ros.settings import memory_bound, NODE_ONLY_PARAMETERS
 
 
 def _parser():
@@ -39,6 +40,9 @@ def _parser():
                     help='no excitation offset per passage: the levels are taken as absolute')
     ap.add_argument('--max-evaluations', type=int, default=100, metavar='N',
                     help='the most model evaluations of the fit (default: %(default)s)')
+    ap.add_argument('--max-memory-bytes', type=int, default=None, metavar='B',
+                    help='refuse before any work a fit whose estimated memory exceeds this '
+                    "(default: the file's model.max_memory_bytes, else the node's default)")
     ap.add_argument('--json', metavar='OUT.json', help='write the estimate as JSON')
     ap.add_argument('--plot', metavar='DIR', help='write measured vs predicted PNGs here')
     return ap
@@ -48,7 +52,11 @@ def _main(argv):
     args = _parser().parse_args(argv)
     fit = check_fit_names(n.strip() for n in args.fit.split(',') if n.strip())
     params = load_parameter_file(args.params, args.node, ignore=NODE_ONLY_PARAMETERS)
+    bound, bound_name = memory_bound(args.params, args.node, args.max_memory_bytes)
+    check_cost(params, bound, bound_name=bound_name)
     passages = read_passages_csv(args.measured)
+    check_speeds_cost(params, len(passages), bound, bound_name=bound_name,
+                      count_name=f'{args.measured}: passages')
     estimate = identify_pads(params, passages, fit=fit, excitation_offset=not args.no_offset,
                              max_evaluations=args.max_evaluations)
     if args.json:

@@ -393,6 +393,9 @@ def identify_pads(params: TRBParameters, passages, *, fit=DEFAULT_FIT,
         x, converged = res.x, bool(res.status > 0)
     except _Budget:
         converged = False
+    except ValueError as e:             # e.g. "Residuals are not finite in the initial point"
+        raise MeasurementError(f'the fit cannot be made: {e}'.rstrip('.')
+                               + ' (the model or the levels give non-finite residuals)') from None
         x = min(cache, key=lambda k: float(np.sum(fun(np.array(k)) ** 2)))
         x = np.array(x)
     limit[0] = math.inf                 # what the interval needs

@@ -251,6 +251,10 @@ def read_passages_csv(path) -> list:
         passages = passages_from_rows(enumerate(reader, start=2))
     except MeasurementError as e:
         raise MeasurementError(f'{path}: {e}') from None
+    except csv.Error as e:              # a field over csv.field_size_limit(), a bad quote
+        raise MeasurementError(f'{path}: line {reader.line_num}: {e}; allowed: a CSV table '
+                               f'with fields of at most {csv.field_size_limit()} '
+                               'characters') from None
     if not passages:
         raise MeasurementError(f'{path}: no passage; allowed: at least one row')
     return passages

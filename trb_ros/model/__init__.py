@@ -41,7 +41,7 @@ from . import declare
 from ._bands import A_REF_M_S2, band_summary, BANDS, BandTable
 from ._bridge import yang_fundamental_hz
 from ._contact import contact_stiffness
-from ._cost import check_cost, CostEstimate, estimate_cost
+from ._cost import check_cost, check_speeds_cost, CostEstimate, estimate_cost
 from ._coupling import ComputeAborted, PAD_SOLVERS
 from ._figures import BAND_FIGURES, figure_names, FIGURE_UNITS, third_octave_names
 from ._figures import WEIGHTED_FIGURES
@@ -62,6 +62,7 @@ __all__ = ['BANDS', 'BandTable', 'band_summary', 'FileFormatError', 'load_parame
            'Excitation', 'Fastener', 'ParameterError', 'ParamSpec', 'Rail', 'TRBParameters',
            'Vehicle', 'COMPONENTS', 'SpectraResult', 'TRBModel', 'compute_spectra',
            'NonFiniteResult', 'GeometryCache', 'CostEstimate', 'estimate_cost', 'check_cost',
+           'check_speeds_cost',
            'declare', 'A_REF_M_S2', 'yang_fundamental_hz', 'contact_stiffness', 'ComputeAborted',
            'ISO3095_LEVEL_DB', 'ISO3095_WAVELENGTH_CM', 'comfort_reaction',
            'third_octave_summary', 'pad_stiffness', 'read_text_bounded',

@@ -18,7 +18,8 @@ import math
 
 from ._params import ParameterError, TRBParameters
 
-__all__ = ['CostEstimate', 'estimate_cost', 'check_cost', 'MODE_CUTOFF_FACTOR']
+__all__ = ['CostEstimate', 'estimate_cost', 'check_cost', 'check_speeds_cost',
+           'MODE_CUTOFF_FACTOR']
 
 #: How far above f_max the deck's modal basis reaches (docs/model.md §3: at least 5×).
 MODE_CUTOFF_FACTOR = 5.0
@@ -33,6 +34,14 @@ _EIGEN_SWEEP_SHARE = 0.38
 #: (n_w x n_w) complex arrays per frequency alive at once in the wheel solve (β^V, β^TB,
 #: their sum, its inverse and products): an upper count, not a measurement.
 _WHEEL_ARRAYS = 6
+#: Complex numbers per frequency that one more speed of a run costs at the peak of
+#: ``TRBModel.compute_many`` (its speed stage and its result), as a constant and per deck
+#: mode, plus per wheelset: tracemalloc peaks over 20-80 speeds, 1.19 MB a speed for the
+#: default case (4 wheelsets, 14 modes, 1593 frequencies) and 3.33 MB for the 6-car train
+#: (24 wheelsets), within 3 % of both.
+_SPEED_PER_MODE = 2.0
+_SPEED_FIXED = 2.0
+_SPEED_PER_WHEEL = 4.25
 
 
 @dataclass(frozen=True)
@@ -48,6 +57,9 @@ class CostEstimate:
         Estimated peak memory (B) of a cold start with the 'sweep' solver, and of the
         'eigen' set-up on a mirror-symmetric layout.  The node holds both while it builds
         the eigen solution in the background (:meth:`bytes_for`).
+    speed_bytes : int
+        Estimated memory (B) one more speed adds to a run of speeds on a solved geometry
+        (``TRBModel.compute_many``: a pad fit evaluates every passage's speed at once).
 
     """
 
@@ -56,6 +68,7 @@ class CostEstimate:
     n_modes: int
     sweep_bytes: int
     eigen_bytes: int
+    speed_bytes: int = 0
 
     def bytes_for(self, pad_solver: str) -> int:
         """Return the node's peak memory with ``pad_solver`` (eigen: both models alive)."""
@@ -72,12 +85,22 @@ def _n_modes(p: TRBParameters) -> int:
     return n + 2
 
 
+#: the most grid points or pads an estimate counts: a ratio past it (a step of 1e-308 Hz)
+#: is refused by any bound as this many
+_MAX_COUNT = 10 ** 15
+
+
+def _count(ratio: float) -> int:
+    """Give the points of a grid of ``ratio`` steps, however small the step (bounded)."""
+    return int(math.floor(min(ratio, _MAX_COUNT) + 1e-9)) + 1
+
+
 def estimate_cost(params: TRBParameters) -> CostEstimate:
     """Estimate the size and peak memory of computing ``params`` (no arrays are made)."""
     a = params.analysis
-    n_f = int(math.floor((a.f_max_hz - a.f_min_hz) / a.df_hz + 1e-9)) + 1
+    n_f = _count((a.f_max_hz - a.f_min_hz) / a.df_hz)
     b = params.bridge
-    n_p = int(math.floor((b.span_m + 2 * b.approach_length_m) / params.fastener.spacing_m)) + 1
+    n_p = _count((b.span_m + 2 * b.approach_length_m) / params.fastener.spacing_m)
     n_m = _n_modes(params)
     n_w = 4 * params.vehicle.coaches
     cols = n_w + 1 + n_m                    # [wheels | rail output | modes]
@@ -87,8 +110,9 @@ def estimate_cost(params: TRBParameters) -> CostEstimate:
              + 16.0 * _WHEEL_ARRAYS * n_f * n_w ** 2)
     half = n_p / 2
     eigen = _EIGEN_SWEEP_SHARE * sweep + _EIGEN_PER_ENTRY * n_f * 2 * half * half
+    speed = 16.0 * n_f * (_SPEED_FIXED + _SPEED_PER_MODE * n_m + _SPEED_PER_WHEEL * n_w)
     return CostEstimate(n_frequencies=n_f, n_pads=n_p, n_modes=n_m, sweep_bytes=int(sweep),
-                        eigen_bytes=int(eigen))
+                        eigen_bytes=int(eigen), speed_bytes=int(speed))
 
 
 def _mb(x):
@@ -135,3 +159,25 @@ def check_cost(params: TRBParameters, max_memory_bytes: int, pad_solver: str = '
         f'{est.n_frequencies} frequencies x {est.n_modes} deck modes need about '
         f'{_mb(need)} ({pad_solver} solver); allowed: within {bound_name} = '
         f'{_mb(max_memory_bytes)}')
+
+
+def check_speeds_cost(params: TRBParameters, n_speeds: int, max_memory_bytes: int,
+                      bound_name: str = 'model.max_memory_bytes', what: str = 'passages',
+                      count_name: str = 'identify.passages') -> CostEstimate:
+    """
+    Return the estimate of ``params``, or raise when ``n_speeds`` at once exceed the bound.
+
+    A pad fit evaluates all its passages' speeds in one run, beside the solved case
+    (:attr:`CostEstimate.speed_bytes` each, on the sweep's arrays).  The error says how many
+    fit within ``bound_name``.
+    """
+    est = estimate_cost(params)
+    need = est.sweep_bytes + n_speeds * est.speed_bytes
+    if need <= max_memory_bytes:
+        return est
+    fit = max(0, (max_memory_bytes - est.sweep_bytes) // max(est.speed_bytes, 1))
+    raise ParameterError(
+        count_name, n_speeds, f'at most {fit} {what} within {bound_name}',
+        f'{count_name} = {n_speeds}: {what} need about {_mb(need)} ({_mb(est.speed_bytes)} '
+        f'each beside {_mb(est.sweep_bytes)} of the case); allowed: at most {fit} {what} within '
+        f'{bound_name} = {_mb(max_memory_bytes)}')

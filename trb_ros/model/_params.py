@@ -268,7 +268,9 @@ class Analysis(_Group):
     """Frequency grid, bands and response point."""
 
     _prefix = 'analysis'
-    f_min_hz: float = _p(1.0, 'Hz', 'Lowest analysis frequency', **_POS)
+    f_min_hz: float = _p(1.0, 'Hz', 'Lowest analysis frequency (from 0.01 Hz: a hundredth of '
+                         'the car-body bounce; under it the third-octave bands are not defined '
+                         'in floating point)', low=0.01)
     f_max_hz: float = _p(200.0, 'Hz', 'Highest analysis frequency', **_POS, high=2000.0)
     df_hz: float = _p(0.125, 'Hz', 'Frequency step (0.125 Hz resolves the car-body bounce peak; '
                       'docs/paper.md)', **_POS)
@@ -288,7 +290,7 @@ class Analysis(_Group):
         if self.df_hz > span / 4:
             raise ParameterError('analysis.df_hz', self.df_hz,
                                  f'(0, {span / 4:g}] Hz, at least 4 steps over the grid')
-        if round(span / self.df_hz) > 200000:
+        if span / self.df_hz > 200000.5:     # (a ratio, not round(): 1e-308 Hz is inf)
             raise ParameterError('analysis.df_hz', self.df_hz,
                                  f'[{span / 200000:g}, {span / 4:g}] Hz, at most 200000 steps')
         e = self.band_edges_hz

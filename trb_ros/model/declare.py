@@ -59,7 +59,18 @@ class ParameterError(ValueError):
         self.name = name
         self.value = value
         self.allowed = allowed
-        super().__init__(message or f'{name} = {value!r} is not allowed; allowed: {allowed}')
+        super().__init__(message or f'{name} = {echo(value)} is not allowed; allowed: {allowed}')
+
+
+#: the most characters of a value a message echoes
+ECHO_CHARS = 80
+
+
+def echo(value) -> str:
+    """Give ``repr(value)`` for a message: one line (an escaped repr), at most ECHO_CHARS."""
+    text = repr(value) if not isinstance(value, (list, tuple)) or len(value) <= 20 else \
+        repr(list(value[:20]))[:-1] + f', ... ({len(value)} items)]'
+    return text if len(text) <= ECHO_CHARS else text[:ECHO_CHARS - 3] + '...'
 
 
 @dataclass(frozen=True)
@@ -153,7 +164,7 @@ class ParamSpec:
                 hint = did_you_mean(value, self.choices)
                 hint = f' ({hint[2:]})' if hint else ''
                 raise ParameterError(self.name, value, self.allowed(),
-                                     f'{self.name} = {value!r} is unknown{hint}; '
+                                     f'{self.name} = {echo(value)} is unknown{hint}; '
                                      f'allowed: {self.allowed()}')
             return value
         if self.kind == 'float_list':
@@ -168,7 +179,7 @@ class ParamSpec:
             bad = [v for v in value if self.choices is not None and v not in self.choices]
             if bad:
                 raise ParameterError(self.name, list(value), self.allowed(),
-                                     f'{self.name}: {bad[0]!r} is unknown; allowed: '
+                                     f'{self.name}: {echo(bad[0])} is unknown; allowed: '
                                      f'{self.allowed()}')
             return tuple(value)
         raise AssertionError(self.kind)
@@ -296,7 +307,9 @@ def collect_specs(cls, prefix: str = '') -> dict[str, ParamSpec]:
 
 
 def _replace_tree(obj, tree: dict):
-    changes = {k: (_replace_tree(getattr(obj, k), v) if isinstance(v, dict) else v)
+    # a group's subtree is a dict; a leaf's value is checked by its spec, whatever it is
+    changes = {k: (_replace_tree(getattr(obj, k), v)
+                   if isinstance(v, dict) and dataclasses.is_dataclass(getattr(obj, k)) else v)
                for k, v in tree.items()}
     return dataclasses.replace(obj, **changes) if changes else obj
 

@@ -29,6 +29,7 @@ from pathlib import Path
 import queue
 import re
 import shutil
+import stat
 import sys
 import threading
 import time
@@ -541,8 +542,13 @@ class McapRecorder:
             os.close(fd)
             raise RecordingError(f'{self.directory} is in use by {holder}; allowed: one '
                                  'recording node per record.directory') from None
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f'{self.name} (pid {os.getpid()})\n'.encode(), 0)
+        st = os.fstat(fd)
+        if stat.S_ISREG(st.st_mode) and st.st_nlink == 1 and st.st_uid == os.geteuid():
+            # our own lock file (a regular file with one link): say who holds it
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f'{self.name} (pid {os.getpid()})\n'.encode(), 0)
+        # else (a hard link to another file, not a regular file, not ours): locked, never
+        # written, so that no file outside the recorder's own is truncated or changed
         self._lock_file = fd
 
     def _unlock(self):

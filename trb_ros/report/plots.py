@@ -196,6 +196,22 @@ def _vlz(plt, result, out, written):
     _save(plt, fig, out / 'vlz.png', case_title(result), written)
 
 
+def file_safe(name) -> str:
+    """
+    Give ``name`` as a file-name part that no other name gives.
+
+    Itself when it is safe, else its safe characters and 8 hex digits of its hash, so that
+    distinct names (``a/b``, ``a_b``, ``a b``) never write one file.
+    """
+    import hashlib
+    text = str(name)
+    safe = ''.join(ch if ch.isascii() and (ch.isalnum() or ch in '-_.') else '_' for ch in text)
+    safe = safe.strip('.') or '_'
+    if safe == text:
+        return safe
+    return f'{safe[:80]}_{hashlib.sha256(text.encode()).hexdigest()[:8]}'
+
+
 def plot_measured(levels, out_dir, title: str = '', prefix: str = 'passage') -> list[Path]:
     """
     Write measured against predicted third octaves, one PNG per passage; return the paths.
@@ -232,8 +248,7 @@ def plot_measured(levels, out_dir, title: str = '', prefix: str = 'passage') -> 
             top.grid(True, which='both', alpha=0.3)
             low.grid(True, which='both', alpha=0.3)
         axes[0, 0].legend(fontsize=7)
-        name = ''.join(ch if ch.isalnum() or ch in '-_.' else '_' for ch in str(pid))
-        _save(plt, fig, out / f'{prefix}_{name}.png',
+        _save(plt, fig, out / f'{prefix}_{file_safe(pid)}.png',
               f'passage {pid}: measured and modelled third octaves' +
               (f'; {title}' if title else ''), written)
     return written

@@ -314,50 +314,68 @@ def run_processes(argv, opts, sections, processes: int, file_workers: int = 0) -
 
     The parts are :func:`~trb_ros.ros.sections.assign_shards`'s (identical geometries
     together); each process gets ``--workers`` = the cores divided among them (or the given
-    ``--workers``) and the same ``--ros-args``.  SIGINT, SIGTERM and SIGHUP are passed to
-    every process, which finishes its recordings; the status is the worst of theirs (0 when
-    all stopped cleanly).  A process that fails at start-up stops the others.
+    ``--workers``) and the same ``--ros-args``.  They are kept running by a
+    :class:`~trb_ros.ros.supervisor.Supervisor` (they die with this process; one that ends
+    unexpectedly is restarted; each shard's state on this process's ``/diagnostics``).
+    SIGINT, SIGTERM and SIGHUP stop every process, which finishes its recordings; the status
+    is the worst of theirs (0 when all stopped cleanly).
     """
     import signal
-    import subprocess
-    parts = assign_shards(sections, min(processes, len(sections)))
+    from .supervisor import Supervisor
+    parts = [p for p in assign_shards(sections, min(processes, len(sections))) if p]
     n = len(parts)
     workers = opts.workers or file_workers or max(1, available_cores() // n)
     ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
-    children = []
-    stopping = []
-
-    def forward(signum, frame):
-        stopping.append(signum)
-        for c in children:
-            if c.poll() is None:
-                c.send_signal(signal.SIGTERM)
+    commands = [[sys.executable, '-m', 'trb_ros.ros.fleet', '--sections', opts.sections,
+                 '--shard', f'{k}/{n}', '--workers', str(workers), *ros_args]
+                for k in range(1, n + 1)]
+    publish, close = _supervisor_diagnostics(ros_args)
+    sup = Supervisor(commands, report=publish)
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, forward)
-    for k, part in enumerate(parts, 1):
-        if not part or stopping:
-            continue
-        children.append(subprocess.Popen(
-            [sys.executable, '-m', 'trb_ros.ros.fleet', '--sections', opts.sections,
-             '--shard', f'{k}/{n}', '--workers', str(workers), *ros_args]))
-    print(f'trb_spectra_fleet: {len(sections)} sections in {len(children)} processes '
-          f'({", ".join(str(len(p)) for p in parts if p)} sections; pids '
-          f'{" ".join(str(c.pid) for c in children)})', file=sys.stderr)
-    end = None
-    while any(c.poll() is None for c in children):
-        failed = [c for c in children if c.poll() not in (None, 0)]
-        if failed and not stopping:
-            forward(signal.SIGTERM, None)
-        if stopping and end is None:
-            end = time.monotonic() + PROCESS_STOP_TIMEOUT_S
-        if end is not None and time.monotonic() > end:
-            for c in children:
-                if c.poll() is None:
-                    c.kill()
-        time.sleep(0.05)
-    codes = [c.returncode for c in children]
-    bad = [rc for rc in codes if rc != 0]
-    return 0 if not bad else (bad[0] if bad[0] > 0 else 1)     # killed: 1
+        signal.signal(sig, sup.stop)
+    try:
+        sup.start()
+        print(f'trb_spectra_fleet: {len(sections)} sections in {n} processes '
+              f'({", ".join(str(len(p)) for p in parts)} sections; pids '
+              f'{" ".join(str(s.proc.pid) for s in sup.shards)})', file=sys.stderr)
+        return sup.run(PROCESS_STOP_TIMEOUT_S)
+    finally:
+        close()
+
+
+def _supervisor_diagnostics(ros_args):
+    """Give (publish(states), close()) of the supervisor's ``/diagnostics`` (its own node)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
+    context = Context()
+    try:
+        rclpy.init(args=['trb_spectra_fleet', *ros_args], context=context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        node = rclpy.create_node('trb_spectra_fleet_supervisor', context=context)
+        pub = node.create_publisher(DiagnosticArray, TOPICS['/diagnostics'].name,
+                                    TOPICS['/diagnostics'].qos.profile())
+    except Exception as e:              # noqa: BLE001 - the shards run all the same
+        print(f'trb_spectra_fleet: warning: no /diagnostics of the shards ({e})',
+              file=sys.stderr)
+        return (lambda states: None), (lambda: None)
+    levels = {'running': 0, 'restarting': 1, 'starting': 0, 'stopped': 2, 'failed': 2}
+
+    def publish(states):
+        arr = DiagnosticArray()
+        arr.header.stamp = node.get_clock().now().to_msg()
+        for st in states:
+            arr.status.append(DiagnosticStatus(
+                level=bytes([levels.get(st['state'], 2)]),
+                name=f'trb_spectra_fleet: shard {st["shard"]}/{len(states)}',
+                hardware_id=f'pid {st["pid"]}', message=st['state'],
+                values=[KeyValue(key=k, value=str(v)) for k, v in st.items()]))
+        pub.publish(arr)
+
+    def close():
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return publish, close
 
 
 def _parse(argv):
@@ -387,6 +405,8 @@ def main(args=None) -> int:
     """Console entry point ``trb_spectra_fleet``."""
     argv = list(sys.argv if args is None else ['trb_spectra_fleet'] + list(args))
     opts = _parse(argv)
+    from .supervisor import die_with_parent
+    die_with_parent()                   # a shard of --processes: it goes with its parent
     try:
         if opts.workers is not None and not 1 <= opts.workers <= 256:
             raise SectionsError(f'--workers = {opts.workers}; allowed: 1 to 256')

@@ -51,12 +51,14 @@ __all__ = ['InputError', 'speed_from_twist', 'twist_message', 'FastenerUpdate', 
            'check_stamp', 'sample_from_imu', 'BAND_STATUS_PREFIX', 'STAMP_DIM', 'MAX_INPUT_POINTS',
            'passage_from_diagnostics', 'measured_vibration_message', 'pad_estimate_message',
            'pad_estimate_from_message', 'residual_message', 'PAD_ESTIMATE_STATUS',
-           'RESIDUAL_STATUS_PREFIX', 'MEASURED_KEYS', 'position_from_odometry',
+           'RESIDUAL_STATUS_PREFIX', 'MEASURED_KEYS', 'INPUT_KEYS', 'position_from_odometry',
            'odometry_message', 'passage_message', 'PASSAGE_KEYS', 'MAX_TRAIN_ID_CHARS']
 _FASTENER_KEYS = ('stiffness_n_per_m', 'loss_factor', 'reference_frequency_hz', 'slope',
                   'spacing_m')
 _CURVE_KEYS = ('measured_frequency_hz', 'measured_stiffness_n_per_m')
 #: KeyValues of a ``roughness`` message and the parameters they set.
+#: the KeyValue keys each DiagnosticArray input reads (its decoder refuses any other)
+INPUT_KEYS: dict = {}
 ROUGHNESS_KEYS = {'wavelength_m': 'excitation.measured_wavelength_m',
                   'level_db': 'excitation.measured_level_db'}
 
@@ -154,7 +156,9 @@ _MAX_NUMBER_CHARS = 40
 
 
 def _short(text, limit=60):
-    text = str(text)
+    """Echo an input's text in a refusal: one line (control characters escaped), bounded."""
+    text = str(text)[:limit + 1]
+    text = ''.join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
     return text if len(text) <= limit else text[:limit] + '...'
 
 
@@ -638,6 +642,8 @@ def parameter_value(value):
 # -- measured vibration and the pads' state (issue 22) ----------------------------------------
 #: the KeyValues of a ``measured_vibration`` status
 MEASURED_KEYS = ('band_hz', 'level_db', 'speed_mps')
+INPUT_KEYS.update({'fastener_params': _FASTENER_KEYS + _CURVE_KEYS,
+                   'roughness': tuple(ROUGHNESS_KEYS), 'measured_vibration': MEASURED_KEYS})
 
 
 def passage_from_diagnostics(msg):

@@ -35,7 +35,7 @@ from ..live.alarms import thresholds
 from ..live.worker import ComputeShare
 from ..recording.mcap import RecorderState
 
-__all__ = ['TRBSpectraNode', 'main', 'STOP_TIMEOUT_S']
+__all__ = ['TRBSpectraNode', 'section_inputs', 'main', 'STOP_TIMEOUT_S']
 
 #: How long a stopping node waits for a compute under way before it abandons it (s).
 STOP_TIMEOUT_S = 1.0
@@ -45,6 +45,34 @@ def _rank(status):
     """Rank a ``~/bands`` status: its level, then its summed band RMS (worse is higher)."""
     v = conv.status_values(status)
     return (status.level, sum(float(v[k]) for k in v if k.endswith('_rms_m_s2')))
+
+
+def section_inputs(section: Section, *, own_name: str, line_inputs: bool = True) -> dict:
+    """
+    Give ``{input key: take(msg) -> record?}`` for every input ``section`` takes: the gate.
+
+    Each ``take`` decodes its message (:mod:`trb_ros.ros.messages`: InputError, one line,
+    for what the model could not use) and hands it to the section, which refuses in one
+    line what its state cannot take; it returns True when the input was taken (to be
+    recorded).  The node's callbacks and the fuzz suite call the same table.
+    """
+    s, settings = section, section.settings
+    handlers = {
+        'speed': lambda m: s.on_speed(conv.speed_from_twist(m), m.header.stamp),
+        'fastener_params': lambda m: s.on_fastener(conv.fastener_update_from_diagnostics(
+            m, s.params.fastener.reference_frequency_hz), m.header.stamp),
+        'roughness': lambda m: s.on_roughness(conv.roughness_from_diagnostics(m),
+                                              m.header.stamp),
+        'measured_vibration': lambda m: s.on_passage(conv.passage_from_diagnostics(m),
+                                                     m.header.stamp),
+        '/parameter_events': lambda ev: ev.node == own_name}
+    if settings.section.chainage_m >= 0 and line_inputs:
+        handlers['train_position'] = lambda m: s.on_position(
+            conv.position_from_odometry(m, time.monotonic()), m.header.stamp)
+    for c in settings.measure.acceleration:
+        handlers[ACCELERATION_TOPICS[c]] = (
+            lambda m, c=c: s.on_samples(c, conv.sample_from_imu(m, c)))
+    return handlers
 
 
 class _Outputs:
@@ -148,7 +176,8 @@ class TRBSpectraNode(Node):
         self.last_bands = None
         self.passages_published = 0
         self._pubs, endpoints = {}, {}
-        handlers = self._handlers(settings, line_inputs)
+        handlers = section_inputs(self.section, own_name=self.get_fully_qualified_name(),
+                                  line_inputs=line_inputs)
         for key, topic in TOPICS.items():
             if key == '/parameter_events' and not parameter_events:
                 endpoints[key] = topic.name         # handed over by the owner
@@ -189,26 +218,6 @@ class TRBSpectraNode(Node):
         self.section.submit(self.get_clock().now().to_msg(), 'start-up')
 
     # -- inputs: decode, hand to the section, record what it took ------------------------
-    def _handlers(self, settings, line_inputs) -> dict:
-        """``{input key: take(msg) -> record?}`` for every input this section takes."""
-        s = self.section
-        handlers = {
-            'speed': lambda m: s.on_speed(conv.speed_from_twist(m), m.header.stamp),
-            'fastener_params': lambda m: s.on_fastener(conv.fastener_update_from_diagnostics(
-                m, s.params.fastener.reference_frequency_hz), m.header.stamp),
-            'roughness': lambda m: s.on_roughness(conv.roughness_from_diagnostics(m),
-                                                  m.header.stamp),
-            'measured_vibration': lambda m: s.on_passage(conv.passage_from_diagnostics(m),
-                                                         m.header.stamp),
-            '/parameter_events': lambda ev: ev.node == self.get_fully_qualified_name()}
-        if settings.section.chainage_m >= 0 and line_inputs:
-            handlers['train_position'] = lambda m: s.on_position(
-                conv.position_from_odometry(m, time.monotonic()), m.header.stamp)
-        for c in settings.measure.acceleration:
-            handlers[ACCELERATION_TOPICS[c]] = (
-                lambda m, c=c: s.on_samples(c, conv.sample_from_imu(m, c)))
-        return handlers
-
     def _guarded(self, key, take):
         """Give the callback of input (or timer) ``key``: no exception leaves it."""
         if key not in TOPICS:

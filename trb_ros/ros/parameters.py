@@ -21,9 +21,10 @@ from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.parameter import Parameter
 
 from .launch import StartupError
-from .settings import ALL_PARAMETER_SPECS, default_record_directory, startup_settings
+from .settings import ALL_PARAMETER_SPECS, apply_changes, default_record_directory
+from .settings import startup_settings
 from ..live.health import truncate
-from ..model import check_cost, PARAMETER_SPECS, ParameterError, TRBParameters
+from ..model import ParameterError
 
 __all__ = ['NodeParameters', 'InputParameter', 'parameter_overrides',
            'MAX_PARAMETERS_PER_REQUEST']
@@ -206,14 +207,7 @@ class NodeParameters:
         return bool(params) and self._node.set_parameters_atomically(params).successful
 
     def _candidate(self, params):
-        base_core, base_settings = self._current()
-        core, node = {}, {}
-        for p in params:
-            (core if p.name in PARAMETER_SPECS else node)[p.name] = _py(p.value)
-        new_core = TRBParameters.from_flat(core, base=base_core) if core else base_core
-        new_settings = base_settings.from_flat(node, base=base_settings)
-        check_cost(new_core, new_settings.model.max_memory_bytes)    # the sweep must fit
-        return new_core, new_settings, core
+        return apply_changes(*self._current(), {p.name: _py(p.value) for p in params})
 
     def _report_wrong_types(self, params):
         """Count and log a set whose type rclpy will refuse before the on-set callback."""

@@ -22,7 +22,7 @@ import json
 import time
 
 from . import messages as conv
-from .interface import INPUTS, message_class, QoS, TOPICS
+from .interface import INPUTS, message_class, NODE_NAME, QoS, TOPICS
 from ..recording.mcap import RecordingError
 
 __all__ = ['qos_from_metadata', 'parse_remaps', 'ReplayPlan', 'plan_replay', 'replay',
@@ -63,7 +63,9 @@ class ReplayPlan:
     What :func:`replay` sends: topics ``{name: (type, qos text)}``, messages in order.
 
     ``parameter_sets``: the :class:`ParameterSet` list to make on the recorded node;
-    ``left_to_inputs``: the recorded changes a replayed input makes again.
+    ``left_to_inputs``: the recorded changes a replayed input makes again; ``target``: the
+    node the replayed inputs feed (:func:`fed_node`), the only one parameters are set on;
+    ``foreign``: recorded parameter changes of any other node, skipped.
     """
 
     topics: dict
@@ -71,6 +73,24 @@ class ReplayPlan:
     skipped: dict = field(default_factory=dict)     # {topic: messages that do not decode}
     parameter_sets: list = field(default_factory=list)
     left_to_inputs: int = 0
+    target: str = ''
+    foreign: int = 0
+
+
+def fed_node(topics) -> str:
+    """
+    Give the full name of the node that replayed input topics feed, or '' if none.
+
+    The node whose input ``/ns/speed`` is, is ``/ns/trb_spectra``: a replay sets parameters
+    on the node it publishes inputs to, never on a node a recorded event names.
+    """
+    for t in sorted(topics, key=lambda t: t.endswith('/train_position')):  # a line's: last
+        ns, _, leaf = t.rpartition('/')
+        if leaf in INPUTS or t.split('/')[-2:-1] == ['acceleration']:
+            if leaf not in INPUTS:          # acceleration/<component>
+                ns = ns.rpartition('/')[0]
+            return f'{ns}/{NODE_NAME}'
+    return ''
 
 
 def _python(value):
@@ -174,9 +194,11 @@ def plan_replay(recording, topics=None, parameters: bool = True) -> ReplayPlan:
         msgs.append(m)
     # a replay that feeds the node (one of its inputs) makes its parameter changes too;
     # one of outputs only (to look at them) sets nothing on a node
-    feeds = any(t.rsplit('/', 1)[-1] in INPUTS for t in chosen)
-    sets, left = parameter_sets(recording, chosen) if parameters and feeds else ([], 0)
-    return ReplayPlan({t: known[t] for t in chosen}, msgs, skipped, sets, left)
+    target = fed_node(chosen)
+    sets, left = parameter_sets(recording, chosen) if parameters and target else ([], 0)
+    own = [s for s in sets if s.node == target]
+    return ReplayPlan({t: known[t] for t in chosen}, msgs, skipped, own, left, target,
+                      foreign=len(sets) - len(own))
 
 
 def replay(plan: ReplayPlan, *, rate=1.0, remap=None, wait_s=10.0, linger_s=1.0,
@@ -210,7 +232,10 @@ def replay(plan: ReplayPlan, *, rate=1.0, remap=None, wait_s=10.0, linger_s=1.0,
             pubs[t] = node.create_publisher(message_class(type_name), remap.get(t, t), qos)
             if qos.durability != DurabilityPolicy.TRANSIENT_LOCAL:
                 volatile.append(t)
-        for ps in plan.parameter_sets:
+        if plan.foreign:
+            warn(f'{plan.foreign} recorded parameter change(s) of nodes other than '
+                 f'{plan.target} (the node the replayed inputs feed) are skipped')
+        for ps in plan.parameter_sets:          # all of plan.target, the node it feeds
             if ps.node not in clients:
                 target = remap.get(ps.node, ps.node)
                 clients[ps.node] = node.create_client(

@@ -26,7 +26,7 @@ from ..model.declare import spec_of
 __all__ = ['NODE_PARAMETER_SPECS', 'ALL_PARAMETER_SPECS', 'DEFAULT_RECORD_ROOT',
            'SECTION_ID_PATTERN', 'default_record_directory', 'NODE_ONLY_PARAMETERS',
            'NodeSettings', 'validate_node_values', 'MIN_FILE_BYTES', 'MIN_FILE_DURATION_S',
-           'startup_settings', 'parameter_tables', 'memory_bound', 'load_case',
+           'startup_settings', 'apply_changes', 'parameter_tables', 'memory_bound', 'load_case',
            'RECORDABLE_TOPICS']
 
 
@@ -353,14 +353,35 @@ def startup_settings(values: Mapping[str, Any]):
 
     ``values`` holds model and node-only parameters by dotted name (missing ones take their
     defaults).  Raises ParameterError naming the first bad one, or the one that drives a
-    case over ``model.max_memory_bytes``.
+    case (or a pad fit of ``identify.passages``) over ``model.max_memory_bytes``.
     """
-    from ..model import check_cost, PARAMETER_SPECS, TRBParameters
+    from ..model import check_cost, check_speeds_cost, PARAMETER_SPECS, TRBParameters
     core = TRBParameters.from_flat({n: v for n, v in values.items() if n in PARAMETER_SPECS})
     settings = NodeSettings.from_flat({n: v for n, v in values.items()
                                        if n in NODE_PARAMETER_SPECS})
     check_cost(core, settings.model.max_memory_bytes)
+    check_speeds_cost(core, settings.identify.passages, settings.model.max_memory_bytes)
     return core, settings
+
+
+def apply_changes(params, settings, changes: Mapping[str, Any]):
+    """
+    Give (TRBParameters, NodeSettings, model changes) after ``changes`` on the values in use.
+
+    ``changes`` is ``{dotted name: value}`` of model and node-only parameters; raises
+    ParameterError (one line) for a value out of its range, or a case (or a pad fit of
+    ``identify.passages``) over ``model.max_memory_bytes``.  The node's on-set check of
+    every set, whoever asks.
+    """
+    from ..model import check_cost, check_speeds_cost, PARAMETER_SPECS, TRBParameters
+    core = {n: v for n, v in changes.items() if n in PARAMETER_SPECS}
+    node = {n: v for n, v in changes.items() if n not in PARAMETER_SPECS}
+    new_params = TRBParameters.from_flat(core, base=params) if core else params
+    new_settings = settings.from_flat(node, base=settings)
+    bound = new_settings.model.max_memory_bytes
+    check_cost(new_params, bound)                   # the sweep must fit
+    check_speeds_cost(new_params, new_settings.identify.passages, bound)     # and a fit
+    return new_params, new_settings, core
 
 
 #: Names a parameter file may hold for the ROS node only; the offline tools skip them.
