@@ -1,12 +1,13 @@
 # Two commands do everything on a fresh clone:
 #   make demo   set up .venv and run the main job on the built-in default case
 #   make test   set up .venv and run the whole test suite
+#   make check  the fast tier (test/unit, not slow) while editing
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.trb_ros-installed
 
-.PHONY: demo test test-under-load bench latency startup sweep-bench fleet-bench line-bench \
+.PHONY: demo test check test-under-load bench latency startup sweep-bench fleet-bench line-bench \
         identify-bench record-rate \
         spectra paper venv clean
 
@@ -23,7 +24,12 @@ demo: $(STAMP)
 	$(VENV)/bin/trb-demo
 
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest --durations=25
+
+# the fast tier while editing (test/unit, not slow): under a minute on 2 cores; two test
+# workers on the two cores, one maths thread each
+check: $(STAMP)
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 TRB_FUZZ_EXAMPLES=50 $(PY) -m pytest test/unit -m 'not slow' -q -n 2 --dist loadfile --durations=10
 
 # the whole suite with two CPU-bound busy loops beside it (a shared 2-core machine)
 test-under-load: $(STAMP)

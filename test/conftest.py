@@ -1,4 +1,15 @@
-"""Test session set-up: ROS isolation variables before anything imports rclpy."""
+"""
+Test session set-up: ROS isolation variables before anything imports rclpy; the tiers.
+
+The suite is in three tiers, one folder each, and the folder sets the marker:
+
+- ``test/unit/`` (marker ``unit``): no ROS graph and no child process;
+- ``test/node/`` (marker ``node``): an in-process graph (each test its own rclpy Context);
+- ``test/process/`` (marker ``process``): child processes, signals, the console scripts.
+
+``slow`` marks a test of more than about 5 s.  ``make check`` runs ``unit and not slow``;
+``make test`` runs everything.
+"""
 import os
 from pathlib import Path
 import signal
@@ -8,7 +19,11 @@ import threading
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
 os.environ.setdefault('MPLBACKEND', 'Agg')
-sys.path.insert(0, str(Path(__file__).parent))
+#: the tiers (folders under test/), each a marker
+TIERS = ('unit', 'node', 'process')
+# the helpers (fe_data, fuzz) and each tier's modules, importable from every tier
+for _d in (Path(__file__).parent, *(Path(__file__).parent / t for t in TIERS)):
+    sys.path.insert(0, str(_d))
 
 import pytest  # noqa: E402
 
@@ -63,6 +78,17 @@ def ros():
         yield h
     finally:
         h.close()
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark each test with its tier, by its folder; a test outside the tiers is an error."""
+    root = Path(__file__).parent
+    for item in items:
+        rel = Path(item.fspath).relative_to(root)
+        tier = rel.parts[0] if len(rel.parts) > 1 else ''
+        if tier not in TIERS:
+            raise pytest.UsageError(f'{rel}: a test belongs in one of test/{{{",".join(TIERS)}}}/')
+        item.add_marker(getattr(pytest.mark, tier))
 
 
 _EXIT = {}

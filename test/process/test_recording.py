@@ -25,7 +25,7 @@ from trb_ros.ros.interface import LATCHED, QoS
 from trb_ros.testing import start_node
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
 NODE_EXE = Path(sys.executable).with_name('trb_spectra_node')
 
@@ -450,6 +450,7 @@ def test_node_recording_read_by_two_readers(recorded):
                 for g in got] == pub_bands
 
 
+@pytest.mark.slow
 def test_review_summary_recompute_csv_plot(recorded, tmp_path):
     files, bands, _, _ = recorded
     out_csv, out_png = tmp_path / 'bands.csv', tmp_path / 'bands.png'
@@ -475,6 +476,7 @@ def test_review_summary_recompute_csv_plot(recorded, tmp_path):
     assert img.shape[0] > 1000 and img.shape[1] > 800 and img[..., :3].std() > 0.05
 
 
+@pytest.mark.slow
 def test_vlz_and_third_octaves_agree_everywhere(recorded, tmp_path):
     # the last recompute (K0 = 3.3e7 N/m at 20 m/s, the measured roughness) as trb-spectra
     # --json, the live topics, the recording and trb-review --csv give it: the same numbers,
@@ -545,6 +547,7 @@ def test_review_detects_disagreement(recorded, tmp_path):
     assert r.returncode == 1 and 'DISAGREEMENT' in r.stdout
 
 
+@pytest.mark.slow
 def test_replay_round_trip(tmp_path, ros):
     # every result of a recording is made again by a fresh node fed from it: those of
     # speed, fastener and roughness messages, and those of parameter-service calls (before:
@@ -651,6 +654,7 @@ def test_replay_round_trip(tmp_path, ros):
                     assert a.value == b.value
 
 
+@pytest.mark.slow
 def test_replay_keeps_latched_topics_latched(tmp_path, ros, recorded):
     files, bands, _, _ = recorded
     replay = subprocess.Popen([sys.executable, '-m', 'trb_ros.cli.replay', str(files[0]),
@@ -689,6 +693,7 @@ def _wait_for_file(tmp_path, timeout=30):
     raise AssertionError('no recording appeared')
 
 
+@pytest.mark.slow
 def test_sigterm_finishes_the_file(tmp_path):
     p = _node_proc(tmp_path)
     _wait_for_file(tmp_path)
@@ -714,6 +719,7 @@ def _wait_for_recorded(path, topic, timeout=60):
     raise AssertionError(f'{topic} was not recorded within {timeout} s')
 
 
+@pytest.mark.slow
 def test_sigkill_leaves_recoverable_chunks(tmp_path):
     # /diagnostics every 0.1 s, each one recorded: a steady stream up to the kill
     p = _node_proc(tmp_path, '-p', 'record.flush_period_s:=0.2',
@@ -743,6 +749,7 @@ def _recorder_health(probe_msgs):
     return None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('fault', ['unwritable directory', 'directory removed', 'disk full'])
 def test_recorder_faults_keep_the_node_computing(ros, tmp_path, fault):
     target = tmp_path / 'rec'
@@ -857,6 +864,7 @@ def test_node_rotates_files_by_duration(ros, tmp_path):
         assert span < 1.0 and 'trb_parameters' in r.metadata
 
 
+@pytest.mark.slow
 def test_corrupted_recordings_in_review_and_replay(recorded, tmp_path):
     # seeded bit flips and truncations of a node recording: trb-review and trb-replay give a
     # warning (exit 0) or one line (exit 2), never a traceback, and every flip is detected
@@ -897,6 +905,7 @@ def test_corrupted_recordings_in_review_and_replay(recorded, tmp_path):
         assert r.returncode in (0, 2), (name, r.returncode, r.stderr[-1000:])
 
 
+@pytest.mark.slow
 def test_a_full_disk_leaves_no_empty_files(tmp_path):
     # every retry (once a second) opens a file that cannot take even its header: none stays
     full, opened = _FullDisk(limit=0), []
@@ -962,6 +971,7 @@ def test_record_directory_is_read_only_after_start_up(ros, tmp_path):
     assert node.health.rejected == 1
 
 
+@pytest.mark.slow
 def test_six_coach_train_live_recorded_and_recomputed(ros, tmp_path):
     # issue 11: a train of 6 coaches on the live node (the sweep solver and a 0.5 Hz grid to
     # keep the test short), its bands equal to the core's, recorded, and trb-review

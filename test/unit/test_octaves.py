@@ -71,6 +71,7 @@ def test_a_band_without_a_grid_point_names_df():
     assert str(e.value).startswith('analysis.df_hz = 0.5 Hz leaves the 1.25 Hz third-octave')
 
 
+@pytest.mark.slow
 def test_third_octave_rms_converges_as_df_shrinks():
     # the default case at 0.125, 0.0625 and 0.03125 Hz
     p = TRBParameters()

@@ -12,7 +12,7 @@ import sys
 import pytest
 
 BIN = Path(sys.executable).parent
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _node(*args, timeout=60):
@@ -54,6 +54,7 @@ def _console_scripts():
     return re.findall(r"'([\w-]+) = [\w.]+:main'", text)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('script', _console_scripts())
 def test_every_console_script_answers_help_and_version_without_starting_ros(script):
     from trb_ros import __version__
@@ -79,6 +80,7 @@ def test_the_node_refuses_arguments_before_ros_args():
 WITHOUT_ROS2 = (ROOT / 'docs' / 'without-ros2.md').read_text()
 
 
+@pytest.mark.slow
 def test_the_probe_script_of_docs_does_what_ros2_topic_echo_and_param_do(ros, tmp_path):
     # docs/without-ros2.md gives the ros2 commands' counterparts; its script, run as written
     # against a node in its own process

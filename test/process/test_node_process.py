@@ -16,7 +16,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from trb_ros.model import compute_spectra, TRBParameters
 from trb_ros.ros.interface import LATCHED
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
 NODE_EXE = Path(sys.executable).with_name('trb_spectra_node')
 
@@ -58,6 +58,7 @@ def _vals(status):
     return {kv.key: kv.value for kv in status.values}
 
 
+@pytest.mark.slow
 def test_cross_process_graph_latched_and_sigterm(ros):
     proc = start_node('-p', 'section_id:=span-42')
     try:
@@ -116,6 +117,7 @@ def test_bad_parameter_file_fails_cleanly(tmp_path):
     assert 'Traceback' not in proc.stderr
 
 
+@pytest.mark.slow
 def test_sigint_stops_cleanly(ros):
     proc = start_node()
     probe = ros.node('waiter')
@@ -128,6 +130,7 @@ def test_sigint_stops_cleanly(ros):
     assert code == 0 and 'Traceback' not in err
 
 
+@pytest.mark.slow
 def test_flood_200_hz_for_10_s(ros):
     proc = start_node('-p', 'diagnostics.period_s:=0.5')
     try:
@@ -190,6 +193,7 @@ def test_flood_200_hz_for_10_s(ros):
     assert code == 0, err[-2000:]
 
 
+@pytest.mark.slow
 def test_colcon_build_symlink_install(tmp_path):
     colcon = Path(sys.executable).with_name('colcon')
     assert colcon.exists(), 'colcon is in requirements.txt'
@@ -224,6 +228,7 @@ def test_colcon_build_symlink_install(tmp_path):
     assert code == 0 and 'Traceback' not in err
 
 
+@pytest.mark.slow
 def test_sigterm_during_a_long_compute_stops_within_2_s(tmp_path):
     # a start-up compute of several seconds (16 000 frequencies, sweep), signalled while it
     # runs: the node ends within 2 s, exit 0, its recording finished
@@ -270,6 +275,7 @@ def test_syntactically_bad_parameter_file_is_one_line(tmp_path, text):
     assert 'Traceback' not in r.stderr
 
 
+@pytest.mark.slow
 def test_shipped_parameter_file_applies_under_a_namespace(ros, tmp_path):
     # issue 12: config files are keyed /**, so -r __ns:=... does not silently drop them
     cal = ROOT / 'config' / 'paper_calibrated.yaml'

@@ -5,22 +5,6 @@ import sys
 import trb_ros.model as model
 
 
-def test_the_core_and_the_nodes_parts_load_without_rclpy():
-    # the physics, the file format and the studies never need rclpy; the node's parts
-    # (codecs, settings, worker, health, recorder) load it only when a node runs, so their
-    # tests and the sweep's worker processes start without the ROS client library
-    code = ('import sys, trb_ros.model, trb_ros.reference, trb_ros.recording.mcap, '
-            'trb_ros.studies.sweep, trb_ros.studies.calibration, trb_ros.ros.messages, '
-            'trb_ros.ros.settings, trb_ros.cli.spectra, trb_ros.ros.interface, '
-            'trb_ros.live.worker, trb_ros.live.health, trb_ros.ros.recording, '
-            'trb_ros.ros.sections, trb_ros.live, '
-            'trb_ros.measurement, trb_ros.live.identify, trb_ros.live.acceleration, trb_ros.line; '
-            'print(sorted(m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosbags")))')
-    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == '[]'
-
-
 def test_public_catalogue():
     import trb_ros.measurement as measurement
     for pkg in (model, measurement):
@@ -42,7 +26,7 @@ def test_package_xml_declares_every_runtime_import():
     from pathlib import Path
     import re
     import sys
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     xml = (root / 'package.xml').read_text()
     deps = set(re.findall(r'<exec_depend>([^<]+)</exec_depend>', xml))
     pip_only = set(re.search(r'pip-only: ([a-z0-9_ ]+) -->', xml).group(1).split())
@@ -65,7 +49,7 @@ def test_package_xml_declares_every_runtime_import():
 def _pinned(name):
     from pathlib import Path
     import re
-    text = (Path(__file__).resolve().parents[1] / name).read_text()
+    text = (Path(__file__).resolve().parents[2] / name).read_text()
     return {m.group(1).lower(): m.group(2)
             for m in re.finditer(r'^([A-Za-z0-9_.-]+)==(\S+)', text, re.M)}
 
@@ -75,7 +59,7 @@ def test_requirements_split_runtime_from_development_and_agree_with_package_xml(
     import re
     runtime, dev = _pinned('requirements.txt'), _pinned('requirements-dev.txt')
     assert not set(runtime) & set(dev), 'a package pinned in both files'
-    xml = (Path(__file__).resolve().parents[1] / 'package.xml').read_text()
+    xml = (Path(__file__).resolve().parents[2] / 'package.xml').read_text()
     exec_deps = set(re.findall(r'<exec_depend>([^<]+)</exec_depend>', xml))
     pip_only = set(re.search(r'pip-only: ([a-z0-9_ ]+) -->', xml).group(1).split())
     # package.xml's runtime keys and the PyPI distribution that provides each

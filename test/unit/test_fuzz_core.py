@@ -12,6 +12,7 @@ the node's on-set check (:func:`trb_ros.ros.settings.apply_changes`).  The prope
 - after the examples the section still answers a probe speed within a second, and its
   memory stayed within its bound.
 """
+import os
 import resource
 import threading
 import time
@@ -26,8 +27,9 @@ from trb_ros.ros.interface import INPUTS
 from trb_ros.ros.node import section_inputs
 from trb_ros.ros.settings import ALL_PARAMETER_SPECS, apply_changes, NodeSettings
 
-#: examples per input and per parameter in the fast tier (thousands in all, in seconds)
-EXAMPLES = 300
+#: examples per input (a fifth of it per parameter): thousands in all, in seconds;
+#: ``make check`` sets TRB_FUZZ_EXAMPLES lower to keep the fast tier under a minute
+EXAMPLES = int(os.environ.get('TRB_FUZZ_EXAMPLES', '300'))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                        HealthCheck.filter_too_much])
@@ -82,7 +84,10 @@ def fuzzed():
     out = Outputs()
     values = {'section.chainage_m': 0.0, 'model.pad_solver': 'sweep',
               'measure.acceleration': ['car_body', 'bogie', 'wheelset', 'rail', 'bridge']}
-    s = Section(TRBParameters(), NodeSettings.from_flat(values), out)
+    # a coarse grid: each accepted input's recompute is short; the gate is the same
+    case = TRBParameters().replace(**{'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
+                                      'analysis.band_edges_hz': [2.0, 10.0, 60.0, 200.0]})
+    s = Section(case, NodeSettings.from_flat(values), out)
     out.section = s
     handlers = section_inputs(s, own_name='/trb_spectra')
     yield s, out, handlers
@@ -142,7 +147,7 @@ def test_every_generated_parameter_value_is_typed_or_refused_in_one_line(name):
     base = TRBParameters(), NodeSettings()
     counts = {'accepted': 0, 'refused': 0}
 
-    @settings(max_examples=60, deadline=None, database=None,
+    @settings(max_examples=max(10, EXAMPLES // 5), deadline=None, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
     @given(value=value_strategy(spec))
     def one(value):

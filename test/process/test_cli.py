@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from trb_ros.model import compute_spectra, TRBParameters
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
 
 
@@ -17,6 +17,7 @@ def run(*args, tool='trb_ros.cli.spectra'):
                           cwd=ROOT, timeout=300)
 
 
+@pytest.mark.slow
 def test_band_table(tmp_path):
     r = run('--params', str(CONFIG))
     assert r.returncode == 0, r.stderr
@@ -91,6 +92,7 @@ def test_not_a_parameter_file(tmp_path):
     assert 'expected "<node>: ros__parameters: {...}"' in r.stderr
 
 
+@pytest.mark.slow
 def test_plots(tmp_path):
     # before: no case in any title, linear y axes, no FDS - CS panel, unweighted bars only and
     # a mostly white VLz table.  Every PNG now carries the case in its title (also its PNG
@@ -116,6 +118,7 @@ def test_plots(tmp_path):
             assert part in title, (name, title)
 
 
+@pytest.mark.slow
 def test_bench_json_last_line():
     # the benchmark runs and reports its five medians (no timing is asserted: a script, not a
     # timed test); a coarse grid keeps it short here
@@ -136,6 +139,7 @@ def test_bench_json_last_line():
         assert t['pad_update_s'] > 0 and t['speed_update_s'] > 0 and t['cold_s'] > 0
 
 
+@pytest.mark.slow
 def test_demo_runs_and_exits_by_itself(tmp_path):
     r = subprocess.run([sys.executable, '-m', 'trb_ros.cli.demo', '--duration', '11',
                         '--record-dir', str(tmp_path)],
@@ -149,6 +153,7 @@ def test_demo_runs_and_exits_by_itself(tmp_path):
     assert f'recorded to {tmp_path}' in out
 
 
+@pytest.mark.slow
 def test_latency_benchmark_runs():
     r = run('-n', '20', '--json', tool='benchmarks.latency')
     assert r.returncode == 0, r.stderr[-2000:]
@@ -178,6 +183,7 @@ def test_a_non_finite_result_never_reaches_the_json(tmp_path, monkeypatch, capsy
     assert 'CS/wheelset' in err[0] and not out.exists()
 
 
+@pytest.mark.slow
 def test_record_rate_script_runs():
     # the data-rate measurement (a script; no rate is asserted here): a short run reports
     # MB/min and the messages per topic, with spectra fewer than bands (record.spectra_period_s)

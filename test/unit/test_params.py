@@ -7,7 +7,7 @@ from trb_ros.model import (load_parameter_file, PARAMETER_SPECS, ParameterError,
                            read_parameter_file, TRBParameters)
 import yaml
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'nanchang_metro.yaml'
+CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'nanchang_metro.yaml'
 
 CONTRACT = {  # the public parameter names of the issue, kept exactly
     'speed_mps',

@@ -11,6 +11,7 @@ COARSE = {'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
           'analysis.band_edges_hz': [2.0, 10.0, 60.0, 200.0]}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('changes', [
     {},                                              # the default case (1593 frequencies)
     {**COARSE, 'fastener.spacing_m': 0.3},

@@ -32,6 +32,7 @@ def _files_finished(directory):
     return files, [f for f in files if read_messages(f).truncated]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('signals', [(signal.SIGHUP,),
                                      (signal.SIGINT, signal.SIGINT, signal.SIGTERM)],
                          ids=['sighup', 'sigint-then-more'])
@@ -53,6 +54,7 @@ def test_the_node_finishes_its_file_on_hangup_and_on_repeated_signals(ros, tmp_p
     assert files and not cut
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_a_stop_signal_during_a_fleets_start_up_finishes_every_file_opened(ros, tmp_path, sig):
     n = 8
@@ -71,6 +73,7 @@ def test_a_stop_signal_during_a_fleets_start_up_finishes_every_file_opened(ros, 
     assert files and not cut, cut
 
 
+@pytest.mark.slow
 def test_sigterm_during_the_background_eigen_build_under_load_stops_within_2_s(
         ros, tmp_path):
     # before: one SIGTERM in the first seconds of a node (its background eigen build) took
@@ -104,6 +107,7 @@ def test_sigterm_during_the_background_eigen_build_under_load_stops_within_2_s(
     assert files and not cut
 
 
+@pytest.mark.slow
 def test_a_200_section_fleet_stops_within_5_s_with_every_file_finished(ros, tmp_path):
     # before: 200 sections took 37.5 s to stop, and a supervisor's SIGKILL after 20 s cut
     # 138 of 200 files.  The files are finished first; the nodes' teardown on the graph
@@ -134,6 +138,7 @@ def test_a_200_section_fleet_stops_within_5_s_with_every_file_finished(ros, tmp_
     assert len(files) == n and not cut, cut
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_a_stop_signal_at_any_moment_of_the_start_up_exits_0_without_a_traceback(
         tmp_path, sig):

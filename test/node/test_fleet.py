@@ -22,7 +22,7 @@ from trb_ros.ros.messages import fastener_message, twist_message
 from trb_ros.ros.sections import record_budget_warnings, Section, SectionsError, SectionsFile
 from trb_ros.testing import start_fleet
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
 FLEET_EXE = Path(sys.executable).with_name('trb_spectra_fleet')
 SWEEP = {'model.pad_solver': 'sweep'}       # no background eigen builds: a quicker test
@@ -203,6 +203,7 @@ def test_a_geometry_asked_for_by_two_threads_is_built_once():
     assert models[0]._s.geometry[2] is models[2]._s.geometry[2]
 
 
+@pytest.mark.slow
 def test_a_pool_adopts_the_eigen_solution_another_pool_built():
     share = ComputeShare(slots=2)
     first = ModelPool(background=False, share=share)
@@ -307,6 +308,7 @@ def test_a_fleet_shares_geometry_and_keeps_sections_apart(ros, tmp_path):
     assert np.array_equal(b.last_result.acceleration_m_s2, ref_b.acceleration_m_s2)
 
 
+@pytest.mark.slow
 def test_a_slow_section_does_not_stall_the_others(ros, tmp_path):
     # "slow": a frequency step of 0.03 Hz (6633 frequencies) costs several seconds
     slow = {**SWEEP, 'analysis.df_hz': 0.03, 'model.max_memory_bytes': 2 << 30}
@@ -350,76 +352,6 @@ def _start(path, cwd, *extra):
                          stdout=out, stderr=out, text=True, env=os.environ.copy())
     p.out = out
     return p
-
-
-def test_sigterm_stops_every_section_with_its_recording_finished(ros, tmp_path):
-    # 12 sections on one speed feed: sections start while others compute (a fleet once
-    # deadlocked there, in threadpoolctl; see limit_math_threads)
-    n = 12
-    path = _write_line(tmp_path, n=n, remap={'speed': '/line1/train/speed'})
-    proc = _start(path, tmp_path)
-    probe = ros.node('fleet_watcher')
-    got = {i: [] for i in range(n)}
-    for i in range(n):
-        probe.create_subscription(DiagnosticArray, f'/line1/bridge_{i:03d}/trb_spectra/bands',
-                                  got[i].append, LATCHED.profile())
-    healthy = set()
-    probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: healthy.update(
-        st.name for st in m.status if st.name.endswith(': health')), 50)
-    sp = probe.create_publisher(TOPICS['speed'].message_class(), '/line1/train/speed',
-                                TOPICS['speed'].qos.profile())
-    try:
-        assert ros.spin_until(lambda: all(got.values()) and len(healthy) == n, 120), healthy
-        assert [got[i][0].status[0].hardware_id for i in range(n)] == [
-            f'bridge_{i:03d}' for i in range(n)]
-        assert ros.spin_until(lambda: sp.get_subscription_count() == n, 30)
-
-        def all_at_19():            # one speed message: every section answers at 19 m/s
-            sp.publish(twist_message(19.0, probe.get_clock().now().to_msg()))
-            ros.spin_for(0.5)
-            return all(float({kv.key: kv.value for kv in got[i][-1].status[0].values}.get(
-                'speed_mps', 'nan')) == 19.0 for i in range(n))
-        assert ros.spin_until(all_at_19, 60)
-        # as a lone node: latched outputs, and the parameter services (ros2 param get)
-        (pub,) = probe.get_publishers_info_by_topic('/line1/bridge_003/trb_spectra/bands')
-        assert pub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-        client = AsyncParameterClient(probe, '/line1/bridge_003/trb_spectra')
-        assert client.wait_for_services(20)
-        (value,) = ros.call(client.get_parameters(['section_id'])).values
-        assert value.string_value == 'bridge_003'
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        proc.out.seek(0)
-        text = proc.out.read()
-    assert proc.returncode == 0 and 'Traceback' not in text, text[-2000:]
-    # a clean stop logs nothing into a context already shut down (issue 23)
-    assert 'Failed to publish log message to rosout' not in text, text[-2000:]
-    for i in range(n):           # base record.directory (trb_recordings) / section_id
-        files = list((tmp_path / 'trb_recordings' / f'bridge_{i:03d}').glob('*.mcap'))
-        assert len(files) == 1
-        rec = read_messages(files[0])
-        assert not rec.truncated                  # summary and index written
-        assert {'/line1/bridge_%03d/trb_spectra/bands' % i, '/diagnostics'} <= {
-            m.topic for m in rec.messages}
-
-
-def test_a_bad_section_stops_start_up_with_one_line(tmp_path):
-    path = _write_line(tmp_path, n=2)
-    path.write_text(path.read_text().replace(
-        'namespace: /line1/bridge_001\n  parameters:\n',
-        'namespace: /line1/bridge_001\n  parameters:\n    fastener.loss_factor: 1.5\n'))
-    proc = subprocess.run([str(FLEET_EXE), '--sections', str(path)], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == [
-        'trb_spectra_fleet: error: section 2 (/line1/bridge_001): fastener.loss_factor = 1.5 '
-        'is out of range; allowed: [0, 1)']
-    assert not (tmp_path / 'trb_recordings').exists()          # no node started
 
 
 def test_each_section_records_its_own_parameter_events_through_one_subscription(ros, tmp_path):

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = ROOT / 'trb_ros'
 #: top-level modules that are ROS: the client library, its middleware layers, message packages
 ROS_MODULES = ('rclpy', 'rcl_interfaces', 'rmw', 'rosidl_runtime_py', 'rosidl_parser',

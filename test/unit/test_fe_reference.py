@@ -66,13 +66,40 @@ def test_two_semi_infinite_ends_give_the_infinite_rail_receptance():
         assert abs(disp[1]) < 1e-10 * abs(disp[0])   # no rotation under the load (symmetry)
 
 
+#: the default case on a 0.5 Hz grid from 2 Hz: the fast tier's comparison (the full grid of
+#: every case stays, in the slow tier)
+COARSE = {'analysis.df_hz': 0.5, 'analysis.f_min_hz': 2.0,
+          'analysis.band_edges_hz': [2.0, 10.0, 60.0, 200.0]}
+
+
 @pytest.fixture(scope='module', params=list(CASES), ids=list(CASES))
 def pair(request):
     p = TRBParameters().replace(**CASES[request.param])
     return compute_spectra(p), fe_spectra(p)
 
 
+@pytest.fixture(scope='module')
+def coarse_pair():
+    p = TRBParameters().replace(**COARSE)
+    return compute_spectra(p), fe_spectra(p)
+
+
+def test_the_coarse_default_case_agrees_with_the_reference(coarse_pair):
+    _median_within_one_percent(coarse_pair)
+    _band_rms_within_two_percent(coarse_pair)
+
+
+@pytest.mark.slow
 def test_median_difference_below_one_percent(pair):
+    _median_within_one_percent(pair)
+
+
+@pytest.mark.slow
+def test_band_rms_within_two_percent(pair):
+    _band_rms_within_two_percent(pair)
+
+
+def _median_within_one_percent(pair):
     flex, fe = pair
     for i, m in enumerate(MODELS):
         for j, c in enumerate(COMPONENTS):
@@ -81,7 +108,7 @@ def test_median_difference_below_one_percent(pair):
             assert med < 0.01, f'{m} {c}: median relative difference {med:.2%}'
 
 
-def test_band_rms_within_two_percent(pair):
+def _band_rms_within_two_percent(pair):
     flex, fe = pair
     a, b = flex.bands.rms_m_s2, fe.bands.rms_m_s2
     for i, m in enumerate(MODELS):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from trb_ros.model import TRBModel, TRBParameters
 
-STORED = json.loads((Path(__file__).parent / 'data' / 'regression_default_case.json').read_text())
+STORED = json.loads((Path(__file__).parents[1] / 'data' / 'regression_default_case.json').read_text())
 
 
 # 'sweep' runs the compiled kernel where it is built (_csweep.c) and numpy otherwise; both are
@@ -39,6 +39,7 @@ STORED = json.loads((Path(__file__).parent / 'data' / 'regression_default_case.j
 RTOL = 1e-9
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('solver, kernel', [('sweep', True), ('sweep', False), ('eigen', None)])
 def test_default_case_equals_stored_values(solver, kernel, monkeypatch):
     from trb_ros.model import _compiled

@@ -9,10 +9,11 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PATHS = [str(ROOT / 'trb_ros'), str(ROOT / 'test'), str(ROOT / 'setup.py')]
 
 
+@pytest.mark.slow
 @pytest.mark.linter
 def test_flake8():
     from ament_flake8.main import main_with_errors

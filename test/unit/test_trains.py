@@ -98,6 +98,7 @@ def test_train_parameter_errors():
             TRBParameters().replace(**{'vehicle.coaches': bad})
 
 
+@pytest.mark.slow
 def test_six_car_config_and_its_readme_table():
     # config/nanchang_metro_6car.yaml: six coaches, German low track, ISO 3095 roughness,
     # approaches long enough; docs/spectra.md shows its bands (the output of trb-spectra on it)
@@ -105,7 +106,7 @@ def test_six_car_config_and_its_readme_table():
     import re
     from trb_ros.model import check_cost, load_parameter_file, read_parameter_file
     from trb_ros.ros.settings import NODE_ONLY_PARAMETERS
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     path = root / 'config' / 'nanchang_metro_6car.yaml'
     p = load_parameter_file(path, ignore=NODE_ONLY_PARAMETERS)
     assert p.vehicle.coaches == 6 and p.excitation.track_irregularity == 'german_low'

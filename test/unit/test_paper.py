@@ -17,7 +17,7 @@ from trb_ros.model._bridge import yang_fundamental_hz
 from trb_ros.model._paramfile import read_parameter_file, replace_parameter_values, yaml_number
 from trb_ros.ros.settings import NODE_ONLY_PARAMETERS
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DEFAULT = ROOT / 'config' / 'nanchang_metro.yaml'
 CALIBRATED = ROOT / 'config' / 'paper_calibrated.yaml'
 FITTED = ('fastener.loss_factor', 'fastener.spacing_m', 'vehicle.position_m')
@@ -79,6 +79,7 @@ def test_fds_wheelset_peak_best_reachable(cal):
     assert f > f_cs + 5.0 and a > a_cs            # shifted up and grown (Sec. IV.3(b))
 
 
+@pytest.mark.slow
 def test_reaching_61_hz_costs_the_amplitudes(calibration):
     # the why of the test above: among the calibration's coarse-grid points, the few whose
     # FDS wheelset peak lies within 1 Hz of 61 Hz all miss some amplitude by more than 40 %
@@ -174,6 +175,7 @@ def calibration():
     return calibrate(_case(DEFAULT))
 
 
+@pytest.mark.slow
 def test_calibration_is_reproducible(calibration):
     # running it again from its documented start (the default case, the coarse grid of
     # UNKNOWNS) gives the committed values, to the optimizer's tolerance (5 % of x_scale)
@@ -224,37 +226,3 @@ def test_yaml_number(v, text):
 
 
 # -- the figures command --------------------------------------------------------------------
-def _png_size(path):
-    data = path.read_bytes()
-    assert data[:8] == b'\x89PNG\r\n\x1a\n'
-    return struct.unpack('>II', data[16:24])
-
-
-def test_paper_figures_command(tmp_path):
-    r = subprocess.run([sys.executable, '-m', 'trb_ros.cli.paper_figures', '--params',
-                        str(CALIBRATED), '--out', str(tmp_path)], capture_output=True,
-                       text=True, cwd=ROOT, timeout=300)
-    assert r.returncode == 0, r.stderr
-    names = sorted(p.name for p in tmp_path.glob('*.png'))
-    assert names == ['fig3_car_body.png', 'fig4_bogie.png', 'fig5_wheelset.png',
-                     'fig6_rail.png', 'fig7_bridge.png']
-    for n in names:
-        w, h = _png_size(tmp_path / n)
-        assert (w, h) == (800, 420)
-
-
-def test_paper_figures_bad_file_one_line(tmp_path):
-    bad = tmp_path / 'bad.yaml'
-    bad.write_text('trb_spectra:\n  ros__parameters:\n    fastener:\n      loss_factor: 7.0\n')
-    r = subprocess.run([sys.executable, '-m', 'trb_ros.cli.paper_figures', '--params',
-                        str(bad), '--out', str(tmp_path)], capture_output=True, text=True,
-                       cwd=ROOT, timeout=300)
-    assert r.returncode == 2
-    assert len(r.stderr.strip().splitlines()) == 1 and 'fastener.loss_factor' in r.stderr
-
-
-def test_the_paper_page_table_is_the_commands_output():
-    r = subprocess.run([sys.executable, '-m', 'trb_ros.cli.paper_figures', '--table'],
-                       capture_output=True, text=True, cwd=ROOT, timeout=300)
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() in (ROOT / 'docs' / 'paper.md').read_text()

@@ -25,7 +25,15 @@ K0, SLOPE = 'fastener.stiffness_n_per_m', 'fastener.slope'
 
 @pytest.fixture(scope='module')
 def model():
-    """One model for the module: the geometry is built once, each evaluation a pad update."""
+    """One sweep model for the module: its geometry is solved once (a second), not eigen."""
+    m = TRBModel(pad_solver='sweep')
+    m.compute(TRBParameters())
+    return m
+
+
+@pytest.fixture(scope='module')
+def eigen_model():
+    """The eigen model for the many-fit trials (slow tier): 10 s to build, 2x faster a fit."""
     m = TRBModel(pad_solver='eigen')
     m.compute(TRBParameters())
     return m
@@ -40,10 +48,11 @@ def truth_at(k0, slope, f_hz, f0=4.0):
 
 
 # -- the declared slope is the true one: K0 -------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize('slope', SLOPES)
 @pytest.mark.parametrize('k0', K0_N_PER_M)
-def test_k0_is_recovered_within_1_percent_from_noise_free_passages(model, k0, slope):
-    e = identify_pads(declared(slope), measured(fe_passages(k0, slope)), model=model)
+def test_k0_is_recovered_within_1_percent_from_noise_free_passages(eigen_model, k0, slope):
+    e = identify_pads(declared(slope), measured(fe_passages(k0, slope)), model=eigen_model)
     assert abs(e.estimate[K0] / k0 - 1) < 0.01, e.estimate
     assert e.identifiable[K0] and e.converged
     # the offset is found too, and the fit explains the FE levels to a small fraction of a dB
@@ -68,13 +77,14 @@ def coverage(counts):
     assert min(counts) >= 0.75 * TRIALS, counts
 
 
-def test_k0_within_5_percent_and_its_interval_covers_the_truth_in_85_percent(model):
+@pytest.mark.slow
+def test_k0_within_5_percent_and_its_interval_covers_the_truth_in_85_percent(eigen_model):
     counts = []
     for k0 in K0_N_PER_M:
         rng, passages, covered = np.random.default_rng(int(k0 // 1e6)), fe_passages(k0, 0.1306), 0
         estimates = []
         for _ in range(TRIALS):
-            e = identify_pads(declared(), measured(passages, rng=rng), model=model)
+            e = identify_pads(declared(), measured(passages, rng=rng), model=eigen_model)
             estimates.append(e.estimate[K0])
             lo, hi = e.ci90[K0]
             covered += lo <= k0 <= hi
@@ -83,12 +93,13 @@ def test_k0_within_5_percent_and_its_interval_covers_the_truth_in_85_percent(mod
     coverage(counts)
 
 
-def test_k0_with_the_steeper_true_slope_declared_too(model):
+@pytest.mark.slow
+def test_k0_with_the_steeper_true_slope_declared_too(eigen_model):
     rng = np.random.default_rng(7)
     for k0 in K0_N_PER_M:
         for _ in range(5):
             e = identify_pads(declared(0.2), measured(fe_passages(k0, 0.2), rng=rng),
-                              model=model)
+                              model=eigen_model)
             assert abs(e.estimate[K0] / k0 - 1) < 0.1, e.estimate     # 5 sd
 
 
@@ -108,20 +119,23 @@ def stiffness_trials(model, k0, fit, seed):
     return out, covered
 
 
-def test_a_wrong_declared_slope_still_gives_the_stiffness_where_the_data_see_it(model):
+@pytest.mark.slow
+def test_a_wrong_declared_slope_still_gives_the_stiffness_where_the_data_see_it(eigen_model):
     counts = []
     for k0 in K0_N_PER_M:
-        estimates, covered = stiffness_trials(model, k0, (K0,), seed=int(k0 // 1e6))
+        estimates, covered = stiffness_trials(eigen_model, k0, (K0,), seed=int(k0 // 1e6))
         counts.append(covered)
         # K0 itself is off (the slope is wrong), by much more than the 5 % of K(f*)
         assert np.median([abs(e.estimate[K0] / k0 - 1) for e in estimates]) > 0.1
     coverage(counts)
 
 
-def test_k0_and_slope_fitted_together_trade_off_but_k_at_the_identified_frequency_holds(model):
+@pytest.mark.slow
+def test_k0_and_slope_fitted_together_trade_off_but_k_at_the_identified_frequency_holds(
+        eigen_model):
     # one pad state's 40 trials (the wrong-slope test above holds the pooled coverage; this
     # case's, measured with 200 trials a state: 86-91 %, docs/measurement.md)
-    estimates, covered = stiffness_trials(model, 4.0e7, (K0, SLOPE), seed=41)
+    estimates, covered = stiffness_trials(eigen_model, 4.0e7, (K0, SLOPE), seed=41)
     corr = np.array([e.correlation[0, 1] for e in estimates])
     assert np.all(corr < -0.9), corr                # reported, and strongly negative
     assert covered >= 0.75 * TRIALS, covered
@@ -287,101 +301,8 @@ def test_a_sample_rate_too_low_for_the_bands_is_refused():
 
 
 # -- trb-identify ------------------------------------------------------------------------------
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'
-
-
-def trb_identify(*args):
-    import subprocess
-    import sys
-    return subprocess.run([sys.executable, '-m', 'trb_ros.cli.identify', *args],
-                          capture_output=True, text=True, cwd=ROOT, timeout=300)
-
-
-def noisy_csv(path, k0, slope, seed):
-    """Write the FE passages of a pad state, offset +4 dB, seeded 1 dB noise, as a CSV."""
-    rng = np.random.default_rng(seed)
-    rows = ['passage,speed_mps,component,band_hz,level_db']
-    for p in measured(fe_passages(k0, slope), rng=rng):
-        for s in p.spectra:
-            rows += [f'{p.passage_id},{p.speed_mps!r},{s.component},{b:g},{lv!r}'
-                     for b, lv in zip(s.band_hz, s.level_db)]
-    path.write_text('\n'.join(rows) + '\n')
-    return read_passages_csv(path)
-
-
-def test_trb_identify_writes_the_json_the_issue_specifies_with_the_fits_numbers(tmp_path,
-                                                                                model):
-    csv_path, out = tmp_path / 'passages.csv', tmp_path / 'estimate.json'
-    passages = noisy_csv(csv_path, 2.5e7, 0.2, seed=24)
-    r = trb_identify('--params', str(CONFIG), '--measured', str(csv_path), '--fit',
-                     f'{K0},{SLOPE}', '--json', str(out), '--plot', str(tmp_path / 'png'))
-    assert r.returncode == 0, r.stderr
-    import json
-    d = json.loads(out.read_text())
-    assert set(d) >= {'estimate', 'ci90', 'identifiable', 'identified_frequency_hz',
-                      'stiffness_at_identified_n_per_m', 'stiffness_at_identified_ci90',
-                      'excitation_offset_db', 'residual_rms_db', 'passages', 'bands',
-                      'evaluations'}
-    assert set(d['estimate']) == set(d['ci90']) == set(d['identifiable']) == {K0, SLOPE}
-    assert set(d['residual_rms_db']) == {'declared', 'fitted', 'CS', 'FDS'}
-    assert set(d['excitation_offset_db']) == {'60kmh', '70kmh', '80kmh'}
-    assert (d['passages'], d['bands']) == (3, 22)
-    # the same fit as the library's (another model and solver: equal to the fit's tolerance)
-    e = identify_pads(TRBParameters(), passages, fit=(K0, SLOPE), model=model)
-    assert d['estimate'][K0] == pytest.approx(e.estimate[K0], rel=1e-4)
-    assert d['stiffness_at_identified_n_per_m'] == pytest.approx(
-        e.stiffness_at_identified_n_per_m, rel=1e-5)
-    truth = truth_at(2.5e7, 0.2, d['identified_frequency_hz'])
-    lo, hi = d['stiffness_at_identified_ci90']
-    assert abs(d['stiffness_at_identified_n_per_m'] / truth - 1) < 0.05
-    assert sorted(p.name for p in (tmp_path / 'png').iterdir()) == [
-        'passage_60kmh.png', 'passage_70kmh.png', 'passage_80kmh.png']
-    assert lo < hi
-
-
-def test_trb_identify_prints_a_table_and_refuses_bad_input_in_one_line(tmp_path):
-    csv_path = tmp_path / 'passages.csv'
-    noisy_csv(csv_path, 4.0e7, 0.1306, seed=1)
-    r = trb_identify('--params', str(CONFIG), '--measured', str(csv_path))
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.splitlines()[1].startswith(f'{K0:<28}')
-    assert 'FDS explains the data better' in r.stdout
-    for args, message in [
-        (['--fit', 'bridge.span_m'], "fit parameter 'bridge.span_m' is not fittable; allowed: "),
-        (['--measured', str(tmp_path / 'none.csv')], 'none.csv: no such passages file'),
-    ]:
-        argv = ['--params', str(CONFIG), '--measured', str(csv_path), *args]
-        r = trb_identify(*argv)
-        assert r.returncode == 2 and 'Traceback' not in r.stderr
-        assert r.stderr.count('\n') == 1 and message in r.stderr, r.stderr
-
-
-def _csv_of(path, rows):
-    path.write_text('passage,speed_mps,component,band_hz,level_db\n'
-                    + '\n'.join(','.join(map(str, r)) for r in rows) + '\n')
-    return path
-
-
-def test_trb_identify_is_bounded_and_hostile_files_are_one_line(tmp_path):
-    # issue 32: a field over 131,072 characters and a level of 1e308 ended in tracebacks; a
-    # 1 MB file of 13,000 passages needed over 3 GB and named an option it did not have
-    bands = (50, 63, 80, 100)
-    huge_field = _csv_of(tmp_path / 'field.csv', [('x' * 200_000, 20, 'wheelset', 50, 90)])
-    huge_level = _csv_of(tmp_path / 'level.csv',
-                         [('a', 20, 'wheelset', b, 1e308 if b == 63 else 90) for b in bands])
-    many = _csv_of(tmp_path / 'many.csv', [(f'p{i}', 10 + (i % 100) / 10, 'wheelset', b, 90)
-                                           for i in range(1000) for b in bands])
-    for path, args, message in [
-            (huge_field, (), 'field larger than field limit'),
-            (huge_level, (), 'level_db[1] = 1e+308; allowed: [-300, 300]'),
-            (many, ('--max-memory-bytes', str(300 * 2 ** 20)),
-             r'passages = 1000: passages need about \d+ MB .*; allowed: at most \d+ passages '
-             r'within --max-memory-bytes = 315 MB')]:
-        r = trb_identify('--params', str(CONFIG), '--measured', str(path), *args)
-        assert r.returncode == 2 and 'Traceback' not in r.stderr, r.stderr
-        assert r.stderr.count('\n') == 1, r.stderr
-        assert message in r.stderr or re.search(message, r.stderr), r.stderr
 
 
 def test_distinct_passage_ids_write_distinct_plots(tmp_path):

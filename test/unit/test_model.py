@@ -73,6 +73,7 @@ def test_reciprocity_of_flexibility_matrices():
     np.testing.assert_allclose(H, np.swapaxes(H, 1, 2), rtol=1e-9, atol=0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('pad_solver', PAD_SOLVERS)
 def test_fast_pad_solvers_equal_dense_eq16(pad_solver):
     # (case, mirror split expected): the default pads mirror about mid-span (30 m = 50 a);
@@ -119,7 +120,8 @@ def test_the_compiled_sweep_kernel_is_built_and_used():
     assert m._s.geometry[2].solver.compiled is True
 
 
-@pytest.mark.parametrize('case', ['mirror', 'no-mirror', 'three-coach', 'odd-batch'])
+@pytest.mark.parametrize('case', ['mirror', 'no-mirror', pytest.param('three-coach', marks=pytest.mark.slow),
+                                  'odd-batch'])
 def test_compiled_and_numpy_sweep_equal_dense_eq16(case):
     # the two implementations of the 'sweep' pad update against each other and the dense
     # Eq. (16); a batch (blocks x frequencies) that is not a whole number of lanes ('odd-batch':
@@ -219,6 +221,7 @@ def test_the_kernel_interface_is_declared_once_and_matches_the_c_signature():
     assert [c_names.get(n, n) for n in names] == declared
 
 
+@pytest.mark.slow
 def test_compute_many_gives_what_compute_gives_point_by_point():
     # runs of points that differ in speed-stage parameters only (speed, roughness) share one
     # pass; a pad change in between starts a new run; every result is that of compute()
@@ -296,6 +299,7 @@ def test_half_coach_on_one_rail_equals_whole_coach_on_two_rails(default):
         np.testing.assert_allclose(a, b, rtol=1e-7, atol=1e-9 * b.max())
 
 
+@pytest.mark.slow
 def test_cached_stages_equal_fresh_computation():
     p = TRBParameters()
     m = TRBModel()
@@ -309,6 +313,7 @@ def test_cached_stages_equal_fresh_computation():
                                    compute_spectra(q).acceleration_m_s2, rtol=1e-10)
 
 
+@pytest.mark.slow
 def test_grid_independence():
     # halving df_hz changes no band RMS by more than 1 % (default 0.125 Hz; see docs/paper.md for
     # why not 0.25 Hz: the car-body bounce peak is narrower than that step)

@@ -6,7 +6,7 @@ import subprocess
 from trb_ros.ros.interface import TOPICS
 from trb_ros.ros.settings import parameter_tables
 
-DOCS = Path(__file__).parents[1] / 'docs'
+DOCS = Path(__file__).parents[2] / 'docs'
 PARAMETERS = (DOCS / 'parameters.md').read_text()
 NODE = (DOCS / 'node.md').read_text()
 
@@ -32,7 +32,7 @@ def test_node_topic_table_names_every_topic_with_its_type():
 
 
 # -- the repository stands on its own (a clone has nothing beside it) -------------------------
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # the material a clone does not have: the team's reference notes and the paper's text file
 OUTSIDE_NAMES = re.compile(r'shared/(paper|reference|hooks)|model-notes|ros-notes|'
                            r'trb-spectral-analysis-fds\.txt|/work/|/root/')

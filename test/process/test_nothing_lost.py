@@ -339,6 +339,7 @@ def test_review_names_each_file_it_skips_and_reviews_each_section_apart(tmp_path
 
 
 # -- outputs: checked before any work, never written through a link ---------------------------
+@pytest.mark.slow
 def test_an_output_that_is_not_a_file_is_refused_before_any_work(tmp_path):
     # before: trb-sweep checked --out only after all the work, and replaced a symlink or a
     # FIFO there; it also wrote <out>.partial-write, whoever's file that was
@@ -404,6 +405,7 @@ def test_a_long_speed_grid_runs_in_passes_of_bounded_size(monkeypatch):
                                                                           for r in rows)
 
 
+@pytest.mark.slow
 def test_planning_a_million_points_is_linear_and_light():
     # before: a 10^6-point grid spent 174 s and 4.4 GB planning (one full parameter check
     # per point); now the speed is checked once per value and the rest once per
@@ -431,6 +433,7 @@ def test_planning_a_million_points_is_linear_and_light():
     assert float(seconds) < 60 and int(max_rss_kb) < 1_500_000
 
 
+@pytest.mark.slow
 def test_a_sweep_whose_results_cannot_be_held_is_refused_before_work():
     # before: nothing bounded the rows held until the file is written (about 34 kB a point
     # measured): a 10^6-point grid under the 1 GiB default would have needed ~34 GB

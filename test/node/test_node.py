@@ -178,6 +178,7 @@ def test_parameter_set_and_rejection_with_reason(ros, node):
         **{'fastener.stiffness_n_per_m': 3.0e7}))
 
 
+@pytest.mark.slow
 def test_pad_solver_parameter(ros, node):
     # default 'eigen' on the mirror-symmetric default layout; 'sweep' on request; 'eigen'
     # falls back to 'sweep' where the pads do not mirror (24 m = 38.4 × 0.625 m)

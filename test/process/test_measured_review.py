@@ -1,0 +1,101 @@
+"""
+The measurement loop live, then its recording through trb-review and trb-identify.
+"""
+import json
+import subprocess
+import sys
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from fe_data import fe_passages, measured
+from geometry_msgs.msg import TwistStamped
+import numpy as np
+import pytest
+from rcl_interfaces.msg import ParameterEvent
+from sensor_msgs.msg import Imu
+from trb_ros.live.stamps import stamp_text
+from trb_ros.recording.mcap import read_messages
+from trb_ros.ros import messages as conv
+from trb_ros.ros.interface import LATCHED, SENSOR_DATA
+from trb_ros.testing import start_node
+from test_measured_node import DECLARED_K0, K0, MeasuringProbe, TRUTH_K0, noisy
+
+
+@pytest.mark.slow
+def test_fe_passages_give_the_pad_estimate_within_5_percent_and_warn_35_percent_softer(
+        ros, tmp_path):
+    node = start_node(ros, tmp_path / 'rec', **{K0: DECLARED_K0})
+    probe = MeasuringProbe(ros)
+    probe.wait_connected()
+    passages = noisy(seed=22)
+    for i, p in enumerate(passages):
+        probe.send(p, 1_800_000_000 + 60 * i)
+    assert ros.spin_until(lambda: probe.estimates and
+                          probe.estimate()['passages'] == len(passages), 60)
+    e = probe.estimate()
+    assert abs(e[K0] / TRUTH_K0 - 1) < 0.05, e
+    assert e[f'{K0}.ci90_low'] < e[K0] < e[f'{K0}.ci90_high']
+    assert e[f'{K0}.identifiable'] == 'true'
+    assert e['level'] == 'WARN', e['message']             # |0.65 - 1| = 0.35: warn 0.2, error 0.5
+    assert abs(e['drift_ratio'] - 0.35) < 0.05
+    assert e['message'].startswith('pad stiffness at ')
+    assert e['passage_ids'].count(',') == 2 and e['better_model'] in ('CS', 'FDS')
+    # the stamp of the passage that caused it, and the residual of that passage
+    assert probe.estimates[-1].header.stamp.sec == 1_800_000_120
+    res = {s.name: conv.status_values(s) for s in probe.residuals[-1].status}
+    assert set(res) == {f'trb_spectra/residual/{c}' for c in ('wheelset', 'rail', 'bridge')}
+    ws = res['trb_spectra/residual/wheelset']
+    assert len(ws['band_hz'].split(',')) == len(ws['measured_db'].split(',')) == 22
+    assert float(ws['residual_rms_fitted_db']) < 2.0
+    # the declared pads stay as they were (identify.apply is false)
+    assert node.get_parameter(K0).value == DECLARED_K0
+    node.finish()
+    recorded = {}
+    for f in sorted((tmp_path / 'rec').glob('*.mcap')):
+        for m in read_messages(f).messages:
+            recorded[m.topic] = recorded.get(m.topic, 0) + 1
+    assert recorded.get('/measured_vibration') == 3
+    assert recorded.get('/trb_spectra/pad_estimate', 0) >= 1
+    assert recorded.get('/trb_spectra/residual', 0) >= 1
+
+    # trb-review: the trend and the measured against predicted third octaves, PNG and CSV
+    files = [str(f) for f in sorted((tmp_path / 'rec').glob('*.mcap'))]
+    r = subprocess.run([sys.executable, '-m', 'trb_ros.cli.review', *files, '--pads',
+                        str(tmp_path / 'pads')], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert 'pad estimates: ' in r.stdout and 'WARN: pad stiffness at' in r.stdout
+    import csv
+    with open(tmp_path / 'pads' / 'pad_estimates.csv') as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == recorded['/trb_spectra/pad_estimate']
+    assert float(rows[-1][K0]) == pytest.approx(e[K0], rel=1e-12)
+    assert float(rows[-1][f'{K0}.declared']) == DECLARED_K0
+    assert rows[-1]['stamp'] == '1800000120.000000000'
+    with open(tmp_path / 'pads' / 'residuals.csv') as fh:
+        res_rows = list(csv.DictReader(fh))
+    assert {r['component'] for r in res_rows} == {'wheelset', 'rail', 'bridge'}
+    # a PNG per passage with a residual record (~/residual is the newest passage of a fit: a
+    # passage superseded while a fit ran is in the later fits, not in a residual of its own)
+    with_residual = {r['passage'] for r in res_rows}
+    assert '1800000120.000000000' in with_residual
+    pngs = sorted(p.name for p in (tmp_path / 'pads').glob('*.png'))
+    assert pngs == sorted(['pad_trend.png', *(f'residual_{p}.png' for p in with_residual)])
+
+    # trb-identify on the same passages and the same declared case gives the node's numbers
+    csv_path, params = tmp_path / 'passages.csv', tmp_path / 'case.yaml'
+    rows = ['passage,speed_mps,component,band_hz,level_db']
+    for i, p in enumerate(passages):
+        pid = stamp_text(Time(sec=1_800_000_000 + 60 * i))
+        rows += [f'{pid},{p.speed_mps!r},{s.component},{b:g},{lv!r}'
+                 for s in p.spectra for b, lv in zip(s.band_hz, s.level_db)]
+    csv_path.write_text('\n'.join(rows) + '\n')
+    params.write_text(f'trb_spectra:\n  ros__parameters:\n    fastener:\n'
+                      f'      stiffness_n_per_m: {DECLARED_K0!r}\n')
+    r = subprocess.run([sys.executable, '-m', 'trb_ros.cli.identify', '--params', str(params),
+                        '--measured', str(csv_path), '--json', str(tmp_path / 'e.json')],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    d = json.loads((tmp_path / 'e.json').read_text())
+    assert d['estimate'][K0] == pytest.approx(e[K0], rel=1e-6)
+    assert d['stiffness_at_identified_n_per_m'] == pytest.approx(
+        e['stiffness_at_identified_n_per_m'], rel=1e-6)
+    assert d['residual_rms_db']['fitted'] == pytest.approx(e['residual_rms_fitted_db'], rel=1e-6)
