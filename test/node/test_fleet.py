@@ -2,7 +2,6 @@
 import gc
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import tempfile
@@ -12,8 +11,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
-from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy
 from trb_ros.live.worker import ComputeShare, ModelPool
 from trb_ros.model import GeometryCache, TRBModel, TRBParameters
 from trb_ros.recording.mcap import read_messages

@@ -3,7 +3,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 import pytest
-from trb_ros.recording.mcap import read_messages
 from trb_ros.ros import messages as conv
 from trb_ros.ros.interface import LATCHED
 from trb_ros.ros.launch import StartupError

@@ -4,9 +4,6 @@ The measurement loop live (issue 22): measured passages in, ``~/pad_estimate`` o
 The passages are the FE reference's (test/data/fe_passages, never the model under test),
 with seeded 1 dB noise and an unknown +4 dB excitation offset.
 """
-import json
-import subprocess
-import sys
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -16,7 +13,6 @@ import numpy as np
 import pytest
 from rcl_interfaces.msg import ParameterEvent
 from sensor_msgs.msg import Imu
-from trb_ros.live.stamps import stamp_text
 from trb_ros.recording.mcap import read_messages
 from trb_ros.ros import messages as conv
 from trb_ros.ros.interface import LATCHED, SENSOR_DATA

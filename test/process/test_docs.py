@@ -75,7 +75,7 @@ def outside_references(name, text):
 def test_no_tracked_file_names_a_path_outside_the_repository():
     files = dict(_tracked_text_files())
     assert 'README.md' in files and 'docs/model.md' in files
-    del files['test/test_docs.py']                   # names the patterns to find them
+    del files['test/process/test_docs.py']                   # names the patterns to find them
     bad = [b for name, text in files.items() for b in outside_references(name, text)]
     assert not bad, bad
 

@@ -1,28 +1,15 @@
-"""
-trb_spectra_fleet as a process: stops and start-up refusals.
-"""
-import gc
-import os
-from pathlib import Path
+"""trb_spectra_fleet as a process: stops and start-up refusals."""
 import signal
 import subprocess
-import sys
-import tempfile
-import threading
-import time
+
 from diagnostic_msgs.msg import DiagnosticArray
-import numpy as np
 import pytest
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy
-from trb_ros.live.worker import ComputeShare, ModelPool
-from trb_ros.model import GeometryCache, TRBModel, TRBParameters
+from test_fleet import _start, _write_line, FLEET_EXE
 from trb_ros.recording.mcap import read_messages
 from trb_ros.ros.interface import LATCHED, TOPICS
-from trb_ros.ros.messages import fastener_message, twist_message
-from trb_ros.ros.sections import record_budget_warnings, Section, SectionsError, SectionsFile
-from trb_ros.testing import start_fleet
-from test_fleet import FLEET_EXE, _start, _write_line
+from trb_ros.ros.messages import twist_message
 
 
 @pytest.mark.slow

@@ -1,16 +1,21 @@
-"""
-trb-identify as a user runs it (a child process): its outputs and its one-line refusals.
-"""
-from pathlib import Path
+"""trb-identify as a user runs it (a child process): its outputs and its one-line refusals."""
 import re
-from fe_data import fe_passages, measured, OFFSET_DB
+
+from fe_data import fe_passages, measured
 import numpy as np
 import pytest
-from trb_ros.measurement import (identify_pads, MeasuredSpectrum, MeasurementError, Passage,
-                                 passages_from_rows, read_passages_csv, window_levels)
-from trb_ros.model import ThirdOctaveBands, TRBModel, TRBParameters
-from test_measurement import CONFIG, truth_at
-from test_measurement import model  # noqa: F401 - fixtures
+from test_measurement import CONFIG, K0, ROOT, SLOPE, truth_at
+from trb_ros.measurement import identify_pads, read_passages_csv
+from trb_ros.model import TRBParameters
+
+
+@pytest.fixture(scope='module')
+def model():
+    """Give one sweep model of the default case for the library's fit beside the CLI's."""
+    from trb_ros.model import TRBModel
+    m = TRBModel(pad_solver='sweep')
+    m.compute(TRBParameters())
+    return m
 
 
 def trb_identify(*args):

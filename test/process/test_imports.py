@@ -1,9 +1,6 @@
-"""
-What loads without rclpy, checked in a fresh interpreter (a child process).
-"""
+"""What loads without rclpy, checked in a fresh interpreter (a child process)."""
 import subprocess
 import sys
-import trb_ros.model as model
 
 
 def test_the_core_and_the_nodes_parts_load_without_rclpy():

@@ -1,16 +1,11 @@
-"""
-A line as processes: fleets in shards, their supervisor, and trb-review of a passage.
-"""
-from builtin_interfaces.msg import Time
+"""A line as processes: fleets in shards, their supervisor, and trb-review of a passage."""
 from diagnostic_msgs.msg import DiagnosticArray
-from nav_msgs.msg import Odometry
 import pytest
+from test_line_node import CHAINAGE, LineProbe, values
 from trb_ros.recording.mcap import read_messages
 from trb_ros.ros import messages as conv
 from trb_ros.ros.interface import LATCHED
-from trb_ros.ros.launch import StartupError
 from trb_ros.testing import start_node
-from test_line_node import CHAINAGE, LineProbe, values
 
 
 def _line_file(tmp_path, n):

@@ -1,23 +1,15 @@
-"""
-The measurement loop live, then its recording through trb-review and trb-identify.
-"""
+"""The measurement loop live, then its recording through trb-review and trb-identify."""
 import json
 import subprocess
 import sys
+
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from fe_data import fe_passages, measured
-from geometry_msgs.msg import TwistStamped
-import numpy as np
 import pytest
-from rcl_interfaces.msg import ParameterEvent
-from sensor_msgs.msg import Imu
+from test_measured_node import DECLARED_K0, K0, MeasuringProbe, noisy, TRUTH_K0
 from trb_ros.live.stamps import stamp_text
 from trb_ros.recording.mcap import read_messages
 from trb_ros.ros import messages as conv
-from trb_ros.ros.interface import LATCHED, SENSOR_DATA
 from trb_ros.testing import start_node
-from test_measured_node import DECLARED_K0, K0, MeasuringProbe, TRUTH_K0, noisy
 
 
 @pytest.mark.slow

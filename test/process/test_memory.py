@@ -1,18 +1,8 @@
-"""
-keep_freed_memory in fresh processes (glibc's thresholds move with use).
-"""
+"""keep_freed_memory in fresh processes (glibc's thresholds move with use)."""
 import subprocess
 import sys
-import threading
-import time
-from diagnostic_msgs.msg import DiagnosticStatus
-import numpy as np
+
 import pytest
-from trb_ros.live.alarms import Level
-from trb_ros.live.health import Health, REJECTION_WARN_S
-from trb_ros.live.worker import EigenState, Job, ModelPool, RecomputeWorker, WorkerStats
-from trb_ros.model import TRBModel, TRBParameters
-from trb_ros.ros.settings import NodeSettings
 
 
 def _malloc_cases(code, cases):

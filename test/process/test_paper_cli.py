@@ -1,16 +1,9 @@
-"""
-trb-paper-figures as a user runs it (a child process).
-"""
-from pathlib import Path
+"""trb-paper-figures as a user runs it (a child process)."""
 import struct
 import subprocess
 import sys
-import numpy as np
+
 import pytest
-from trb_ros.model import load_parameter_file, TRBModel, TRBParameters
-from trb_ros.model._bridge import yang_fundamental_hz
-from trb_ros.model._paramfile import read_parameter_file, replace_parameter_values, yaml_number
-from trb_ros.ros.settings import NODE_ONLY_PARAMETERS
 from test_paper import CALIBRATED, ROOT
 
 

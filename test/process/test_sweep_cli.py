@@ -1,17 +1,14 @@
-"""
-trb-sweep and its Dask workers as processes.
-"""
+"""trb-sweep and its Dask workers as processes."""
 import json
-from pathlib import Path
 import subprocess
 import sys
 import time
-import numpy as np
+
 import pytest
-from trb_ros.model import COMPONENTS, compute_spectra, MODELS, TRBModel, TRBParameters
-from trb_ros.studies.sweep import (FIGURE_COLUMNS, GridError, parse_grid, plan, read_parquet,
-                                   run_sweep, usable_cores, write_parquet)
 from test_sweep import _check_against_core, _sweep
+from trb_ros.model import compute_spectra, TRBParameters
+from trb_ros.studies.sweep import (FIGURE_COLUMNS, parse_grid, plan, read_parquet, run_sweep,
+                                   usable_cores, write_parquet)
 
 
 def test_the_cli_refuses_bad_grids_with_one_line_and_no_file(tmp_path):

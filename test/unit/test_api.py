@@ -1,6 +1,4 @@
 """The public API and the layering rules of the package."""
-import subprocess
-import sys
 
 import trb_ros.model as model
 

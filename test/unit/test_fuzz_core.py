@@ -30,7 +30,7 @@ from trb_ros.ros.settings import ALL_PARAMETER_SPECS, apply_changes, NodeSetting
 #: examples per input (a fifth of it per parameter): thousands in all, in seconds;
 #: ``make check`` sets TRB_FUZZ_EXAMPLES lower to keep the fast tier under a minute
 EXAMPLES = int(os.environ.get('TRB_FUZZ_EXAMPLES', '300'))
-FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
+FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                        HealthCheck.filter_too_much])
 
@@ -148,6 +148,7 @@ def test_every_generated_parameter_value_is_typed_or_refused_in_one_line(name):
     counts = {'accepted': 0, 'refused': 0}
 
     @settings(max_examples=max(10, EXAMPLES // 5), deadline=None, database=None,
+              derandomize=True,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
     @given(value=value_strategy(spec))
     def one(value):
@@ -169,7 +170,7 @@ def test_every_generated_parameter_value_is_typed_or_refused_in_one_line(name):
 
 
 @given(st.data())
-@settings(max_examples=200, deadline=None, database=None)
+@settings(max_examples=200, deadline=None, database=None, derandomize=True)
 def test_a_flood_of_positions_of_generated_train_ids_keeps_state_bounded(fuzzed, data):
     s, out, handlers = fuzzed
     from trb_ros.line import PositionReport

@@ -8,7 +8,6 @@ and 0.2), three speeds, every component.  The tests add seeded 1 dB noise (norma
 and an unknown +4 dB excitation offset, and fit with the model.  The truth is the FE input.
 """
 from pathlib import Path
-import re
 
 from fe_data import fe_passages, measured, OFFSET_DB
 import numpy as np
@@ -33,7 +32,7 @@ def model():
 
 @pytest.fixture(scope='module')
 def eigen_model():
-    """The eigen model for the many-fit trials (slow tier): 10 s to build, 2x faster a fit."""
+    """Give the eigen model for the many-fit trials (slow tier): slower to build, faster a fit."""
     m = TRBModel(pad_solver='eigen')
     m.compute(TRBParameters())
     return m

@@ -120,7 +120,8 @@ def test_the_compiled_sweep_kernel_is_built_and_used():
     assert m._s.geometry[2].solver.compiled is True
 
 
-@pytest.mark.parametrize('case', ['mirror', 'no-mirror', pytest.param('three-coach', marks=pytest.mark.slow),
+@pytest.mark.parametrize('case', ['mirror', 'no-mirror',
+                                  pytest.param('three-coach', marks=pytest.mark.slow),
                                   'odd-batch'])
 def test_compiled_and_numpy_sweep_equal_dense_eq16(case):
     # the two implementations of the 'sweep' pad update against each other and the dense

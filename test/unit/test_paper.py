@@ -6,9 +6,6 @@ a closed form; the peaks are read off the spectra in this file (argmax on the ca
 not with the calibration's own read-out.
 """
 from pathlib import Path
-import struct
-import subprocess
-import sys
 
 import numpy as np
 import pytest

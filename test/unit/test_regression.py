@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from trb_ros.model import TRBModel, TRBParameters
 
-STORED = json.loads((Path(__file__).parents[1] / 'data' / 'regression_default_case.json').read_text())
+STORED = json.loads((Path(__file__).parents[1] / 'data' /
+                     'regression_default_case.json').read_text())
 
 
 # 'sweep' runs the compiled kernel where it is built (_csweep.c) and numpy otherwise; both are

@@ -1,15 +1,11 @@
 """trb-sweep: grids, grouping, Dask (in-process and local processes), Parquet, failures."""
-import json
 from pathlib import Path
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
 from trb_ros.model import COMPONENTS, compute_spectra, MODELS, TRBModel, TRBParameters
 from trb_ros.studies.sweep import (FIGURE_COLUMNS, GridError, parse_grid, plan, read_parquet,
-                                   run_sweep, usable_cores, write_parquet)
+                                   run_sweep, write_parquet)
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config' / 'nanchang_metro.yaml'

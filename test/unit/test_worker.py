@@ -1,12 +1,9 @@
 """The node's parts without ROS: model pool (sweep first, eigen swapped in), worker, health."""
-import subprocess
-import sys
 import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
-import pytest
 from trb_ros.live.alarms import Level
 from trb_ros.live.health import Health, REJECTION_WARN_S
 from trb_ros.live.worker import EigenState, Job, ModelPool, RecomputeWorker, WorkerStats

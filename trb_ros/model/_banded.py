@@ -11,7 +11,7 @@ pentadiagonal one is (5, ..., N) = diagonals +2, +1, 0, -1, -2, entry (n, n+d) a
 - :func:`penta_factor` / :func:`penta_substitute`: pentadiagonal solves without pivoting,
   the batch on the last axes (contiguous: every operation runs over the whole batch).
 
-Every function is checked against dense numpy in ``test/test_banded.py``.
+Every function is checked against dense numpy in ``test/unit/test_banded.py``.
 """
 from __future__ import annotations
 

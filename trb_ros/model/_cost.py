@@ -6,7 +6,7 @@ and the pad-system vectors of every pad at every frequency, the banded factors o
 sweep; the 'eigen' set-up adds three (n_pads/2)² matrices per frequency and half.  The
 coefficients below were measured with ``tracemalloc`` (numpy reports its allocations to
 it) on the default case, on cases with 2×, 4× the pads and frequencies and on a 3-coach
-train, by least squares (within 10 % of every one; ``test/test_cost.py`` holds the
+train, by least squares (within 10 % of every one; ``test/unit/test_cost.py`` holds the
 estimate within 0.7-1.5 times the measured peak).
 :func:`check_cost` turns an estimate over a memory bound into a ParameterError that names
 the parameter driving it, before any work is done.
