@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.trb_ros-installed
 
 .PHONY: demo test check test-under-load bench latency startup sweep-bench fleet-bench line-bench \
-        identify-bench record-rate \
+        identify-bench record-rate fit-bench \
         spectra paper venv clean
 
 venv: $(STAMP)
@@ -57,6 +57,9 @@ sweep-bench: $(STAMP)
 
 fleet-bench: $(STAMP)
 	$(PY) -m benchmarks.fleet_bench
+
+fit-bench: $(STAMP)
+	$(PY) -m benchmarks.fit_flood
 
 line-bench: $(STAMP)
 	$(PY) -m benchmarks.line_bench

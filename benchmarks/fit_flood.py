@@ -13,20 +13,15 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-import subprocess
 import sys
-import time
 
 import numpy as np
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 
+from benchmarks.latency import SpeedProbe
 from trb_ros.cli.common import run_measurement
 from trb_ros.measurement import Passage, read_passages_csv
 from trb_ros.model import check_speeds_cost, TRBParameters
 from trb_ros.ros import messages as conv
-from trb_ros.ros.interface import node_topic, TOPICS
-from trb_ros.ros.process import start_node, stop_node
 from trb_ros.ros.settings import NODE_PARAMETER_SPECS
 
 DATA = Path(__file__).resolve().parents[1] / 'test' / 'data' / 'fe_passages'
@@ -46,34 +41,18 @@ def _most_passages() -> int:
 
 
 def measure(n=100, passages=None, flood_per_speed=20):
-    import tempfile
-    rec_dir = tempfile.mkdtemp(prefix='trb_fitflood_')
     passages = passages or _most_passages()
-    proc = start_node(extra=['-p', 'diagnostics.period_s:=0.5', '-p', 'record.enabled:=false',
-                             '-p', f'record.directory:={rec_dir}',
-                             '-p', f'identify.passages:={passages}'],
-                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    rclpy.init()
-    node = rclpy.create_node('trb_fitflood_probe')
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
-    arrivals, fits = {}, []
-    node.create_subscription(
-        TOPICS['~/bands'].message_class(), node_topic('~/bands'),
-        lambda m: arrivals.setdefault(m.header.stamp.sec, time.perf_counter()),
-        TOPICS['~/bands'].qos.profile())
+    fits = []
 
     def on_diag(m):
         for s in m.status:
             v = conv.status_values(s)
             if 'pad_fits' in v:
                 fits.append((int(v['pad_fits']), float(v['last_pad_fit_s'])))
-    node.create_subscription(TOPICS['/diagnostics'].message_class(), '/diagnostics', on_diag,
-                             TOPICS['/diagnostics'].qos.profile())
-    speed = node.create_publisher(TOPICS['speed'].message_class(), 'speed', 10)
-    measured = node.create_publisher(TOPICS['measured_vibration'].message_class(),
-                                     'measured_vibration',
-                                     TOPICS['measured_vibration'].qos.profile())
+    probe = SpeedProbe(['-p', 'diagnostics.period_s:=0.5', '-p',
+                        f'identify.passages:={passages}'], record=False,
+                       on_diagnostics=on_diag, prefix='trb_fitflood_')
+    measured = probe.publisher('measured_vibration')
     base = read_passages_csv(DATA / 'k0_40_slope_0.1306.csv')
     rng = np.random.default_rng(1)
 
@@ -88,35 +67,20 @@ def measure(n=100, passages=None, flood_per_speed=20):
     def phase(first_sec, flooding):
         lat, k = [], 0
         for i in range(n):
-            sec = first_sec + i
-            m = conv.twist_message(10.0 + 15.0 * ((i * 0.618) % 1.0))
-            m.header.stamp.sec = sec
             if flooding:
                 for _ in range(flood_per_speed):
                     flood(k)
                     k += 1
-            t0 = time.perf_counter()
-            speed.publish(m)
-            end = time.monotonic() + 20
-            while sec not in arrivals and time.monotonic() < end:
-                ex.spin_once(timeout_sec=0.001)
-            if sec in arrivals:
-                lat.append(arrivals[sec] - t0)
-            ex.spin_once(timeout_sec=0.01)
+            t = probe.time_speed(first_sec + i, 10.0 + 15.0 * ((i * 0.618) % 1.0), 20.0)
+            if t is not None:
+                lat.append(t)
         return lat, k
     try:
-        t_end = time.monotonic() + 60
-        while (not arrivals or speed.get_subscription_count() == 0 or
-               measured.get_subscription_count() == 0) and time.monotonic() < t_end:
-            ex.spin_once(timeout_sec=0.05)
-        if proc.poll() is not None or not arrivals:
-            raise RuntimeError('the node did not start: ' + proc.stderr.read()[-500:])
+        probe.wait_ready([measured])
         alone, _ = phase(10_000, False)
         fits_before = fits[-1][0] if fits else 0
         flooded, sent = phase(20_000, True)
-        end = time.monotonic() + 2
-        while time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.05)
+        probe.spin(2.0)
         fit_times = sorted({t for _, t in fits})
         return {'passages_per_fit': passages, 'n': n, 'flood_messages': sent,
                 'alone_p50_s': float(np.percentile(alone, 50)),
@@ -127,12 +91,7 @@ def measure(n=100, passages=None, flood_per_speed=20):
                 - len(flooded), 'fits_during_flood': (fits[-1][0] if fits else 0) - fits_before,
                 'fit_s_median': float(np.median(fit_times)) if fit_times else float('nan')}
     finally:
-        stop_node(proc)
-        import shutil
-        shutil.rmtree(rec_dir, ignore_errors=True)
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        probe.close()
 
 
 def _main(argv):

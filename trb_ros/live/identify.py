@@ -123,12 +123,18 @@ class PadIdentifier:
         return self._thread.alive
 
 
+#: speeds of a fit's evaluation computed in one hold of the compute slot: a recompute
+#: that waits goes first between two such chunks (the results are those of one run)
+SPEEDS_PER_SLOT = 32
+
+
 class _SlotModel:
     """
-    A model whose every evaluation holds a background compute slot of the share.
+    A model whose every evaluation holds a background compute slot, a chunk at a time.
 
-    Between two evaluations a recompute that waits goes first, so a fit never delays the
-    answer to a speed or pad input by more than one evaluation.
+    An evaluation of many passages is computed :data:`SPEEDS_PER_SLOT` speeds at a time,
+    each chunk in a background slot; a recompute that waits goes first between two
+    chunks, so a fit delays the answer to a speed or pad input by one chunk at most.
     """
 
     def __init__(self, model: TRBModel, share):
@@ -139,5 +145,8 @@ class _SlotModel:
             return self._model.compute(params)
 
     def compute_many(self, params_list):
-        with self._share.compute_slot(background=True):
-            return self._model.compute_many(params_list)
+        params_list, out = list(params_list), []
+        for i in range(0, len(params_list), SPEEDS_PER_SLOT):
+            with self._share.compute_slot(background=True):
+                out += self._model.compute_many(params_list[i:i + SPEEDS_PER_SLOT])
+        return out

@@ -184,20 +184,6 @@ def spin_until_stopped(spin, stop, abandoned, close=lambda: None) -> int:
     return 0
 
 
-NODE_USAGE = """\
-usage: trb_spectra_node [-h] [--version] [--ros-args ROS_ARGUMENTS ...]
-
-The trb_spectra node: CS and FDS spectra of a metro train on a rail on a bridge, recomputed
-from train speed and rail-fastener inputs; band summaries on ~/bands, recorded to MCAP.
-
-ROS arguments (after --ros-args), e.g.:
-  --params-file config/nanchang_metro.yaml   the case and the node's settings
-  -p fastener.stiffness_n_per_m:=3.0e+7      one parameter (docs/parameters.md)
-  -r __ns:=/line1/bridge_a                   a namespace
-
-Topics, parameters and files: docs/node.md, docs/parameters.md, docs/recording.md."""
-
-
 def own_arguments(prog: str, args, usage: str) -> int | None:
     """
     Answer ``-h``/``--help`` and ``--version`` before ``--ros-args``, without starting ROS.
