@@ -151,3 +151,26 @@ def test_shards_are_balanced_deterministic_and_keep_identical_geometries_togethe
     assert [len(p) for p in three] == [4, 4, 4]
     assert [len({geometry_key(s) for s in p}) for p in three] == [1, 1, 2]
     assert [len(p) for p in assign_shards(resolved[:1], 3)] == [1, 0, 0]
+
+
+@pytest.mark.parametrize('speed', [200.0, 1e308])
+def test_a_position_at_a_speed_the_model_refuses_leaves_a_fleet_line_answering(ros, tmp_path,
+                                                                               speed):
+    # issue 32: such a train_position on a span reached dataclasses.replace(core,
+    # speed_mps=200), whose ParameterError killed the fleet's own executor thread: no
+    # section answered a train any more
+    from trb_ros.testing import start_fleet
+    fleet = start_fleet(ros, tmp_path / 'rec', line_sections(6))
+    feed = ros.node('line_feed')
+    pub = feed.create_publisher(Odometry, '/line1/train_position', 10)
+    assert ros.spin_until(lambda: pub.get_subscription_count() == 1, 30)
+    assert ros.spin_until(lambda: all(n.last_result is not None for n in fleet.nodes), 60)
+    section = fleet.nodes[2]
+    pub.publish(conv.odometry_message('T1', 85.0, speed, Time(sec=1_800_000_000)))
+    assert ros.spin_until(lambda: section.health.rejected == 1, 30)
+    assert 'train_position rejected: train_position: twist.twist.linear.x' in \
+        section.health.last_rejection and 'allowed' in section.health.last_rejection
+    before = section.worker_stats.recomputes
+    pub.publish(conv.odometry_message('T2', 85.0, 15.0, Time(sec=1_800_000_001)))
+    assert ros.spin_until(lambda: section.worker_stats.recomputes == before + 1, 30)
+    assert fleet.unexpected_errors == 0 and section.health.unexpected_errors == 0

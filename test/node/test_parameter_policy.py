@@ -158,3 +158,17 @@ def test_a_start_up_value_of_the_wrong_type_stops_the_node_in_one_line(ros, tmp_
     line = str(e.value)
     assert '\n' not in line and line.startswith(f'parameter {name} = {value!r} given as {given}')
     assert 'allowed: ' in line
+
+
+def test_work_a_participant_buys_is_bounded_when_it_is_set(ros, tmp_path):
+    # issue 32: identify.passages = 1000 (allowed by its range) made every fit about 5 s of
+    # the only compute slot; now its memory is bounded by the cost model at set time
+    node = make_node(ros, tmp_path)
+    probe = Probe(ros)
+    probe.wait_connected()
+    r = probe.set(**{'identify.passages': 1000})
+    assert not r.successful and '\n' not in r.reason
+    assert r.reason.startswith('identify.passages = 1000: passages need about ')
+    assert 'allowed: at most ' in r.reason and 'within model.max_memory_bytes' in r.reason
+    assert probe.set(**{'identify.passages': 100}).successful
+    assert node.section.settings.identify.passages == 100

@@ -115,3 +115,16 @@ def test_the_foxglove_index_table_is_the_band_levels_layout():
     assert len(rows) == len(msg.data) == 30
     for i, m, c, b in rows:
         assert msg.data[int(i)] == result.band(m, c, b)['rms_m_s2'], (i, m, c, b)
+
+
+@pytest.mark.parametrize('arg', ['section.chainage_m:=x', 'record.max_total_bytes:=lots',
+                                 'record.enabled:=3'])
+def test_a_start_up_value_of_the_wrong_type_on_the_command_line_is_one_line(tmp_path, arg):
+    # issue 32: -p section.chainage_m:=x started the node on the default (off the line)
+    r = _node('--ros-args', '-p', arg, '-p', f'record.directory:={tmp_path}')
+    assert r.returncode == 2, r.stderr
+    (line,) = r.stderr.strip().splitlines()
+    name = arg.split(':=')[0]
+    assert line.startswith(f'trb_spectra_node: error: parameter {name} = '), line
+    assert ' given as string' in line or ' given as integer' in line, line
+    assert 'allowed: ' in line and 'Traceback' not in r.stderr

@@ -180,3 +180,26 @@ def test_a_flood_of_positions_of_generated_train_ids_keeps_state_bounded(fuzzed,
             -1e4, 1e4)), speed_mps=data.draw(st.floats(-200, 200)), stamp_s=float(i),
             received_s=time.monotonic()), STAMP)
     assert len(s._occupancy._direction) <= 1024
+
+
+# -- what the fuzz suite found, kept as explicit regressions ----------------------------------
+def test_found_an_echoed_key_with_a_newline_made_a_two_line_refusal():
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    msg = DiagnosticArray(status=[DiagnosticStatus(values=[KeyValue(key='0\n0', value='1')])])
+    with pytest.raises(conv.InputError) as e:
+        conv.roughness_from_diagnostics(msg)
+    assert '\n' not in str(e.value) and "unknown key '0\\n0'" in str(e.value)
+
+
+@pytest.mark.parametrize('name, value, words', [
+    ('alarm.bogie.error_rms_m_s2', {'a': 1}, 'alarm.bogie.error_rms_m_s2'),   # was TypeError
+    ('analysis.df_hz', 1e-308, 'analysis.df_hz'),            # was OverflowError in the check
+    ('analysis.df_hz', 2.2250738585072014e-308, 'analysis.df_hz'),   # and in the cost model
+    ('analysis.f_min_hz', 5e-324, 'analysis.f_min_hz'),      # was log10(0): ValueError
+    ('excitation.roughness', 'x' * 5000, 'excitation.roughness'),    # echoed 5000 characters
+])
+def test_found_values_that_raised_past_the_check_or_echoed_without_bound(name, value, words):
+    with pytest.raises(ParameterError) as e:
+        apply_changes(TRBParameters(), NodeSettings(), {name: value})
+    line = str(e.value)
+    assert words in line and '\n' not in line and len(line) < 400, line

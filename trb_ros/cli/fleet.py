@@ -1,4 +1,4 @@
-"""``trb_spectra_fleet``: the console script of :func:`trb_ros.ros.fleet.main` (clean early stops)."""
+"""``trb_spectra_fleet``: the console script of :func:`trb_ros.ros.fleet.main`."""
 import sys
 
 from .ros_main import run_ros_main

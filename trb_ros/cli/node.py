@@ -1,4 +1,4 @@
-"""``trb_spectra_node``: the console script of :func:`trb_ros.ros.node.main` (clean early stops)."""
+"""``trb_spectra_node``: the console script of :func:`trb_ros.ros.node.main`."""
 import sys
 
 from .ros_main import run_ros_main
