@@ -6,7 +6,7 @@ from geometry_msgs.msg import TwistStamped
 import numpy as np
 import pytest
 from trb_ros.live.alarms import thresholds
-from trb_ros.model import compute_spectra, TRBParameters
+from trb_ros.model import compute_spectra, fit_fds_law, TRBParameters
 from trb_ros.ros import messages as conv
 from trb_ros.ros.settings import NODE_PARAMETER_SPECS, validate_node_values
 
@@ -35,7 +35,7 @@ def test_fit_recovers_eq28_exactly():
     # synthetic curve from Eq. (28): K = K0 (f/f0)^k with K0 = 5e7 N/m, k = 0.15, f0 = 4 Hz
     f = np.array([2.0, 5.0, 10.0, 40.0, 100.0])
     K = 5e7 * (f / 4.0) ** 0.15
-    fit = conv.fit_fds_law(f, K, 4.0)
+    fit = fit_fds_law(f, K, 4.0)
     assert fit.stiffness_n_per_m == pytest.approx(5e7, rel=1e-10)
     assert fit.slope == pytest.approx(0.15, rel=1e-10)
     assert fit.r_squared == pytest.approx(1.0) and fit.rms_log10_residual < 1e-12
@@ -45,7 +45,7 @@ def test_fit_quality_reported_for_noisy_data():
     rng = np.random.default_rng(1)
     f = np.geomspace(2, 200, 30)
     K = 4e7 * (f / 4) ** 0.13 * 10 ** rng.normal(0, 0.02, f.size)
-    fit = conv.fit_fds_law(f, K, 4.0)
+    fit = fit_fds_law(f, K, 4.0)
     assert 0.1 < fit.slope < 0.16 and 0.8 < fit.r_squared < 1.0
     assert fit.rms_log10_residual == pytest.approx(0.02, rel=0.4)
 
@@ -58,8 +58,12 @@ def test_fit_quality_reported_for_noisy_data():
     ([4.0, 8.0, 16.0], [4e7, 5e7], '3 frequencies but 2 stiffness'),
 ])
 def test_fit_rejects_bad_curves(f, K, message):
-    with pytest.raises(conv.InputError, match=message):
-        conv.fit_fds_law(f, K, 4.0)
+    with pytest.raises(ValueError, match=message):              # the model's: ValueError
+        fit_fds_law(f, K, 4.0)
+    msg = conv.fastener_message(measured_frequency_hz=','.join(map(str, f)),
+                                measured_stiffness_n_per_m=','.join(map(str, K)))
+    with pytest.raises(conv.InputError, match=message):         # the input's refusal
+        conv.fastener_update_from_diagnostics(msg, 4.0)
 
 
 def test_fastener_message_to_changes():

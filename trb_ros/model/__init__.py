@@ -47,7 +47,7 @@ from ._figures import BAND_FIGURES, figure_names, FIGURE_UNITS, third_octave_nam
 from ._figures import WEIGHTED_FIGURES
 from ._irregularity import ISO3095_LEVEL_DB, ISO3095_WAVELENGTH_CM
 from ._octaves import comfort_reaction, third_octave_summary, ThirdOctaveBands
-from ._pads import MODELS, pad_stiffness
+from ._pads import fit_fds_law, FitResult, MODELS, pad_stiffness
 from ._paramfile import (FileFormatError, flatten_parameters, load_parameter_file,
                          read_parameter_file,
                          read_text_bounded, replace_parameter_values, safe_load_bounded,
@@ -62,7 +62,7 @@ __all__ = ['BANDS', 'BandTable', 'band_summary', 'FileFormatError', 'load_parame
            'Excitation', 'Fastener', 'ParameterError', 'ParamSpec', 'Rail', 'TRBParameters',
            'Vehicle', 'COMPONENTS', 'SpectraResult', 'TRBModel', 'compute_spectra',
            'NonFiniteResult', 'GeometryCache', 'CostEstimate', 'estimate_cost', 'check_cost',
-           'check_speeds_cost',
+           'check_speeds_cost', 'fit_fds_law', 'FitResult',
            'declare', 'A_REF_M_S2', 'yang_fundamental_hz', 'contact_stiffness', 'ComputeAborted',
            'ISO3095_LEVEL_DB', 'ISO3095_WAVELENGTH_CM', 'comfort_reaction',
            'third_octave_summary', 'pad_stiffness', 'read_text_bounded',

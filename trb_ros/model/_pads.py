@@ -5,11 +5,14 @@ Only the pad stiffness differs between the two models (docs/model.md §6).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+import math
+
 import numpy as np
 
 from ._params import Fastener
 
-__all__ = ['MODELS', 'pad_stiffness']
+__all__ = ['MODELS', 'pad_stiffness', 'FitResult', 'fit_fds_law']
 
 #: The two pad models, in the order used on every model axis.
 MODELS = ('CS', 'FDS')
@@ -45,3 +48,47 @@ def pad_stiffness(fastener: Fastener, frequency_hz, model: str):
     else:
         raise ValueError(f"model = {model!r} is unknown; allowed: 'CS', 'FDS'")
     return real * (1 + 1j * fastener.loss_factor)                         # Eq. (14a)
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """
+    Least-squares fit of log K = k (log f - log f₀) + log K₀ (Eq. 28) to measured points.
+
+    Attributes: stiffness_n_per_m (K₀ at f₀), slope (k), reference_frequency_hz (f₀),
+    r_squared (of the log-log fit), rms_log10_residual, n_points.
+    """
+
+    stiffness_n_per_m: float
+    slope: float
+    reference_frequency_hz: float
+    r_squared: float
+    rms_log10_residual: float
+    n_points: int
+
+
+def fit_fds_law(frequency_hz, stiffness_n_per_m, reference_frequency_hz) -> FitResult:
+    """Fit Eq. (28) in log-log by least squares; ValueError (one line) for unusable data."""
+    f = np.asarray(frequency_hz, float)
+    k = np.asarray(stiffness_n_per_m, float)
+    if f.shape != k.shape:
+        raise ValueError(f'fastener curve: {f.size} frequencies but {k.size} stiffness values')
+    if f.size < 2:
+        raise ValueError(f'fastener curve: {f.size} point(s); a fit needs at least 2')
+    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(k))):
+        raise ValueError('fastener curve: values must be finite numbers')
+    if np.any(f <= 0) or np.any(k <= 0):
+        raise ValueError('fastener curve: frequencies and stiffnesses must be > 0 '
+                         f'(min f = {f.min():g} Hz, min K = {k.min():g} N/m)')
+    x = np.log10(f) - math.log10(reference_frequency_hz)
+    y = np.log10(k)
+    if np.ptp(x) == 0:
+        raise ValueError('fastener curve: all points at one frequency; a slope needs two')
+    A = np.stack([x, np.ones_like(x)], axis=1)
+    (slope, intercept), *_ = np.linalg.lstsq(A, y, rcond=None)   # Eq. (28) in log-log
+    res = y - A @ np.array([slope, intercept])
+    ss_tot = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(np.sum(res ** 2)) / ss_tot if ss_tot > 0 else 1.0
+    return FitResult(stiffness_n_per_m=float(10 ** intercept), slope=float(slope),
+                     reference_frequency_hz=float(reference_frequency_hz), r_squared=r2,
+                     rms_log10_residual=float(np.sqrt(np.mean(res ** 2))), n_points=int(f.size))

@@ -1,5 +1,5 @@
 """
-MCAP files the way rosbag2 (Jazzy) writes them, and reading them back (no rclpy Node here).
+MCAP files the way rosbag2 (Jazzy) writes them (no rclpy Node here); the format's one name.
 
 :class:`McapRecorder` is the one class that writes: a background thread takes serialized
 (CDR) messages from a bounded queue and writes single, self-contained ``.mcap`` files:
@@ -12,8 +12,9 @@ killed process loses at most that much.  Errors (disk full, unwritable or remove
 directory) never reach the caller: the recorder reports them in :meth:`status`, drops what
 it cannot write (counted) and retries.
 
-:func:`read_messages` reads a file back, finished or cut (the complete chunks of a cut
-file are recovered).
+The schemas are :mod:`trb_ros.recording.schema`'s, the reader
+(:func:`read_messages`) :mod:`trb_ros.recording.reader`'s; this module gives all of the
+format under one name, ``trb_ros.recording.mcap``.
 """
 from __future__ import annotations
 
@@ -22,7 +23,6 @@ import datetime as _dt
 import enum
 import errno
 import fcntl
-import io
 import json
 import os
 from pathlib import Path
@@ -30,107 +30,20 @@ import queue
 import re
 import shutil
 import stat
-import sys
 import threading
 import time
 
+from .errors import RecordingError
+from .reader import read_messages, RecordedFile, RecordedMessage
+from .schema import message_definition, ROS_DISTRO, split_type_name, type_hash
 from .._yaml import safe_dump, safe_load
-
 
 __all__ = ['message_definition', 'type_hash', 'McapRecorder', 'RecorderState', 'RecorderStatus',
            'RecordingError', 'read_messages', 'RecordedMessage', 'RecordedFile', 'own_files',
-           'split_type_name', 'bag_metadata', 'ROS_DISTRO']
+           'split_type_name', 'bag_metadata', 'ROS_DISTRO', 'LOCK_NAME']
 
-ROS_DISTRO = 'jazzy'
 #: the lock file a recorder holds in its directory while it records
 LOCK_NAME = '.trb_record.lock'
-_PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
-               'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
-
-
-class RecordingError(ValueError):
-    """A file that cannot be read as a recording (one line says why)."""
-
-
-# -- message definitions -------------------------------------------------------------------
-def _share_dirs():
-    dirs = []
-    for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
-        if p:
-            dirs.append(Path(p) / 'share')
-    dirs.append(Path(sys.prefix) / 'share')
-    return dirs
-
-
-def _msg_file(pkg, name, ext):
-    for d in _share_dirs():
-        f = d / pkg / 'msg' / f'{name}.{ext}'
-        if f.exists():
-            return f
-    raise FileNotFoundError(f'no {pkg}/msg/{name}.{ext} under ' +
-                            ', '.join(str(d) for d in _share_dirs()))
-
-
-def _dependencies(pkg, text):
-    deps = set()
-    for line in text.splitlines():
-        line = line.split('#', 1)[0].strip()
-        if not line:
-            continue
-        t = line.split()[0]               # field or constant type (constants are primitive)
-        t = re.sub(r'\[.*\]$', '', t)
-        t = re.sub(r'<=\d+$', '', t)
-        if t in _PRIMITIVES:
-            continue
-        if t == 'Header':
-            t = 'std_msgs/Header'
-        deps.add(t if '/' in t else f'{pkg}/{t}')
-    return sorted(deps)
-
-
-def split_type_name(type_name: str):
-    """Return (package, type) of ``pkg/msg/Type`` (or ``pkg/Type``); ValueError otherwise."""
-    parts = type_name.split('/')
-    if len(parts) == 3:
-        return parts[0], parts[2]
-    if len(parts) == 2:
-        return parts[0], parts[1]
-    raise ValueError(f'type name {type_name!r}: expected pkg/msg/Type')
-
-
-def message_definition(type_name: str) -> str:
-    """
-    Return the complete ``ros2msg`` definition of a type, as rosbag2 writes it.
-
-    The .msg text, then each dependency once (depth first, sorted) after a line of 80
-    ``=`` and ``MSG: pkg/Type``.
-    """
-    seen = set()
-
-    def text_of(t):
-        pkg, name = split_type_name(t)
-        return pkg, _msg_file(pkg, name, 'msg').read_text()
-
-    def rec(t):
-        pkg, txt = text_of(t)
-        out = txt
-        for dep in _dependencies(pkg, txt):
-            if dep not in seen:
-                seen.add(dep)
-                out += '\n' + '=' * 80 + '\nMSG: ' + dep + '\n' + rec(dep)
-        return out
-    return rec(type_name)
-
-
-def type_hash(type_name: str) -> str:
-    """``RIHS01_...`` type description hash from ``share/<pkg>/msg/<Type>.json``."""
-    pkg, name = split_type_name(type_name)
-    data = json.loads(_msg_file(pkg, name, 'json').read_text())
-    full = f'{pkg}/msg/{name}'
-    for h in data.get('type_hashes', []):
-        if h.get('type_name') == full:
-            return h['hash_string']
-    raise KeyError(f'no type hash for {full}')
 
 
 # -- writing -------------------------------------------------------------------------------
@@ -667,163 +580,3 @@ class _OpenFile:
     counts: dict = field(default_factory=dict)
     schema_ids: dict = field(default_factory=dict)
     channel_ids: dict = field(default_factory=dict)
-
-
-# -- reading -------------------------------------------------------------------------------
-@dataclass
-class RecordedMessage:
-    topic: str
-    type_name: str
-    data: bytes
-    log_time_ns: int
-    publish_time_ns: int
-    qos: str
-
-
-@dataclass
-class RecordedFile:
-    """
-    Every message of a file (log-time order), its metadata records and what was wrong.
-
-    ``truncated``: the file was not finished (a killed writer); ``corrupt``: one line per
-    chunk whose CRC or records did not check (its messages are left out, the others kept).
-    """
-
-    path: Path
-    messages: list
-    metadata: dict
-    truncated: bool
-    problem: str = ''
-    corrupt: list = field(default_factory=list)
-
-    def topics(self):
-        out = {}
-        for m in self.messages:
-            out.setdefault(m.topic, (m.type_name, m.qos))
-        return out
-
-
-def _message(channels, schemas, rec):
-    ch = channels.get(rec.channel_id)
-    if ch is None:
-        return None
-    sc = schemas.get(ch.schema_id)
-    return RecordedMessage(ch.topic, sc.name if sc else '', rec.data, rec.log_time,
-                           rec.publish_time, ch.metadata.get('offered_qos_profiles', ''))
-
-
-def _data_section_crc_problem(path) -> str:
-    """Check the summary and data-section CRCs of a finished file ('' when they match)."""
-    import struct
-    import zlib
-    size = path.stat().st_size
-    with open(path, 'rb') as fh:
-        fh.seek(size - 8 - 29)                  # footer record (29 B), then the magic (8 B)
-        footer = fh.read(29)
-        summary_start = struct.unpack('<Q', footer[9:17])[0] if footer[0:1] == b'\x02' else 0
-        if summary_start < 13:
-            return ''
-        summary_crc = struct.unpack('<I', footer[25:29])[0]
-        if summary_crc:                         # summary section up to that field
-            fh.seek(summary_start)
-            if zlib.crc32(fh.read(size - 12 - summary_start)) != summary_crc:
-                return 'summary section: CRC mismatch (damaged index or statistics)'
-        fh.seek(summary_start - 4)
-        stored = struct.unpack('<I', fh.read(4))[0]
-        if stored == 0:
-            return ''                           # written without data CRCs
-        fh.seek(0)
-        crc, left = 0, summary_start - 13       # the data section ends before DataEnd
-        while left > 0:
-            block = fh.read(min(left, 1 << 20))
-            if not block:
-                break
-            crc = zlib.crc32(block, crc)
-            left -= len(block)
-    return '' if crc == stored else ('data section: CRC mismatch (a damaged byte outside the '
-                                     'chunks, e.g. in a metadata record)')
-
-
-def read_messages(path) -> RecordedFile:
-    """
-    Read a recording, checking every CRC; a cut file yields its complete chunks.
-
-    A finished file is read chunk by chunk from its summary: a chunk whose CRC does not
-    match (a bit flip) is reported in ``corrupt`` and left out, the others are read.  A file
-    without a usable summary (cut) is read as a stream up to its first broken record
-    (``truncated``).  Raises RecordingError for a missing file, one that is not MCAP, or one
-    with no readable message.
-    """
-    from mcap.exceptions import EndOfFile
-    from mcap.reader import SeekingReader
-    from mcap.records import Channel, Message, Metadata, Schema
-    from mcap.stream_reader import StreamReader
-    p = Path(path)
-    if not p.exists():
-        raise RecordingError(f'{p}: no such file')
-    if p.is_dir():
-        raise RecordingError(f'{p}: is a directory, not an .mcap file')
-    with open(p, 'rb') as fh:
-        magic = fh.read(8)
-    if magic != b'\x89MCAP0\r\n':
-        raise RecordingError(f'{p}: not an MCAP file')
-    summary = None
-    try:
-        with open(p, 'rb') as fh:
-            summary = SeekingReader(fh, validate_crcs=True).get_summary()
-    except Exception:                     # noqa: BLE001 - no footer: a cut or damaged file
-        summary = None
-    if summary is not None and summary.chunk_indexes:
-        msgs, meta, corrupt = [], {}, []
-        with open(p, 'rb') as fh:
-            for ci in summary.chunk_indexes:
-                got = []
-                try:
-                    fh.seek(ci.chunk_start_offset)
-                    data = fh.read(ci.chunk_length)
-                    for rec in StreamReader(io.BytesIO(data), skip_magic=True,
-                                            validate_crcs=True).records:
-                        if isinstance(rec, Message):
-                            m = _message(summary.channels, summary.schemas, rec)
-                            if m is not None:
-                                got.append(m)
-                except EndOfFile:
-                    msgs.extend(got)              # the chunk ended: all of it was read
-                except Exception as e:    # noqa: BLE001 - a damaged chunk: report, go on
-                    corrupt.append(f'chunk at byte {ci.chunk_start_offset}: '
-                                   f'{type(e).__name__}: {e}'.splitlines()[0][:200])
-            try:
-                fh.seek(0)
-                for m in SeekingReader(fh).iter_metadata():
-                    meta[m.name] = dict(m.metadata)
-            except Exception as e:        # noqa: BLE001
-                corrupt.append(f'metadata: {type(e).__name__}: {e}'.splitlines()[0][:200])
-        bad_data = _data_section_crc_problem(p)
-        if bad_data:
-            corrupt.append(bad_data)
-        if not msgs:
-            raise RecordingError(f'{p}: no readable message' +
-                                 (f' ({corrupt[0]})' if corrupt else ''))
-        msgs.sort(key=lambda m: m.log_time_ns)
-        return RecordedFile(p, msgs, meta, truncated=False, corrupt=corrupt)
-    schemas, channels, msgs, meta, problem = {}, {}, [], {}, ''
-    try:
-        with open(p, 'rb') as fh:
-            for rec in StreamReader(fh, validate_crcs=True).records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = rec
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = rec
-                elif isinstance(rec, Message):
-                    m = _message(channels, schemas, rec)
-                    if m is not None:
-                        msgs.append(m)
-                elif isinstance(rec, Metadata):
-                    meta[rec.name] = dict(rec.metadata)
-    except Exception as e:                # noqa: BLE001 - a cut file ends in a broken record
-        problem = f'{type(e).__name__}: {e}'.splitlines()[0][:200]
-    msgs.sort(key=lambda m: m.log_time_ns)
-    if not msgs:
-        raise RecordingError(f'{p}: truncated before its first complete chunk; no message can '
-                             f'be recovered ({problem or "no data"})')
-    return RecordedFile(p, msgs, meta, truncated=True, problem=problem)
