@@ -17,12 +17,7 @@ import sys
 import threading
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-# a domain of the session's own; under pytest-xdist one per worker (gw0, gw1, ...), apart
-_WORKER = os.environ.get('PYTEST_XDIST_WORKER', '')
-if _WORKER.startswith('gw'):
-    os.environ.setdefault('ROS_DOMAIN_ID', str((os.getppid() % 40) * 2 + 1 + int(_WORKER[2:]) % 2))
-else:
-    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
+os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
 os.environ.setdefault('MPLBACKEND', 'Agg')
 #: the tiers (folders under test/), each a marker
 TIERS = ('unit', 'node', 'process')
