@@ -18,8 +18,26 @@ import stat
 import tempfile
 import threading
 
-__all__ = ['available_cores', 'limit_math_threads', 'keep_freed_memory', 'process_age_s',
+__all__ = ['EARLY_STOP', 'stop_early_on_signals', 'available_cores', 'limit_math_threads',
+           'keep_freed_memory', 'process_age_s',
            'atomic_write']
+
+
+#: set by a stop signal before ROS's own handlers take over (:func:`stop_early_on_signals`)
+EARLY_STOP = threading.Event()
+
+
+def stop_early_on_signals() -> None:
+    """
+    Make SIGINT, SIGTERM and SIGHUP set :data:`EARLY_STOP` (main thread; a process's start).
+
+    A flag, not an exception: a signal that lands inside a library's callback (threadpoolctl
+    calls Python from C) would otherwise print an "Exception ignored" traceback; the start-up
+    looks at the flag between its steps and stops cleanly.
+    """
+    import signal
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, lambda signum, frame: EARLY_STOP.set())
 
 
 def available_cores() -> int:

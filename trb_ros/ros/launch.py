@@ -22,7 +22,7 @@ from rclpy.executors import ExternalShutdownException
 
 from .interface import NODE_NAME
 from .settings import ALL_PARAMETER_SPECS
-from ..host import keep_freed_memory
+from ..host import EARLY_STOP, keep_freed_memory, stop_early_on_signals
 from ..live.health import truncate
 
 __all__ = ['StartupError', 'Running', 'run', 'start_ros', 'stop_on_hangup',
@@ -220,10 +220,6 @@ class Running:
         self.spin, self.stop, self.abandoned, self.close = spin, stop, abandoned, close
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def run(prog: str, args, hint: str, build: Callable[[], Running]) -> int:
     """
     Start ROS with ``args``, ``build()`` the node or fleet, spin it until a stop; exit status.
@@ -233,11 +229,15 @@ def run(prog: str, args, hint: str, build: Callable[[], Running]) -> int:
     signal at any moment of the start-up is 0 with no traceback.
     """
     keep_freed_memory()             # before the middleware's threads take heaps of their own
-    for s in (signal.SIGTERM, signal.SIGHUP):   # until rclpy's own: a stop, not a death
-        signal.signal(s, _interrupt)
+    stop_early_on_signals()         # until rclpy's own: a stop is a flag, looked at below
     try:
+        if EARLY_STOP.is_set():
+            return 0
         if start_ros(prog, args, hint):
             return 2
+        if EARLY_STOP.is_set():
+            rclpy.try_shutdown()
+            return 0
         stop_on_hangup()
         running = build()
     except StartupError as e:
@@ -251,4 +251,6 @@ def run(prog: str, args, hint: str, build: Callable[[], Running]) -> int:
         if rclpy.ok():
             raise
         return 0                        # the context was shut down under the start-up
+    if EARLY_STOP.is_set():             # a stop during the build: finish what it opened
+        return spin_until_stopped(lambda: None, running.stop, running.abandoned, running.close)
     return spin_until_stopped(running.spin, running.stop, running.abandoned, running.close)
