@@ -13,7 +13,6 @@ the node's on-set check (:func:`trb_ros.ros.settings.apply_changes`).  The prope
   memory stayed within its bound.
 """
 import os
-import resource
 import threading
 import time
 
@@ -94,6 +93,15 @@ def fuzzed():
     s.close(5.0)
 
 
+def _rss_mb() -> float:
+    """Give this process's resident memory now (MB, /proc/self/status)."""
+    with open('/proc/self/status') as fh:
+        for line in fh:
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1]) / 1024.0
+    return 0.0
+
+
 def _gate(handlers, key, msg):
     """Do what the node's callback does with a decoded message: (taken, InputError line)."""
     try:
@@ -107,6 +115,7 @@ def _gate(handlers, key, msg):
 def test_no_generated_input_gets_past_the_gate_unchecked(fuzzed, key):
     s, out, handlers = fuzzed
     seen = {'taken': 0, 'refused': 0}
+    rss_before = _rss_mb()
 
     @FUZZ
     @given(msg=input_strategy(key))
@@ -138,7 +147,9 @@ def test_no_generated_input_gets_past_the_gate_unchecked(fuzzed, key):
     with out.cond:
         assert out.cond.wait_for(lambda: out.results > n and s.speed_mps == probe, 60), \
             'no answer'
-    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 3 * 2 ** 20   # kB: 3 GB
+    # the section's memory stays bounded: what this input's examples added (not the test
+    # process's peak, which earlier tests in the session set)
+    assert _rss_mb() - rss_before < 500.0, (rss_before, _rss_mb())
 
 
 @pytest.mark.parametrize('name', sorted(ALL_PARAMETER_SPECS))
