@@ -77,12 +77,6 @@ class LatestJobThread:
                 self._start()
             self._cond.notify_all()
 
-    def drop_pending(self, keep: Callable = lambda job: False) -> None:
-        """Drop the waiting job unless ``keep(job)`` says it is still wanted."""
-        with self._cond:
-            if self._has_pending and not keep(self._pending):
-                self._pending, self._has_pending = None, False
-
     @property
     def stopping(self) -> bool:
         """Tell whether a stop was asked for."""

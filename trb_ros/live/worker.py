@@ -162,7 +162,6 @@ class ModelPool:
     def __init__(self, on_event: Callable[[str], None] | None = None, background: bool = True,
                  share: ComputeShare | None = None):
         self._on_event = on_event or (lambda text: None)
-        self._background = background
         self.share = share or ComputeShare(slots=1)
         self._sweep = self._model('sweep')
         self._eigen: TRBModel | None = None

@@ -207,9 +207,7 @@ class TRBSpectraNode(Node):
         self._diag_timer = None
         self._next_health = time.monotonic() + settings.diagnostics.period_s
         if timers:
-            self._diag_timer = self.create_timer(settings.diagnostics.period_s,
-                                                 self._guarded('diagnostics', self._health),
-                                                 clock=self._steady)
+            self._diag_timer = self._health_timer(settings)
             if settings.section.chainage_m >= 0:    # silent trains: passages close incomplete
                 self.create_timer(min(1.0, settings.input.position_timeout_s / 4),
                                   self._guarded('position timeout', lambda: self.section
@@ -285,9 +283,12 @@ class TRBSpectraNode(Node):
                 self._diag_timer is not None:
             self._diag_timer.cancel()
             self.destroy_timer(self._diag_timer)
-            self._diag_timer = self.create_timer(settings.diagnostics.period_s,
-                                                 self._guarded('diagnostics', self._health),
-                                                 clock=self._steady)
+            self._diag_timer = self._health_timer(settings)
+
+    def _health_timer(self, settings):
+        """Make the /diagnostics timer of ``settings.diagnostics.period_s`` (steady clock)."""
+        return self.create_timer(settings.diagnostics.period_s,
+                                 self._guarded('diagnostics', self._health), clock=self._steady)
 
     def _reject(self, reason: str):
         self.get_logger().warning(self.health.reject(reason))
