@@ -31,13 +31,20 @@ def stop_early_on_signals() -> None:
     """
     Make SIGINT, SIGTERM and SIGHUP set :data:`EARLY_STOP` (main thread; a process's start).
 
+    Also unblocks them: a fleet's supervisor starts a shard with them blocked, so that a
+    stop while the interpreter loads waits for this handler rather than killing the shard.
+
     A flag, not an exception: a signal that lands inside a library's callback (threadpoolctl
     calls Python from C) would otherwise print an "Exception ignored" traceback; the start-up
     looks at the flag between its steps and stops cleanly.
     """
     import signal
-    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+    stops = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    for s in stops:
         signal.signal(s, lambda signum, frame: EARLY_STOP.set())
+    # a supervisor starts its shards with these blocked (trb_ros.ros.supervisor): one that
+    # came while this process was loading is pending, and is delivered here, to the flag
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, stops)
 
 
 def available_cores() -> int:

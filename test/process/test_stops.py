@@ -11,7 +11,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
-from test_fleet import _start, _write_line
+from test_fleet import _start, _write_line, FLEET_EXE
 from test_node_process import start_node
 from trb_ros.recording.mcap import read_messages
 from trb_ros.ros.interface import LATCHED
@@ -25,6 +25,16 @@ def _wait(proc, timeout=30):
         proc.wait()
     proc.out.seek(0)
     return proc.returncode, proc.out.read()
+
+
+def _catches(pid, sig):
+    """Say whether process ``pid`` has a handler of its own for ``sig`` (/proc SigCgt)."""
+    try:
+        with open(f'/proc/{pid}/status') as f:
+            mask = next(int(line.split()[1], 16) for line in f if line.startswith('SigCgt:'))
+    except (OSError, StopIteration):
+        return False
+    return bool(mask >> (sig - 1) & 1)
 
 
 def _files_finished(directory):
@@ -105,6 +115,49 @@ def test_sigterm_during_the_background_eigen_build_under_load_stops_within_2_s(
     assert took < 2.0, f'took {took:.2f} s to stop'
     files, cut = _files_finished(tmp_path)
     assert files and not cut
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('moment', ['supervisor loading', 'shards loading', 'shards recording'])
+def test_a_stop_at_any_moment_of_a_supervised_fleets_start_up_exits_0(ros, tmp_path, moment):
+    # issue 32 (CI, 2 cores under load): a SIGTERM while the supervisor still loaded set the
+    # early-stop flag, which --processes never looked at: its shards were started after the
+    # stop and ran on; one while a shard's interpreter still loaded killed it (signal 15,
+    # the fleet's status 1).  Now the shards start with the stop signals blocked, pending
+    # until their handlers are in place, and a supervisor stopped early starts nothing.
+    path = _write_line(tmp_path, n=2, **{'record.flush_period_s': 10.0})
+    log = tmp_path / 'out.txt'
+    with open(log, 'a') as out:         # appending: the test reads it while it grows
+        proc = subprocess.Popen([str(FLEET_EXE), '--sections', str(path), '--processes', '2'],
+                                cwd=tmp_path, stdout=out, stderr=out, text=True)
+    root = tmp_path / 'trb_recordings'
+    try:
+        deadline = time.monotonic() + 120
+        if moment == 'supervisor loading':     # its first line has taken the stop signals
+            while not _catches(proc.pid, signal.SIGTERM):
+                assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+                time.sleep(0.001)
+        elif moment == 'shards loading':        # they were just forked: still importing
+            while 'sections in 2 processes' not in log.read_text():
+                assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+                time.sleep(0.005)
+        else:
+            while not list(root.rglob('*.mcap')):
+                assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+                time.sleep(0.01)
+        proc.send_signal(signal.SIGTERM)
+        code = proc.wait(60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    text = log.read_text()
+    assert code == 0 and 'Traceback' not in text and 'killed' not in text, text[-2000:]
+    assert 'ended its stop' not in text, text[-2000:]
+    files, cut = _files_finished(root) if root.exists() else ([], [])
+    assert not cut, cut
+    if moment == 'supervisor loading' and 'sections in 2 processes' not in text:
+        assert not files                # stopped before it started anything
 
 
 @pytest.mark.slow

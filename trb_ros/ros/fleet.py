@@ -57,7 +57,7 @@ from .node import STOP_TIMEOUT_S, TRBSpectraNode
 from .parameters import parameter_overrides
 from .sections import assign_shards, parse_shard, record_budget_warnings, SectionsError
 from .sections import SectionsFile
-from ..host import available_cores, limit_math_threads
+from ..host import available_cores, EARLY_STOP, limit_math_threads
 from ..line import LineError, LineIndex
 from ..live.health import truncate
 from ..live.worker import ComputeShare
@@ -333,6 +333,9 @@ def run_processes(argv, opts, sections, processes: int, file_workers: int = 0) -
     sup = Supervisor(commands, report=publish)
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, sup.stop)
+    if EARLY_STOP.is_set():     # a stop while this process loaded: start nothing
+        close()
+        return 0
     try:
         sup.start()
         print(f'trb_spectra_fleet: {len(sections)} sections in {n} processes '

@@ -39,6 +39,8 @@ BACKOFF_RESET_S = 60.0
 #: the environment variable that hands a child its parent's pid
 PARENT_ENV = 'TRB_FLEET_PARENT_PID'
 _PR_SET_PDEATHSIG = 1
+#: the signals that stop a shard (and the supervisor)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def die_with_parent() -> None:
@@ -70,12 +72,30 @@ class _Shard:
         self.restart_at: float | None = None
         self.backoff = RESTART_BACKOFF_S
         self.started_at = 0.0
+        self.killed = False                     # killed by the stop's deadline
 
     def start(self):
         env = dict(os.environ, **{PARENT_ENV: str(os.getpid())})
-        self.proc = subprocess.Popen(self.argv, env=env)
+        # The child inherits the blocked stop signals across exec, so a stop that comes
+        # while its interpreter is still loading waits (pending) until its handlers are in
+        # place (trb_ros.host.stop_early_on_signals unblocks them) instead of killing it.
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            self.proc = subprocess.Popen(self.argv, env=env)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
         self.started_at = time.monotonic()
         self.state, self.restart_at = 'running', None
+
+
+def _exit_text(rc: int) -> str:
+    """Say a child's exit status: ``exit status 3`` or ``killed by signal 9 (SIGKILL)``."""
+    if rc >= 0:
+        return f'exit status {rc}'
+    try:
+        return f'killed by signal {-rc} ({signal.Signals(-rc).name})'
+    except ValueError:
+        return f'killed by signal {-rc}'
 
 
 class Supervisor:
@@ -100,9 +120,12 @@ class Supervisor:
         self.stopping = False
 
     def start(self):
-        """Start every shard's process."""
+        """Start every shard's process (none once a stop has come)."""
         for s in self.shards:
-            s.start()
+            if self.stopping:
+                s.state = 'stopped'
+            else:
+                s.start()
 
     def stop(self, signum=None, frame=None):
         """Stop every child (SIGTERM: each finishes its files); no restart from now on."""
@@ -125,6 +148,9 @@ class Supervisor:
                 s.last_exit = rc = s.proc.returncode
                 if self.stopping:
                     s.state = 'stopped'
+                    if rc != 0:             # the worst status is the fleet's: say whose
+                        self._say(f'shard {s.index}/{len(self.shards)} (pid {s.proc.pid}) '
+                                  f'ended its stop with {_exit_text(rc)}')
                 elif rc == 2:               # a refusal (one line said why): not transient
                     s.state = 'failed'
                     self._say(f'shard {s.index}/{len(self.shards)} refused to start (exit 2); '
@@ -139,9 +165,8 @@ class Supervisor:
                     if now - s.started_at > BACKOFF_RESET_S:
                         s.backoff = RESTART_BACKOFF_S
                     s.state, s.restart_at = 'restarting', now + s.backoff
-                    why = f'killed by signal {-rc}' if rc < 0 else f'exit status {rc}'
                     self._say(f'shard {s.index}/{len(self.shards)} (pid {s.proc.pid}) ended '
-                              f'unexpectedly ({why}); restarting in {s.backoff:g} s')
+                              f'unexpectedly ({_exit_text(rc)}); restarting in {s.backoff:g} s')
                     s.backoff = min(2 * s.backoff, MAX_BACKOFF_S)
             elif s.state == 'restarting' and not self.stopping and now >= s.restart_at:
                 s.restarts += 1
@@ -167,11 +192,17 @@ class Supervisor:
                 end = end or now + stop_timeout_s
                 if now > end:
                     for s in alive:
+                        if s.killed:
+                            continue            # killed once; its exit is on its way
+                        s.killed = True
+                        self._say(f'shard {s.index}/{len(self.shards)} (pid {s.proc.pid}) '
+                                  f'did not stop within {stop_timeout_s:g} s; killed')
                         s.proc.kill()
             elif not alive and all(s.state in ('stopped', 'failed') for s in self.shards):
                 break                   # every child stopped by itself: nothing to run
             time.sleep(period_s)
-        codes = [s.last_exit if s.last_exit is not None else s.proc.returncode
+        codes = [s.last_exit if s.last_exit is not None
+                 else s.proc.returncode if s.proc is not None else None
                  for s in self.shards]
         bad = [rc for rc in codes if rc not in (0, None)]
         return 0 if not bad else (bad[0] if bad[0] > 0 else 1)     # killed: 1
