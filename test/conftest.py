@@ -18,6 +18,12 @@ import threading
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
+# pytest-xdist's workers (gw0, gw1, ...) inherit the session's domain: each takes its own,
+# the next ones after it (1 to 100), so that two workers' graphs never meet
+_WORKER = os.environ.get('PYTEST_XDIST_WORKER', '')
+if _WORKER.startswith('gw') and _WORKER[2:].isdigit():
+    os.environ['ROS_DOMAIN_ID'] = str((int(os.environ['ROS_DOMAIN_ID']) + int(_WORKER[2:]))
+                                      % 100 + 1)
 os.environ.setdefault('MPLBACKEND', 'Agg')
 #: the tiers (folders under test/), each a marker
 TIERS = ('unit', 'node', 'process')

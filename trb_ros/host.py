@@ -14,17 +14,22 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+import signal
 import stat
 import tempfile
 import threading
 
-__all__ = ['EARLY_STOP', 'stop_early_on_signals', 'available_cores', 'limit_math_threads',
+__all__ = ['EARLY_STOP', 'STOP_SIGNALS', 'stop_early_on_signals', 'available_cores',
+           'limit_math_threads',
            'keep_freed_memory', 'process_age_s',
            'atomic_write']
 
 
 #: set by a stop signal before ROS's own handlers take over (:func:`stop_early_on_signals`)
 EARLY_STOP = threading.Event()
+#: the signals that stop a node, a fleet or a fleet's supervisor: rclpy's two, and SIGHUP (a
+#: closed terminal, an ssh session gone)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def stop_early_on_signals() -> None:
@@ -38,13 +43,11 @@ def stop_early_on_signals() -> None:
     calls Python from C) would otherwise print an "Exception ignored" traceback; the start-up
     looks at the flag between its steps and stops cleanly.
     """
-    import signal
-    stops = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-    for s in stops:
+    for s in STOP_SIGNALS:
         signal.signal(s, lambda signum, frame: EARLY_STOP.set())
     # a supervisor starts its shards with these blocked (trb_ros.ros.supervisor): one that
     # came while this process was loading is pending, and is delivered here, to the flag
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, stops)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
 
 def available_cores() -> int:

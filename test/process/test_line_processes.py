@@ -204,5 +204,5 @@ def test_a_supervised_fleet_restarts_a_killed_shard_reports_a_stopped_one_and_di
             p.wait(10)
     p.out.seek(0)
     text = p.out.read()
-    assert 'ended unexpectedly (killed by signal 9); restarting in 1 s' in text, text
+    assert 'ended unexpectedly (killed by signal 9 (SIGKILL)); restarting in 1 s' in text, text
     assert 'stopped by itself with its files finished' in text and 'Traceback' not in text

@@ -205,3 +205,55 @@ def test_a_stop_signal_at_any_moment_of_the_start_up_exits_0_without_a_traceback
         assert rc == 0 and 'Traceback' not in text, (delay, rc, text)
         _, cut = _files_finished(tmp_path / f'rec{k}')
         assert not cut, (delay, cut)
+
+
+_SPIN_WITHOUT_RCLPY_WAKE = """
+import sys
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import uninstall_signal_handlers
+from trb_ros.ros.launch import run, Running
+
+
+def build():
+    # rclpy's own SIGINT/SIGTERM path (guard conditions, then the context shut down) taken
+    # away: what is left is ours.  A node with no timer: nothing else wakes its executor.
+    uninstall_signal_handlers()
+    node = rclpy.create_node('no_timers')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    print('spinning', flush=True)
+    return Running(executor.spin, node.destroy_node, lambda: False,
+                   close=executor.shutdown, wake=executor.wake)
+
+
+sys.exit(run('t', None, 'hint', build))
+"""
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_a_stop_signal_ends_a_spin_that_nothing_else_wakes(tmp_path, sig):
+    # issue 32 (CI, a fleet shard under load did not stop in 30 s): rclpy's SIGTERM path
+    # triggers the executors' guard conditions, then shuts the context down; an executor
+    # woken between the two waited again with no timeout, and a section's executor has no
+    # timer.  Our stop path (trb_ros.ros.launch.stop_on_signals) shuts the context down and
+    # wakes the executors itself, so a spin ends even with rclpy's path taken away.
+    import sys
+    log = tmp_path / 'out.txt'
+    with open(log, 'a') as out:
+        proc = subprocess.Popen([sys.executable, '-c', _SPIN_WITHOUT_RCLPY_WAKE],
+                                stdout=out, stderr=out, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while 'spinning' not in log.read_text():
+            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+            time.sleep(0.01)
+        time.sleep(0.2)                         # into the executor's wait
+        proc.send_signal(sig)
+        code = proc.wait(10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    text = log.read_text()
+    assert code == 0 and 'Traceback' not in text, text[-2000:]

@@ -464,7 +464,8 @@ def _running(sections, workers) -> Running:
                   'sections leave the graph with the process (the DDS lease drops them)',
                   file=sys.stderr)
     return Running(executor.spin, stop, lambda: fleet.compute_abandoned or fleet.left_to_exit,
-                   close=executor.shutdown)
+                   close=lambda: executor.shutdown(timeout_sec=STOP_TIMEOUT_S),
+                   wake=lambda: (executor.wake(), own.wake()))
 
 
 if __name__ == '__main__':

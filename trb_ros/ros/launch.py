@@ -3,7 +3,8 @@ The life of a ROS process of ours, written once: a lone node's and a fleet's.
 
 :func:`run` does every step in order: ``--help``/``--version`` without ROS
 (:func:`own_arguments`), the parameter files checked before rcl reads them
-(:func:`start_ros`), SIGHUP made a stop (:func:`stop_on_hangup`), the node or fleet built
+(:func:`start_ros`), every stop signal made one that wakes the executors
+(:func:`stop_on_signals`), the node or fleet built
 (a :class:`StartupError` is one line and exit 2; a stop signal during the start-up exits 0
 with no traceback), spun until a stop signal, stopped with every file finished
 (:func:`spin_until_stopped`).  ``trb_spectra_node`` and ``trb_spectra_fleet`` are both
@@ -22,10 +23,10 @@ from rclpy.executors import ExternalShutdownException
 
 from .interface import NODE_NAME
 from .settings import ALL_PARAMETER_SPECS
-from ..host import EARLY_STOP, keep_freed_memory, stop_early_on_signals
+from ..host import EARLY_STOP, keep_freed_memory, stop_early_on_signals, STOP_SIGNALS
 from ..live.health import truncate
 
-__all__ = ['StartupError', 'Running', 'run', 'start_ros', 'stop_on_hangup',
+__all__ = ['StartupError', 'Running', 'run', 'start_ros', 'stop_on_signals',
            'ignore_stop_signals', 'spin_until_stopped', 'own_arguments', 'STOP_SIGNALS',
            'RCLPY_PARAMETERS', 'check_params_files']
 
@@ -117,29 +118,41 @@ def start_ros(prog: str, args, hint: str) -> int:
     return 0
 
 
-#: the signals that stop a node or a fleet: rclpy's two, and SIGHUP (a closed terminal)
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: what a stop signal wakes (each a callable), registered by :func:`run` once the node or
+#: fleet is built; written by the main thread, read by the stop-signal thread
+_WAKE_ON_STOP: list = []
 
 
-def stop_on_hangup():
+def stop_on_signals():
     """
-    Make SIGHUP stop the process as SIGTERM does (rclpy handles SIGINT and SIGTERM only).
+    Make SIGINT, SIGTERM and SIGHUP end ``spin`` at once, whatever it waits for (main thread).
 
-    Call in the main thread.  Whichever thread the signal reaches (the maths library's
-    threads included), Python's handler writes its number to a wake-up pipe; a thread
-    reading it shuts rclpy's context down, which wakes and ends ``spin`` at once, as a
-    SIGTERM does.
+    Whichever thread a stop signal reaches (the maths library's threads included), Python's
+    handler of it (:func:`trb_ros.host.stop_early_on_signals`; rclpy's handlers chain to it)
+    writes its number to a wake-up pipe; a thread reading it shuts rclpy's context down and
+    wakes every executor :func:`run` registered.  rclpy's own path was not enough: a fleet
+    shard under load did not stop in 30 s (CI), its stacks showing the fleet's own executor
+    ended (its next timer found the context shut down) and the sections' executor, which has
+    no timer, waiting on in ``rcl_wait`` with no timeout: rclpy triggers the executors'
+    signal guard conditions and shuts the context down separately, and an executor woken
+    between the two waits again.  SIGHUP, which rclpy does not handle, stops the same way.
     """
     read_end, write_end = os.pipe()
     os.set_blocking(write_end, False)
-    signal.signal(signal.SIGHUP, lambda signum, frame: None)    # not the default: death
+    signal.signal(signal.SIGHUP, lambda signum, frame: EARLY_STOP.set())   # not death
     signal.set_wakeup_fd(write_end, warn_on_full_buffer=False)
+    stops = {int(s) for s in STOP_SIGNALS}
 
     def wait():
         while True:
-            if signal.SIGHUP in os.read(read_end, 64):
+            if stops & set(os.read(read_end, 64)):
                 rclpy.try_shutdown()
-    threading.Thread(target=wait, name='trb-sighup', daemon=True).start()
+                for wake in list(_WAKE_ON_STOP):
+                    try:
+                        wake()
+                    except Exception:   # noqa: BLE001 - shut down already: nothing to wake
+                        pass
+    threading.Thread(target=wait, name='trb-stop-signals', daemon=True).start()
 
 
 def ignore_stop_signals():
@@ -212,12 +225,14 @@ class Running:
     What :func:`run` spins and stops.
 
     ``spin()``, ``stop()`` (finish every file), ``abandoned()`` (exit at once: a compute
-    could not be left) and ``close()``.
+    could not be left), ``close()`` and ``wake()`` (wake every executor it spins, from any
+    thread: a stop signal's).
     """
 
     def __init__(self, spin: Callable, stop: Callable, abandoned: Callable,
-                 close: Callable = lambda: None):
+                 close: Callable = lambda: None, wake: Callable = lambda: None):
         self.spin, self.stop, self.abandoned, self.close = spin, stop, abandoned, close
+        self.wake = wake
 
 
 def run(prog: str, args, hint: str, build: Callable[[], Running]) -> int:
@@ -238,8 +253,9 @@ def run(prog: str, args, hint: str, build: Callable[[], Running]) -> int:
         if EARLY_STOP.is_set():
             rclpy.try_shutdown()
             return 0
-        stop_on_hangup()
+        stop_on_signals()
         running = build()
+        _WAKE_ON_STOP.append(running.wake)
     except StartupError as e:
         print(f'{prog}: error: {e}', file=sys.stderr)
         rclpy.try_shutdown()

@@ -452,11 +452,15 @@ def main(args=None) -> int:
         return done
 
     def build():
-        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
         node = TRBSpectraNode()
-        return Running(lambda: rclpy.spin(node),
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        return Running(executor.spin,
                        lambda: node.destroy_node(timeout=STOP_TIMEOUT_S),
-                       lambda: node.compute_abandoned)
+                       lambda: node.compute_abandoned,
+                       close=lambda: executor.shutdown(timeout_sec=STOP_TIMEOUT_S),
+                       wake=executor.wake)
     return run('trb_spectra_node', args, 'bad --ros-args or parameter file?', build)
 
 

@@ -27,6 +27,8 @@ import subprocess
 import sys
 import time
 
+from ..host import STOP_SIGNALS
+
 __all__ = ['Supervisor', 'die_with_parent', 'RESTART_BACKOFF_S', 'MAX_BACKOFF_S',
            'PARENT_ENV']
 
@@ -39,8 +41,6 @@ BACKOFF_RESET_S = 60.0
 #: the environment variable that hands a child its parent's pid
 PARENT_ENV = 'TRB_FLEET_PARENT_PID'
 _PR_SET_PDEATHSIG = 1
-#: the signals that stop a shard (and the supervisor)
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def die_with_parent() -> None:
