@@ -23,8 +23,9 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml t
 demo: $(STAMP)
 	$(VENV)/bin/trb-demo
 
+# everything, a test file at a time on each of two workers (each its own ROS domain)
 test: $(STAMP)
-	$(PY) -m pytest --durations=25
+	$(PY) -m pytest -n 2 --dist loadfile --durations=25
 
 # the fast tier while editing (test/unit, not slow): under a minute on 2 cores; two test
 # workers on the two cores, one maths thread each

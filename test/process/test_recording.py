@@ -372,18 +372,18 @@ def recorded(ros, tmp_path):
         m = _twist(v, 500 + i)
         sp.publish(m)
         sent.append(m)
-        assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 500 + i, 15)
+        assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 500 + i, 60)
     f = DiagnosticArray(status=[DiagnosticStatus(name='pads', values=[
         KeyValue(key='stiffness_n_per_m', value='3.3e7')])])
     f.header.stamp.sec = 600
-    fp.publish(f)
+    fp.publish(f)                   # new pads: a model build (slower beside another worker)
     assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 600 and
-                          len(octaves) == len(bands), 15)
+                          len(octaves) == len(bands), 60)
     from trb_ros.ros.messages import roughness_message
     from builtin_interfaces.msg import Time
     rp.publish(roughness_message([0.4, 0.1, 0.03], [14.0, 5.0, -4.0], stamp=Time(sec=700)))
     assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 700 and
-                          len(octaves) == len(bands), 15)
+                          len(octaves) == len(bands), 60)
     ros.spin_for(0.5)
     ros.executor.remove_node(node)
     ros.nodes.remove(node)

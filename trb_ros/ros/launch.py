@@ -146,12 +146,11 @@ def stop_on_signals():
     def wait():
         while True:
             if stops & set(os.read(read_end, 64)):
-                rclpy.try_shutdown()
-                for wake in list(_WAKE_ON_STOP):
+                for step in (rclpy.try_shutdown, *_WAKE_ON_STOP):
                     try:
-                        wake()
-                    except Exception:   # noqa: BLE001 - shut down already: nothing to wake
-                        pass
+                        step()
+                    except Exception:   # noqa: BLE001 - rclpy's own path got there first
+                        pass            # ("rcl_shutdown already called"): nothing left to do
     threading.Thread(target=wait, name='trb-stop-signals', daemon=True).start()
 
 
