@@ -27,6 +27,28 @@ def _wait(proc, timeout=30):
     return proc.returncode, proc.out.read()
 
 
+def _signal_when(argv, log, ready, sig=signal.SIGTERM, cwd=None, poll_s=0.005):
+    """
+    Start ``argv`` logging to ``log``; send ``sig`` once ``ready(proc)``; give (status, text).
+
+    The log is opened for appending, so that the test reads it while the child writes.
+    """
+    with open(log, 'a') as out:
+        proc = subprocess.Popen(argv, cwd=cwd, stdout=out, stderr=out, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not ready(proc):
+            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+            time.sleep(poll_s)
+        proc.send_signal(sig)
+        code = proc.wait(60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return code, log.read_text()
+
+
 def _catches(pid, sig):
     """Say whether process ``pid`` has a handler of its own for ``sig`` (/proc SigCgt)."""
     try:
@@ -128,31 +150,14 @@ def test_a_stop_at_any_moment_of_a_supervised_fleets_start_up_exits_0(ros, tmp_p
     # until their handlers are in place, and a supervisor stopped early starts nothing.
     path = _write_line(tmp_path, n=2, **{'record.flush_period_s': 10.0})
     log = tmp_path / 'out.txt'
-    with open(log, 'a') as out:         # appending: the test reads it while it grows
-        proc = subprocess.Popen([str(FLEET_EXE), '--sections', str(path), '--processes', '2'],
-                                cwd=tmp_path, stdout=out, stderr=out, text=True)
     root = tmp_path / 'trb_recordings'
-    try:
-        deadline = time.monotonic() + 120
-        if moment == 'supervisor loading':     # its first line has taken the stop signals
-            while not _catches(proc.pid, signal.SIGTERM):
-                assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-                time.sleep(0.001)
-        elif moment == 'shards loading':        # they were just forked: still importing
-            while 'sections in 2 processes' not in log.read_text():
-                assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-                time.sleep(0.005)
-        else:
-            while not list(root.rglob('*.mcap')):
-                assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-                time.sleep(0.01)
-        proc.send_signal(signal.SIGTERM)
-        code = proc.wait(60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    text = log.read_text()
+    ready = {
+        'supervisor loading': lambda proc: _catches(proc.pid, signal.SIGTERM),  # its 1st line
+        'shards loading': lambda proc: 'sections in 2 processes' in log.read_text(),  # forked
+        'shards recording': lambda proc: bool(list(root.rglob('*.mcap'))),
+    }[moment]
+    code, text = _signal_when([str(FLEET_EXE), '--sections', str(path), '--processes', '2'],
+                              log, ready, cwd=tmp_path, poll_s=0.001)
     assert code == 0 and 'Traceback' not in text and 'killed' not in text, text[-2000:]
     assert 'ended its stop' not in text, text[-2000:]
     files, cut = _files_finished(root) if root.exists() else ([], [])
@@ -241,20 +246,12 @@ def test_a_stop_signal_ends_a_spin_that_nothing_else_wakes(tmp_path, sig):
     # wakes the executors itself, so a spin ends even with rclpy's path taken away.
     import sys
     log = tmp_path / 'out.txt'
-    with open(log, 'a') as out:
-        proc = subprocess.Popen([sys.executable, '-c', _SPIN_WITHOUT_RCLPY_WAKE],
-                                stdout=out, stderr=out, text=True)
-    try:
-        deadline = time.monotonic() + 60
-        while 'spinning' not in log.read_text():
-            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-            time.sleep(0.01)
-        time.sleep(0.2)                         # into the executor's wait
-        proc.send_signal(sig)
-        code = proc.wait(10)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    text = log.read_text()
+    started = []
+
+    def spinning(proc):             # then a little longer: into the executor's wait
+        if 'spinning' in log.read_text():
+            started.append(time.monotonic())
+        return started and time.monotonic() - started[0] > 0.2
+    code, text = _signal_when([sys.executable, '-c', _SPIN_WITHOUT_RCLPY_WAKE], log,
+                              spinning, sig=sig)
     assert code == 0 and 'Traceback' not in text, text[-2000:]
