@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .plots import pyplot
+from .plots import pyplot, save_figure
 from ..studies.calibration import ANCHORS, read_anchors
 
 __all__ = ['FIGURES', 'plot_paper_figures', 'comparison_table']
@@ -65,11 +65,7 @@ def plot_paper_figures(result, out_dir, title='') -> list:
         ax.set_title(f'Fig. {num}: {comp.replace("_", " ")}{title}')
         ax.grid(True, alpha=0.3)
         ax.legend(loc='center right')
-        fig.tight_layout()
-        path = out / f'fig{num}_{comp}.png'
-        fig.savefig(path)
-        plt.close(fig)
-        written.append(path)
+        written.append(save_figure(fig, out / f'fig{num}_{comp}.png'))
     return written
 
 

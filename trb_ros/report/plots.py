@@ -9,10 +9,12 @@ dB) under each spectrum and third-octave chart.
 """
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
 
+from ..host import atomic_write
 from ..model import comfort_reaction
 
 #: The weighted RMS of ISO 2631-1 Annex C is a passengers' figure: said of the car body only
@@ -40,12 +42,26 @@ def _name(component: str) -> str:
     return component.replace('_', ' ')
 
 
-def _save(plt, fig, path: Path, title: str, written: list):
-    fig.suptitle(title, fontsize=9, color='0.25')
+def save_figure(fig, path, title: str | None = None) -> Path:
+    """
+    Title ``fig``, lay it out and write it to ``path`` whole (a PNG); close it; give the path.
+
+    The title (the case, or what the figure shows) is the figure's heading and the PNG's
+    ``Title`` text record.  The file is written completely or not at all
+    (:func:`trb_ros.host.atomic_write`).  Every figure of the package is written here.
+    """
+    if title:
+        fig.suptitle(title, fontsize=9, color='0.25')
     fig.tight_layout()
-    fig.savefig(path, metadata={'Title': title})
-    plt.close(fig)
-    written.append(path)
+    buf = io.BytesIO()
+    fig.savefig(buf, format='png', metadata={'Title': title} if title else None)
+    pyplot().close(fig)
+    atomic_write(path, buf.getvalue())
+    return Path(path)
+
+
+def _save(plt, fig, path: Path, title: str, written: list):
+    written.append(save_figure(fig, path, title))
 
 
 def _db(a):

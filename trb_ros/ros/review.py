@@ -402,9 +402,8 @@ def recompute(s: Session) -> dict:
 
 
 def plot_session(s: Session, path, at_s=None):
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    from ..report.plots import pyplot, save_figure
+    plt = pyplot()
     t = np.array([(b.log_time_ns - s.t0_ns) / 1e9 for b in s.bands])
     fig, axes = plt.subplots(len(COMPONENTS) + 1, 1, figsize=(10, 16), dpi=90)
     for ax, c in zip(axes, COMPONENTS):
@@ -436,11 +435,7 @@ def plot_session(s: Session, path, at_s=None):
         ax.grid(True, which='both', alpha=0.3)
     else:
         ax.text(0.5, 0.5, 'no spectra recorded', ha='center', transform=ax.transAxes)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format='png')
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
+    save_figure(fig, path)
 
 
 def write_pads(s: Session, directory) -> list:
@@ -484,9 +479,8 @@ def write_pads(s: Session, directory) -> list:
             last[v['passage']] = comps          # the latest fit's view of each passage
     written.append(out / 'residuals.csv')
     atomic_write(written[-1], rows.getvalue())
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    from ..report.plots import pyplot, save_figure
+    plt = pyplot()
     stamps = np.array([float(e['stamp']) for _, e in s.pad_estimates])
     t = stamps - stamps[0]              # passage time: the stamp of the newest passage
     k = np.array([e['stiffness_at_identified_n_per_m'] for _, e in s.pad_estimates]) / 1e6
@@ -508,8 +502,7 @@ def write_pads(s: Session, directory) -> list:
     axf.set_xlabel(f"passage time (s after {stamps[0]:.0f} s, the first estimate's stamp)")
     axf.grid(True, alpha=0.3)
     title = f'{s.section}: pad estimates per passage'
-    written.append(out / 'pad_trend.png')
-    _save_png(plt, fig, written[-1], title)
+    written.append(save_figure(fig, out / 'pad_trend.png', title))
     from ..measurement import ComponentLevels
     from ..report.plots import plot_measured
     levels = [ComponentLevels(passage_id=pid, component=c, band_hz=tuple(v['band_hz']),
@@ -518,16 +511,6 @@ def write_pads(s: Session, directory) -> list:
               for pid, comps in last.items() for c, v in comps.items()]
     written += plot_measured(levels, out, s.section, prefix='residual')
     return written
-
-
-def _save_png(plt, fig, path, title):
-    """Title ``fig``, lay it out and write it to ``path`` (the title in the PNG too), whole."""
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format='png', metadata={'Title': title})
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
 
 
 def write_passages(s: Session, directory) -> list:
@@ -555,9 +538,8 @@ def write_passages(s: Session, directory) -> list:
             w.writerow({**v, 'model': model, 'component': comp})
     written = [out / 'passages.csv']
     atomic_write(written[0], buf.getvalue())
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    from ..report.plots import pyplot, save_figure
+    plt = pyplot()
     prefix = conv.BAND_STATUS_PREFIX
     rows = [(float(p[f'{prefix}/FDS/wheelset']['exit_stamp']), p) for _, p in s.passages
             if f'{prefix}/FDS/wheelset' in p]
@@ -581,6 +563,5 @@ def write_passages(s: Session, directory) -> list:
     axr.set_xlabel(f'passage exit (s after {t0:.0f} s)')
     axr.grid(True, alpha=0.3)
     title = f'{s.section}: {len(s.passages)} passages'
-    written.append(out / 'passages.png')
-    _save_png(plt, fig, written[-1], title)
+    written.append(save_figure(fig, out / 'passages.png', title))
     return written
