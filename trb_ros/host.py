@@ -19,7 +19,8 @@ import stat
 import tempfile
 import threading
 
-__all__ = ['EARLY_STOP', 'STOP_SIGNALS', 'stop_early_on_signals', 'available_cores',
+__all__ = ['EARLY_STOP', 'STOP_SIGNALS', 'stop_early_on_signals', 'ignore_stop_signals',
+           'available_cores',
            'limit_math_threads',
            'keep_freed_memory', 'process_age_s',
            'atomic_write']
@@ -48,6 +49,22 @@ def stop_early_on_signals() -> None:
     # a supervisor starts its shards with these blocked (trb_ros.ros.supervisor): one that
     # came while this process was loading is pending, and is delivered here, to the flag
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+
+
+def ignore_stop_signals() -> None:
+    """
+    Let no further SIGINT/SIGTERM/SIGHUP interrupt a stop under way (main thread).
+
+    Also on a process's way out: at the interpreter's end Python puts a signal whose
+    handler is a Python function back to its default, death, so that a second stop (a
+    supervisor's, an impatient operator's) killed a process that was ending cleanly
+    (status -15 in the test suite).
+    """
+    for s in STOP_SIGNALS:
+        try:
+            signal.signal(s, signal.SIG_IGN)
+        except ValueError:              # not the main thread: nothing to protect here
+            return
 
 
 def available_cores() -> int:

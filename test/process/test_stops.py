@@ -202,9 +202,16 @@ def test_a_200_section_fleet_stops_within_5_s_with_every_file_finished(ros, tmp_
 def test_a_stop_signal_at_any_moment_of_the_start_up_exits_0_without_a_traceback(
         tmp_path, sig):
     # issue 32: SIGINT or SIGTERM in the first 0.3-2.5 s of a node gave a
-    # KeyboardInterrupt/RCLError traceback and exit -2 or 1
-    for k, delay in enumerate((0.1, 0.3, 0.6, 1.0, 1.6, 2.5)):
+    # KeyboardInterrupt/RCLError traceback and exit -2 or 1.  The moments count from the
+    # process's first line (it has taken the stop signals): before it the interpreter is
+    # still starting, nothing of ours runs, and a signal does what it does to any program
+    # (0.1 s after the start was before it with two suites on two cores: -15, -1, 1)
+    for k, delay in enumerate((0.0, 0.1, 0.3, 0.6, 1.0, 1.6, 2.5)):
         proc = start_node(record_dir=str(tmp_path / f'rec{k}'))
+        deadline = time.monotonic() + 60
+        while not _catches(proc.pid, signal.SIGTERM):
+            assert proc.poll() is None and time.monotonic() < deadline, proc.poll()
+            time.sleep(0.001)
         time.sleep(delay)
         proc.send_signal(sig)
         rc, text = _wait(proc)

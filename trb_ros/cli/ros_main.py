@@ -9,7 +9,7 @@ loading, exits 0 with no traceback.  ``trb_spectra_node`` and ``trb_spectra_flee
 """
 import importlib
 
-from ..host import EARLY_STOP, stop_early_on_signals
+from ..host import EARLY_STOP, ignore_stop_signals, stop_early_on_signals
 
 
 def run_ros_main(module: str, args=None) -> int:
@@ -20,3 +20,5 @@ def run_ros_main(module: str, args=None) -> int:
         return 0 if EARLY_STOP.is_set() else main(args)
     except KeyboardInterrupt:           # a library's own handling of a signal
         return 0
+    finally:
+        ignore_stop_signals()           # on the way out a stop has nothing left to stop

@@ -23,7 +23,8 @@ from rclpy.executors import ExternalShutdownException
 
 from .interface import NODE_NAME
 from .settings import ALL_PARAMETER_SPECS
-from ..host import EARLY_STOP, keep_freed_memory, stop_early_on_signals, STOP_SIGNALS
+from ..host import EARLY_STOP, ignore_stop_signals, keep_freed_memory, stop_early_on_signals
+from ..host import STOP_SIGNALS
 from ..live.health import truncate
 
 __all__ = ['StartupError', 'Running', 'run', 'start_ros', 'stop_on_signals',
@@ -154,15 +155,6 @@ def stop_on_signals():
     threading.Thread(target=wait, name='trb-stop-signals', daemon=True).start()
 
 
-def ignore_stop_signals():
-    """Let no further SIGINT/SIGTERM/SIGHUP interrupt a stop under way (main thread)."""
-    for s in STOP_SIGNALS:
-        try:
-            signal.signal(s, signal.SIG_IGN)
-        except ValueError:              # not the main thread: nothing to protect here
-            return
-
-
 def spin_until_stopped(spin, stop, abandoned, close=lambda: None) -> int:
     """
     Run ``spin()`` until SIGINT/SIGTERM/SIGHUP or shutdown; then ``stop()`` and shut down.
@@ -244,6 +236,13 @@ def run(prog: str, args, hint: str, build: Callable[[], Running]) -> int:
     """
     keep_freed_memory()             # before the middleware's threads take heaps of their own
     stop_early_on_signals()         # until rclpy's own: a stop is a flag, looked at below
+    try:
+        return _run(prog, args, hint, build)
+    finally:
+        ignore_stop_signals()       # on the way out a further stop must not kill it (host)
+
+
+def _run(prog, args, hint, build) -> int:
     try:
         if EARLY_STOP.is_set():
             return 0
