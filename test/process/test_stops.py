@@ -262,3 +262,34 @@ def test_a_stop_signal_ends_a_spin_that_nothing_else_wakes(tmp_path, sig):
     code, text = _signal_when([sys.executable, '-c', _SPIN_WITHOUT_RCLPY_WAKE], log,
                               spinning, sig=sig)
     assert code == 0 and 'Traceback' not in text, text[-2000:]
+
+
+_WAY_OUT = """
+import signal
+from trb_ros.cli.ros_main import run_ros_main
+from trb_ros.host import EARLY_STOP
+from trb_ros.ros.launch import run
+
+
+def ignored():
+    return all(signal.getsignal(s) == signal.SIG_IGN
+               for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP))
+
+
+a = run_ros_main('node', ['trb_spectra_node', '--version'])  # a script's way out
+signal.signal(signal.SIGTERM, signal.SIG_DFL)
+EARLY_STOP.set()                            # a stop during the start-up: 0 at once
+b = run('t', None, 'hint', lambda: None)
+print('ways out', a, b, ignored())
+"""
+
+
+def test_every_way_out_ignores_further_stop_signals():
+    # two suites at once: a shard ending cleanly was killed by its supervisor's second
+    # SIGTERM (status -15): Python puts a signal whose handler is a Python function back
+    # to death at the interpreter's end (CPython's signal module finalization)
+    import sys
+    out = subprocess.run([sys.executable, '-c', _WAY_OUT], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert 'ways out 0 0 True' in out.stdout, out.stdout + out.stderr[-2000:]
