@@ -60,10 +60,6 @@ def save_figure(fig, path, title: str | None = None) -> Path:
     return Path(path)
 
 
-def _save(plt, fig, path: Path, title: str, written: list):
-    written.append(save_figure(fig, path, title))
-
-
 def _db(a):
     """Return 20 lg of ``a`` (NaN where it is not positive)."""
     a = np.asarray(a, dtype=float)
@@ -117,7 +113,7 @@ def _spectra(plt, result, out, written):
         dx.set_ylabel(f'{fds} - {cs} (dB)')
         dx.set_xlabel('frequency (Hz)')
         dx.grid(True, which='both', alpha=0.3)
-        _save(plt, fig, out / f'spectrum_{c}.png', case, written)
+        written.append(save_figure(fig, out / f'spectrum_{c}.png', case))
 
 
 def _band_levels(plt, result, out, written):
@@ -137,7 +133,7 @@ def _band_levels(plt, result, out, written):
     ax.set_title('band RMS levels, CS (plain) and FDS (hatched)')
     ax.legend(ncol=2, fontsize=8)
     ax.grid(True, axis='y', alpha=0.3)
-    _save(plt, fig, out / 'band_levels.png', case_title(result), written)
+    written.append(save_figure(fig, out / 'band_levels.png', case_title(result)))
 
 
 def _third_octaves(plt, result, out, written):
@@ -182,7 +178,7 @@ def _third_octaves(plt, result, out, written):
         dx.set_xticks(x, labels, rotation=60, fontsize=8)
         dx.set_xlabel('third-octave band, nominal centre (Hz)')
         dx.grid(True, axis='y', alpha=0.3)
-        _save(plt, fig, out / f'third_octave_{c}.png', case, written)
+        written.append(save_figure(fig, out / f'third_octave_{c}.png', case))
 
 
 def _vlz(plt, result, out, written):
@@ -209,7 +205,7 @@ def _vlz(plt, result, out, written):
                  'car body', fontsize=10)
     ax.grid(True, axis='x', alpha=0.3)
     ax.legend(loc='lower right')
-    _save(plt, fig, out / 'vlz.png', case_title(result), written)
+    written.append(save_figure(fig, out / 'vlz.png', case_title(result)))
 
 
 def file_safe(name) -> str:
@@ -264,7 +260,8 @@ def plot_measured(levels, out_dir, title: str = '', prefix: str = 'passage') -> 
             top.grid(True, which='both', alpha=0.3)
             low.grid(True, which='both', alpha=0.3)
         axes[0, 0].legend(fontsize=7)
-        _save(plt, fig, out / f'{prefix}_{file_safe(pid)}.png',
-              f'passage {pid}: measured and modelled third octaves' +
-              (f'; {title}' if title else ''), written)
+        written.append(save_figure(
+            fig, out / f'{prefix}_{file_safe(pid)}.png',
+            f'passage {pid}: measured and modelled third octaves' +
+            (f'; {title}' if title else '')))
     return written

@@ -57,7 +57,7 @@ from .node import STOP_TIMEOUT_S, TRBSpectraNode
 from .parameters import parameter_overrides
 from .sections import assign_shards, parse_shard, record_budget_warnings, SectionsError
 from .sections import SectionsFile
-from ..host import available_cores, EARLY_STOP, limit_math_threads
+from ..host import available_cores, EARLY_STOP, limit_math_threads, STOP_SIGNALS
 from ..line import LineError, LineIndex
 from ..live.health import truncate
 from ..live.worker import ComputeShare
@@ -331,7 +331,7 @@ def run_processes(argv, opts, sections, processes: int, file_workers: int = 0) -
                 for k in range(1, n + 1)]
     publish, close = _supervisor_diagnostics(ros_args)
     sup = Supervisor(commands, report=publish)
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+    for sig in STOP_SIGNALS:
         signal.signal(sig, sup.stop)
     if EARLY_STOP.is_set():     # a stop while this process loaded: start nothing
         close()

@@ -128,10 +128,11 @@ def stop_on_signals():
     """
     Make SIGINT, SIGTERM and SIGHUP end ``spin`` at once, whatever it waits for (main thread).
 
-    Whichever thread a stop signal reaches (the maths library's threads included), Python's
-    handler of it (:func:`trb_ros.host.stop_early_on_signals`; rclpy's handlers chain to it)
-    writes its number to a wake-up pipe; a thread reading it shuts rclpy's context down and
-    wakes every executor :func:`run` registered.  rclpy's own path was not enough: a fleet
+    Call after :func:`trb_ros.host.stop_early_on_signals`: whichever thread a stop signal
+    reaches (the maths library's threads included), Python's handler it installed (rclpy's
+    handlers chain to it; SIGHUP's is not death) writes its number to a wake-up pipe; a
+    thread reading it shuts rclpy's context down and wakes every executor :func:`run`
+    registered.  rclpy's own path was not enough: a fleet
     shard under load did not stop in 30 s (CI), its stacks showing the fleet's own executor
     ended (its next timer found the context shut down) and the sections' executor, which has
     no timer, waiting on in ``rcl_wait`` with no timeout: rclpy triggers the executors'
@@ -140,7 +141,6 @@ def stop_on_signals():
     """
     read_end, write_end = os.pipe()
     os.set_blocking(write_end, False)
-    signal.signal(signal.SIGHUP, lambda signum, frame: EARLY_STOP.set())   # not death
     signal.set_wakeup_fd(write_end, warn_on_full_buffer=False)
     stops = {int(s) for s in STOP_SIGNALS}
 
