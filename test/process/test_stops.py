@@ -36,10 +36,7 @@ def _signal_when(argv, log, ready, sig=signal.SIGTERM, cwd=None, poll_s=0.005):
     with open(log, 'a') as out:
         proc = subprocess.Popen(argv, cwd=cwd, stdout=out, stderr=out, text=True)
     try:
-        deadline = time.monotonic() + 120
-        while not ready(proc):
-            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-            time.sleep(poll_s)
+        _until(proc, ready, log.read_text, poll_s)
         proc.send_signal(sig)
         code = proc.wait(60)
     finally:
@@ -47,6 +44,14 @@ def _signal_when(argv, log, ready, sig=signal.SIGTERM, cwd=None, poll_s=0.005):
             proc.kill()
             proc.wait()
     return code, log.read_text()
+
+
+def _until(proc, ready, say, poll_s=0.005, timeout_s=120):
+    """Wait until ``ready(proc)``; fail with ``say()`` if ``proc`` ends first or time is up."""
+    deadline = time.monotonic() + timeout_s
+    while not ready(proc):
+        assert proc.poll() is None and time.monotonic() < deadline, say()
+        time.sleep(poll_s)
 
 
 def _catches(pid, sig):
@@ -208,10 +213,7 @@ def test_a_stop_signal_at_any_moment_of_the_start_up_exits_0_without_a_traceback
     # (0.1 s after the start was before it with two suites on two cores: -15, -1, 1)
     for k, delay in enumerate((0.0, 0.1, 0.3, 0.6, 1.0, 1.6, 2.5)):
         proc = start_node(record_dir=str(tmp_path / f'rec{k}'))
-        deadline = time.monotonic() + 60
-        while not _catches(proc.pid, signal.SIGTERM):
-            assert proc.poll() is None and time.monotonic() < deadline, proc.poll()
-            time.sleep(0.001)
+        _until(proc, lambda p: _catches(p.pid, signal.SIGTERM), proc.poll, 0.001, 60)
         time.sleep(delay)
         proc.send_signal(sig)
         rc, text = _wait(proc)
@@ -277,10 +279,10 @@ def ignored():
 
 
 a = run_ros_main('node', ['trb_spectra_node', '--version'])  # a script's way out
-signal.signal(signal.SIGTERM, signal.SIG_DFL)
+after_a = ignored()
 EARLY_STOP.set()                            # a stop during the start-up: 0 at once
-b = run('t', None, 'hint', lambda: None)
-print('ways out', a, b, ignored())
+b = run('t', None, 'hint', lambda: None)    # (its first step puts handlers back)
+print('ways out', a, after_a, b, ignored())
 """
 
 
@@ -292,4 +294,4 @@ def test_every_way_out_ignores_further_stop_signals():
     out = subprocess.run([sys.executable, '-c', _WAY_OUT], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert 'ways out 0 0 True' in out.stdout, out.stdout + out.stderr[-2000:]
+    assert 'ways out 0 True 0 True' in out.stdout, out.stdout + out.stderr[-2000:]
