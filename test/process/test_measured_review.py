@@ -21,8 +21,12 @@ def test_fe_passages_give_the_pad_estimate_within_5_percent_and_warn_35_percent_
     passages = noisy(seed=22)
     for i, p in enumerate(passages):
         probe.send(p, 1_800_000_000 + 60 * i)
+    # the estimate and then its residual (published after it, same stamp: the residual
+    # had not come yet once in CI when the estimate had)
     assert ros.spin_until(lambda: probe.estimates and
-                          probe.estimate()['passages'] == len(passages), 60)
+                          probe.estimate()['passages'] == len(passages) and probe.residuals
+                          and probe.residuals[-1].header.stamp ==
+                          probe.estimates[-1].header.stamp, 60)
     e = probe.estimate()
     assert abs(e[K0] / TRUTH_K0 - 1) < 0.05, e
     assert e[f'{K0}.ci90_low'] < e[K0] < e[f'{K0}.ci90_high']
