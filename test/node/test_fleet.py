@@ -384,3 +384,42 @@ def test_each_section_records_its_own_parameter_events_through_one_subscription(
     assert any(p.name == 'fastener.loss_factor' for e in events['c']
                for p in e.changed_parameters)
     assert not any(e.node != '/line1/bridge_a/trb_spectra' for e in events['a'])
+
+
+def test_a_stop_after_the_sections_started_finishes_every_file_and_thread(ros, tmp_path,
+                                                                          monkeypatch):
+    # before: a stop signal as the fleet made its own node, its sections built and
+    # recording, passed the constructor's clean-up: the process ended with every file cut
+    # (a 200-section fleet, CI).  Here the stop comes as an exception at that moment.
+    import trb_ros.ros.fleet as fleet_module
+    sections = [Section(namespace=f'/line1/bridge_{x}', parameters=dict(SWEEP)) for x in 'ab']
+    writers = {t for t in threading.enumerate() if t.name == 'trb-mcap-writer'}
+
+    def stopped_at_the_fleets_own_node(*args, **kwargs):
+        end = time.monotonic() + 60
+        while len(list(tmp_path.rglob('*.mcap'))) < 2 and time.monotonic() < end:
+            time.sleep(0.05)            # both sections have opened their files
+        raise KeyboardInterrupt
+    monkeypatch.setattr(fleet_module, 'Node', stopped_at_the_fleets_own_node)
+    monkeypatch.setattr(fleet_module, 'ignore_stop_signals', lambda: None)  # pytest's own
+    with pytest.raises(KeyboardInterrupt):
+        start_fleet(ros, tmp_path, sections)
+    files = sorted(tmp_path.rglob('*.mcap'))
+    assert len(files) == 2 and not [f for f in files if read_messages(f).truncated]
+    assert {t for t in threading.enumerate() if t.name == 'trb-mcap-writer'} <= writers
+
+
+def test_a_node_whose_start_up_fails_midway_leaves_no_thread_running(ros, tmp_path,
+                                                                     monkeypatch):
+    # a failure after the section and its recorder started (here: the budget check) stops
+    # both before the exception leaves the constructor
+    import trb_ros.ros.node as node_module
+    before = set(threading.enumerate())
+
+    def fails(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(node_module, 'record_budget_warnings', fails)
+    with pytest.raises(KeyboardInterrupt):
+        node_module.TRBSpectraNode(context=ros.context, parameter_overrides=[])
+    left = [t.name for t in set(threading.enumerate()) - before if t.is_alive()]
+    assert left == []

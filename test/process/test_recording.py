@@ -21,6 +21,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64MultiArray
 from trb_ros.recording.mcap import McapRecorder, read_messages, RecordingError
+from trb_ros.ros import messages as conv
 from trb_ros.ros.interface import LATCHED, QoS
 from trb_ros.testing import start_node
 import yaml
@@ -358,10 +359,18 @@ def recorded(ros, tmp_path):
         'diagnostics.period_s': 0.2})
     probe = ros.node('probe')
     bands, octaves = [], []
-    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
-                              LATCHED.profile())
+    # a reader history of 50, not the writer's 1: under load the probe's executor may take
+    # a message after the next one came, and depth 1 would drop it
+    every = QoS(reliability='reliable', durability='transient_local', depth=50).profile()
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append, every)
     probe.create_subscription(Float64MultiArray, '/trb_spectra/third_octave', octaves.append,
-                              LATCHED.profile())
+                              every)
+
+    def answered(sec):
+        """The last bands and third octaves are the answer to the input stamped ``sec``."""
+        return (bands and octaves and bands[-1].header.stamp.sec == sec and
+                conv.third_octave_from_message(octaves[-1]).stamp ==
+                conv.bands_from_message(bands[-1]).stamp)
     sp = probe.create_publisher(TwistStamped, 'speed', 10)
     fp = probe.create_publisher(DiagnosticArray, 'fastener_params', 10)
     rp = probe.create_publisher(DiagnosticArray, 'roughness', 10)
@@ -372,18 +381,15 @@ def recorded(ros, tmp_path):
         m = _twist(v, 500 + i)
         sp.publish(m)
         sent.append(m)
-        assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 500 + i, 60)
+        assert ros.spin_until(lambda: answered(500 + i), 60)
     f = DiagnosticArray(status=[DiagnosticStatus(name='pads', values=[
         KeyValue(key='stiffness_n_per_m', value='3.3e7')])])
     f.header.stamp.sec = 600
-    fp.publish(f)                   # new pads: a model build (slower beside another worker)
-    assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 600 and
-                          len(octaves) == len(bands), 60)
-    from trb_ros.ros.messages import roughness_message
+    fp.publish(f)                   # new pads: the pad stage and the spectra recompute
+    assert ros.spin_until(lambda: answered(600), 60)
     from builtin_interfaces.msg import Time
-    rp.publish(roughness_message([0.4, 0.1, 0.03], [14.0, 5.0, -4.0], stamp=Time(sec=700)))
-    assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 700 and
-                          len(octaves) == len(bands), 60)
+    rp.publish(conv.roughness_message([0.4, 0.1, 0.03], [14.0, 5.0, -4.0], stamp=Time(sec=700)))
+    assert ros.spin_until(lambda: answered(700), 60)
     ros.spin_for(0.5)
     ros.executor.remove_node(node)
     ros.nodes.remove(node)
@@ -481,7 +487,6 @@ def test_vlz_and_third_octaves_agree_everywhere(recorded, tmp_path):
     # the last recompute (K0 = 3.3e7 N/m at 20 m/s, the measured roughness) as trb-spectra
     # --json, the live topics, the recording and trb-review --csv give it: the same numbers,
     # to 1e-12
-    from trb_ros.ros import messages as conv
     files, bands, _, octaves = recorded
     out = tmp_path / 'case.json'
     r = _run('spectra', '--params', CONFIG, '--set', 'speed_mps=20.0', '--set',
@@ -499,7 +504,9 @@ def test_vlz_and_third_octaves_agree_everywhere(recorded, tmp_path):
              for m in rec.messages if m.topic == '/trb_spectra/third_octave']
     rec_b = [conv.bands_from_message(deserialize_message(m.data, DiagnosticArray))
              for m in rec.messages if m.topic == '/trb_spectra/bands']
-    assert len(rec_t) == len(octaves) and len(rec_b) == len(bands)
+    # one third-octave message a recompute, recorded as published: the same stamps in turn
+    assert [t.stamp for t in rec_t] == [b.stamp for b in rec_b]
+    assert rec_b[-1].stamp == live.stamp and rec_t[-1].stamp == live_t.stamp
     csv_out = tmp_path / 'b.csv'
     assert _run('review', files[0], '--csv', csv_out).returncode == 0
     rows = [x for x in csv.DictReader(csv_out.open()) if x['stamp'] == live.stamp]

@@ -39,6 +39,7 @@ parameter, before any node starts.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import threading
 import time
@@ -99,6 +100,24 @@ class TRBSpectraFleet:
         # process-wide, and set before any section computes (see limit_math_threads)
         if self.sections:
             limit_math_threads(self.sections[0].settings.model.math_threads)
+        self.node = None
+        self.lines = {}
+        try:
+            self._start(context)
+        except BaseException as e:
+            # a section that cannot start, spans that overlap, or a stop signal (the context
+            # shut down) at any moment of the start-up: what was made finishes its files
+            if not isinstance(e, StartupError):
+                ignore_stop_signals()
+            try:                        # as a stop does: the graph teardown is bounded
+                self.destroy(timeout=STOP_TIMEOUT_S,
+                             leave_by=time.monotonic() + FLEET_STOP_S)
+            except Exception:           # noqa: BLE001 - a node's teardown on a context shut
+                pass                    # down: the files were finished before it
+            raise
+
+    def _start(self, context):
+        """Make a node per section, then the fleet's own node and its lines."""
         for s in self.sections:
             try:
                 node = TRBSpectraNode(context=context, namespace=s.namespace,
@@ -107,21 +126,12 @@ class TRBSpectraFleet:
                                       compute_share=self.share, parameter_events=False,
                                       line_inputs=False, timers=False)
             except StartupError as e:
-                self.destroy(timeout=STOP_TIMEOUT_S)
                 raise StartupError(f'{s.label}: {e}') from None
-            except BaseException:
-                # a stop signal (or the context shut down) while the sections start: the
-                # nodes made so far finish their files before it goes on
-                ignore_stop_signals()
-                self.destroy(timeout=STOP_TIMEOUT_S)
-                raise
             self.nodes.append(node)
         self._by_name = {n.get_fully_qualified_name(): n for n in self.nodes}
-        #: the fleet's own node: the process-level inputs and the sections' housekeeping
-        self.node = None
-        self.lines = {}
         if self.nodes:
             name = 'trb_spectra_fleet_' + self.sections[0].section_id.replace('-', '_')
+            #: the fleet's own node: the process-level inputs and the sections' housekeeping
             self.node = Node(name, context=context)
             events = TOPICS['/parameter_events']
             self.node.create_subscription(events.message_class(), events.name,
@@ -440,8 +450,24 @@ def main(args=None) -> int:
 
 def _running(sections, workers) -> Running:
     """Build the fleet and its two executors (its own node on a thread of its own)."""
-    fleet = TRBSpectraFleet(sections, workers=workers)
-    executor, own = fleet.add_to(SingleThreadedExecutor(), SingleThreadedExecutor())
+    try:
+        fleet = TRBSpectraFleet(sections, workers=workers)
+    except StartupError:
+        raise
+    except BaseException:
+        if rclpy.ok():
+            raise
+        # a stop during the start-up: every file made is finished, the rest of the sections'
+        # teardown on the graph is left to the process's end, as after a stop (FLEET_STOP_S)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
+    try:
+        executor, own = fleet.add_to(SingleThreadedExecutor(), SingleThreadedExecutor())
+    except BaseException:
+        ignore_stop_signals()           # the context shut down under the start-up
+        fleet.destroy(timeout=STOP_TIMEOUT_S, leave_by=time.monotonic())
+        raise
 
     def spin_own():
         while True:             # the fleet's own thread: routing, housekeeping, events

@@ -29,7 +29,7 @@ from .launch import own_arguments, run, Running, StartupError
 from .parameters import NodeParameters
 from .recording import Recording
 from .sections import record_budget_warnings
-from ..host import keep_freed_memory, limit_math_threads, process_age_s
+from ..host import ignore_stop_signals, keep_freed_memory, limit_math_threads, process_age_s
 from ..live import Section, SectionError
 from ..live.alarms import thresholds
 from ..live.worker import ComputeShare
@@ -168,6 +168,15 @@ class TRBSpectraNode(Node):
         settings = self.parameters.settings
         limit_math_threads(settings.model.math_threads)
         keep_freed_memory()                 # process-wide: recomputes reuse their memory
+        self.recording = None
+        try:
+            self._start(settings, compute_share, parameter_events, line_inputs, timers)
+        except BaseException:
+            self._undo_start()      # a start-up that failed midway leaves nothing running
+            raise
+
+    def _start(self, settings, compute_share, parameter_events, line_inputs, timers):
+        """Make the section, the endpoints and the recording; submit the first compute."""
         try:
             self.section = Section(self.parameters.params, settings, _Outputs(self),
                                    compute_share=compute_share)
@@ -214,6 +223,17 @@ class TRBSpectraNode(Node):
                                                 .housekeep(time.monotonic())),
                                   clock=self._steady)
         self.section.submit(self.get_clock().now().to_msg(), 'start-up')
+
+    def _undo_start(self):
+        """Stop the threads a failed start-up had started; finish the file it had opened."""
+        if self.section is not None:
+            self.section.request_stop()
+        if self.recording is not None:
+            self.recording.request_close()
+        if self.section is not None:
+            self.section.close(STOP_TIMEOUT_S)
+        if self.recording is not None:
+            self.recording.close(STOP_TIMEOUT_S)
 
     # -- inputs: decode, hand to the section, record what it took ------------------------
     def _guarded(self, key, take):
@@ -454,8 +474,13 @@ def main(args=None) -> int:
     def build():
         from rclpy.executors import SingleThreadedExecutor
         node = TRBSpectraNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+        try:
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+        except BaseException:
+            ignore_stop_signals()       # the context shut down under the start-up
+            node.finish(STOP_TIMEOUT_S)
+            raise
         return Running(executor.spin,
                        lambda: node.destroy_node(timeout=STOP_TIMEOUT_S),
                        lambda: node.compute_abandoned,
