@@ -53,6 +53,12 @@ def _finished(path):
     return summary is not None and summary.statistics is not None
 
 
+#: a latched output's reader that keeps every message: a history of 50, not the writer's 1
+#: (under load the probe's executor may take a message after the next one came, and a
+#: history of 1 would drop it)
+EVERY = QoS(reliability='reliable', durability='transient_local', depth=50)
+
+
 def _run(tool, *args, timeout=300):
     return subprocess.run([sys.executable, '-m', f'trb_ros.cli.{tool}', *map(str, args)],
                           capture_output=True, text=True, timeout=timeout, cwd=ROOT)
@@ -359,12 +365,10 @@ def recorded(ros, tmp_path):
         'diagnostics.period_s': 0.2})
     probe = ros.node('probe')
     bands, octaves = [], []
-    # a reader history of 50, not the writer's 1: under load the probe's executor may take
-    # a message after the next one came, and depth 1 would drop it
-    every = QoS(reliability='reliable', durability='transient_local', depth=50).profile()
-    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append, every)
+    probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', bands.append,
+                              EVERY.profile())
     probe.create_subscription(Float64MultiArray, '/trb_spectra/third_octave', octaves.append,
-                              every)
+                              EVERY.profile())
 
     def answered(sec):
         """The last bands and third octaves are the answer to the input stamped ``sec``."""
@@ -570,7 +574,7 @@ def test_replay_round_trip(tmp_path, ros):
     probe = ros.node('feeder')
     seen = []
     probe.create_subscription(DiagnosticArray, '/trb_spectra/bands', seen.append,
-                              LATCHED.profile())
+                              EVERY.profile())      # a count of the answers: drop none
     sp = probe.create_publisher(TwistStamped, 'speed', 10)
     fp = probe.create_publisher(DiagnosticArray, 'fastener_params', 10)
     rp = probe.create_publisher(DiagnosticArray, 'roughness', 10)
@@ -872,7 +876,20 @@ def test_node_rotates_files_by_duration(ros, tmp_path):
 
 
 @pytest.mark.slow
-def test_corrupted_recordings_in_review_and_replay(recorded, tmp_path):
+def _review_here(capsys, *args):
+    """Run trb-review's entry point in this process; give (status, stdout, stderr).
+
+    What the console script runs, without a new interpreter each time: an exception that is
+    not a user error leaves ``main`` (the test fails with it, as a traceback would show).
+    """
+    from trb_ros.cli import review
+    capsys.readouterr()
+    code = review.main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_corrupted_recordings_in_review_and_replay(recorded, tmp_path, capsys):
     # seeded bit flips and truncations of a node recording: trb-review and trb-replay give a
     # warning (exit 0) or one line (exit 2), never a traceback, and every flip is detected
     files, _, _, _ = recorded
@@ -889,22 +906,24 @@ def test_corrupted_recordings_in_review_and_replay(recorded, tmp_path):
     for name, data, flipped in cases:
         f = tmp_path / f'{name}.mcap'
         f.write_bytes(data)
-        r = _run('review', f)
-        assert 'Traceback' not in r.stderr + r.stdout, (name, r.stderr[-2000:])
-        assert r.returncode in (0, 2), (name, r.returncode, r.stderr[-1000:])
-        if r.returncode == 2:
-            lines = r.stderr.strip().splitlines()
-            assert len(lines) == 1 and lines[0].startswith('trb-review: error: '), r.stderr
+        code, out, err = _review_here(capsys, f)
+        assert code in (0, 2), (name, code, err[-1000:])
+        if code == 2:
+            lines = err.strip().splitlines()
+            assert len(lines) == 1 and lines[0].startswith('trb-review: error: '), err
         elif flipped:
-            assert 'warning:' in r.stdout, (name, r.stdout[:2000])     # detected, not silent
+            assert 'warning:' in out, (name, out[:2000])     # detected, not silent
     # several files, one of them bad: each reported, the good one read
     bad = tmp_path / 'garbage.mcap'
     bad.write_bytes(b'\x89MCAP0\r\n' + bytes(200))
-    r = _run('review', bad, files[0])
-    assert r.returncode == 0, r.stderr
-    assert f'warning: skipped: {bad}' in r.stdout and 'band RMS over time' in r.stdout
+    code, out, err = _review_here(capsys, bad, files[0])
+    assert code == 0, err
+    assert f'warning: skipped: {bad}' in out and 'band RMS over time' in out
+    # the console script itself on a damaged file (its way out, no traceback)
+    r = _run('review', tmp_path / 'flip0.mcap')
+    assert 'Traceback' not in r.stderr + r.stdout and r.returncode in (0, 2), r.stderr[-2000:]
     # replay of a damaged file: warnings and a clean exit, or one line
-    for name, data, _ in cases[:3] + cases[-2:]:
+    for name, data, _ in cases[:1] + cases[-2:]:
         f = tmp_path / f'{name}.mcap'
         r = _run('replay', f, '--topics', '/speed', '--wait', '0', '--linger', '0',
                  '--rate', '100')

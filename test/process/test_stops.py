@@ -203,15 +203,20 @@ def test_a_200_section_fleet_stops_within_5_s_with_every_file_finished(ros, tmp_
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+@pytest.mark.parametrize('sig, delays', [(signal.SIGINT, (0.0, 0.3, 1.0, 2.5)),
+                                         (signal.SIGTERM, (0.1, 0.6, 1.6, 2.5)),
+                                         (signal.SIGHUP, (0.0, 0.6, 1.6))],
+                         ids=['sigint', 'sigterm', 'sighup'])
 def test_a_stop_signal_at_any_moment_of_the_start_up_exits_0_without_a_traceback(
-        tmp_path, sig):
+        tmp_path, sig, delays):
     # issue 32: SIGINT or SIGTERM in the first 0.3-2.5 s of a node gave a
     # KeyboardInterrupt/RCLError traceback and exit -2 or 1.  The moments count from the
     # process's first line (it has taken the stop signals): before it the interpreter is
     # still starting, nothing of ours runs, and a signal does what it does to any program
-    # (0.1 s after the start was before it with two suites on two cores: -15, -1, 1)
-    for k, delay in enumerate((0.0, 0.1, 0.3, 0.6, 1.0, 1.6, 2.5)):
+    # (0.1 s after the start was before it with two suites on two cores: -15, -1, 1).
+    # The three signals take one path (trb_ros.host.STOP_SIGNALS): the moments 0-2.5 s are
+    # shared out among them, each signal early, midway and late in the start-up.
+    for k, delay in enumerate(delays):
         proc = start_node(record_dir=str(tmp_path / f'rec{k}'))
         _until(proc, lambda p: _catches(p.pid, signal.SIGTERM), proc.poll, 0.001, 60)
         time.sleep(delay)
