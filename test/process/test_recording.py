@@ -371,7 +371,7 @@ def recorded(ros, tmp_path):
                               EVERY.profile())
 
     def answered(sec):
-        """The last bands and third octaves are the answer to the input stamped ``sec``."""
+        """Tell whether the last bands and third octaves answer the input stamped ``sec``."""
         return (bands and octaves and bands[-1].header.stamp.sec == sec and
                 conv.third_octave_from_message(octaves[-1]).stamp ==
                 conv.bands_from_message(bands[-1]).stamp)
@@ -877,7 +877,8 @@ def test_node_rotates_files_by_duration(ros, tmp_path):
 
 @pytest.mark.slow
 def _review_here(capsys, *args):
-    """Run trb-review's entry point in this process; give (status, stdout, stderr).
+    """
+    Run trb-review's entry point in this process; give (status, stdout, stderr).
 
     What the console script runs, without a new interpreter each time: an exception that is
     not a user error leaves ``main`` (the test fails with it, as a traceback would show).

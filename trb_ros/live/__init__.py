@@ -13,6 +13,18 @@ The live core: what a section does between its inputs and its outputs, with no R
 
 Nothing here imports rclpy, a message package or :mod:`trb_ros.ros` (``test_layers``).
 """
-from .section import check_speed, NODE_PASSAGES_KEPT, Section, SectionError, SectionOutputs
-
 __all__ = ['Section', 'SectionOutputs', 'SectionError', 'NODE_PASSAGES_KEPT', 'check_speed']
+
+
+def __getattr__(name):
+    """
+    Give the names of :mod:`.section` on first use (PEP 562).
+
+    Its imports (the pad fits' scipy.optimize and scipy.stats) take about a second, which a
+    tool that only reads messages or answers ``--help`` (:mod:`trb_ros.live.alarms` through
+    :mod:`trb_ros.ros.messages`) does not need to pay.
+    """
+    if name in __all__:
+        from . import section
+        return getattr(section, name)
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

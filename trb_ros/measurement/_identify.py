@@ -33,7 +33,6 @@ import math
 import time
 
 import numpy as np
-from scipy import optimize, stats
 
 from ._passages import match_bands, MeasurementError
 from ..model import COMPONENTS, ComputeAborted, MODELS, PARAMETER_SPECS, TRBModel
@@ -386,6 +385,7 @@ def identify_pads(params: TRBParameters, passages, *, fit=DEFAULT_FIT,
     declared_levels = model_levels(x0)
     converged, x = True, x0.copy()
     try:
+        from scipy import optimize      # here: its import (~0.5 s) is for a fit's first use
         res = optimize.least_squares(fun, np.clip(x0, lo, hi), jac=jac, bounds=(lo, hi),
                                      method='trf', x_scale=1.0,
                                      max_nfev=max(1, limit[0] // (len(names) + 1)),
@@ -421,6 +421,7 @@ def identify_pads(params: TRBParameters, passages, *, fit=DEFAULT_FIT,
         except np.linalg.LinAlgError:
             cov = np.full(info.shape, np.inf)
     sd = np.sqrt(np.abs(np.diag(cov)))
+    from scipy import stats
     tq = float(stats.t.ppf(0.95, dof)) if dof > 0 else math.inf
     estimate, ci90, identifiable = _values(names, x), {}, {}
     for i, n in enumerate(names):

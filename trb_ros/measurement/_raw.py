@@ -23,7 +23,6 @@ sample rate is at least :data:`MIN_SAMPLES_PER_HZ` times its upper edge (the ana
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
 
 from ._passages import MeasurementError, MIN_BANDS
 from ..model import A_REF_M_S2
@@ -95,6 +94,7 @@ def window_levels(time_s, acceleration_m_s2, *, nominal_hz, lower_hz, upper_hz,
                                f'(the step is {step:.4g} s); allowed: steps up to '
                                f'{GAP_FACTOR:g} x the step')
     fs = 1.0 / step
+    from scipy import signal            # here: a tool that never cuts windows skips it
     f, psd = signal.periodogram(a - a.mean(), fs=fs, window='hann', detrend=False,
                                 scaling='density')
     df = fs / a.size
