@@ -17,3 +17,21 @@ def test_the_core_and_the_nodes_parts_load_without_rclpy():
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == '[]'
+
+
+def test_a_tool_that_reads_messages_does_not_load_the_fits():
+    # before: trb-review, trb-replay and every --help loaded the pad fits' scipy.optimize and
+    # scipy.stats through trb_ros.live's package (1.6-1.9 s a start; 0.3-0.6 s now): the
+    # codecs, the settings and the review load neither, nor the live core's section
+    code = ('import sys, trb_ros.ros.messages, trb_ros.ros.settings, trb_ros.ros.review, '
+            'trb_ros.cli.review, trb_ros.cli.replay, trb_ros.measurement; '
+            'print(sorted(m for m in ("scipy.optimize", "scipy.stats", "scipy.signal", '
+            '"trb_ros.live.section", "trb_ros.live.identify") if m in sys.modules))')
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == '[]'
+    # and the names load on first use, from the package as before
+    r = subprocess.run([sys.executable, '-c', 'from trb_ros.live import Section, check_speed; '
+                        'import trb_ros.live as m; print(m.SectionError.__module__)'],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == 'trb_ros.live.section', r.stderr
