@@ -2,7 +2,8 @@
 The fuzz suite against the ROS-free core, in-process (issue 32): generated, not hand-written.
 
 Every input of ``TOPICS`` gets messages drawn from its class's declared field types
-(:mod:`fuzz`), through the node's own gate (:func:`trb_ros.ros.node.section_inputs`) into a
+(:mod:`fuzz`), through the node's own gate
+(:func:`trb_ros.ros.section_io.section_inputs`) into a
 :class:`trb_ros.live.Section`; every parameter spec gets values from its declaration through
 the node's on-set check (:func:`trb_ros.ros.settings.apply_changes`).  The properties:
 
@@ -23,7 +24,7 @@ from trb_ros.live import Section
 from trb_ros.model import PARAMETER_SPECS, ParameterError, TRBParameters
 from trb_ros.ros import messages as conv
 from trb_ros.ros.interface import INPUTS
-from trb_ros.ros.node import section_inputs
+from trb_ros.ros.section_io import section_inputs
 from trb_ros.ros.settings import ALL_PARAMETER_SPECS, apply_changes, NodeSettings
 
 #: examples per input (a fifth of it per parameter): thousands in all, in seconds;

@@ -4,16 +4,16 @@
 A thin adapter around the ROS-free section (:class:`trb_ros.live.Section`): every endpoint is
 made from :data:`trb_ros.ros.interface.TOPICS`; an input is decoded
 (:mod:`trb_ros.ros.messages`), handed to the section, and recorded only when the section took
-it; what the section emits is encoded, published and recorded here.  The parameters are one
-object (:class:`trb_ros.ros.parameters.NodeParameters`), the process's life one function
-(:func:`trb_ros.ros.launch.run`).
+it (the gate, :func:`trb_ros.ros.section_io.section_inputs`); what the section emits is
+encoded, published and recorded through :class:`trb_ros.ros.section_io.NodeOutputs`.  The
+parameters are one object (:class:`trb_ros.ros.parameters.NodeParameters`), the process's
+life one function (:func:`trb_ros.ros.launch.run`).
 
 No exception leaves a callback of this node: an unexpected one is one ERROR line, counted in
 ``/diagnostics`` (``unexpected_errors``), and the section goes on with its last results.
 """
 from __future__ import annotations
 
-import math
 import sys
 import time
 from types import SimpleNamespace
@@ -21,117 +21,23 @@ from types import SimpleNamespace
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
-from rclpy.time import Time as RosTime
 
 from . import messages as conv
-from .interface import ACCELERATION_TOPICS, NODE_NAME, TOPICS
+from .interface import NODE_NAME, TOPICS
 from .launch import own_arguments, run, Running, StartupError
 from .parameters import NodeParameters
 from .recording import Recording
+from .section_io import NodeOutputs, section_inputs
 from .sections import record_budget_warnings
 from ..host import ignore_stop_signals, keep_freed_memory, limit_math_threads, process_age_s
 from ..live import Section, SectionError
-from ..live.alarms import thresholds
 from ..live.worker import ComputeShare
 from ..recording.mcap import RecorderState
 
-__all__ = ['TRBSpectraNode', 'section_inputs', 'main', 'STOP_TIMEOUT_S']
+__all__ = ['TRBSpectraNode', 'main', 'STOP_TIMEOUT_S']
 
 #: How long a stopping node waits for a compute under way before it abandons it (s).
 STOP_TIMEOUT_S = 1.0
-
-
-def _rank(status):
-    """Rank a ``~/bands`` status: its level, then its summed band RMS (worse is higher)."""
-    v = conv.status_values(status)
-    return (status.level, sum(float(v[k]) for k in v if k.endswith('_rms_m_s2')))
-
-
-def section_inputs(section: Section, *, own_name: str, line_inputs: bool = True) -> dict:
-    """
-    Give ``{input key: take(msg) -> record?}`` for every input ``section`` takes: the gate.
-
-    Each ``take`` decodes its message (:mod:`trb_ros.ros.messages`: InputError, one line,
-    for what the model could not use) and hands it to the section, which refuses in one
-    line what its state cannot take; it returns True when the input was taken (to be
-    recorded).  The node's callbacks and the fuzz suite call the same table.
-    """
-    s, settings = section, section.settings
-    handlers = {
-        'speed': lambda m: s.on_speed(conv.speed_from_twist(m), m.header.stamp),
-        'fastener_params': lambda m: s.on_fastener(conv.fastener_update_from_diagnostics(
-            m, s.params.fastener.reference_frequency_hz), m.header.stamp),
-        'roughness': lambda m: s.on_roughness(conv.roughness_from_diagnostics(m),
-                                              m.header.stamp),
-        'measured_vibration': lambda m: s.on_passage(conv.passage_from_diagnostics(m),
-                                                     m.header.stamp),
-        '/parameter_events': lambda ev: ev.node == own_name}
-    if settings.section.chainage_m >= 0 and line_inputs:
-        handlers['train_position'] = lambda m: s.on_position(
-            conv.position_from_odometry(m, time.monotonic()), m.header.stamp)
-    for c in settings.measure.acceleration:
-        handlers[ACCELERATION_TOPICS[c]] = (
-            lambda m, c=c: s.on_samples(c, conv.sample_from_imu(m, c)))
-    return handlers
-
-
-class _Outputs:
-    """The section's outputs on the node: encode, publish, record (see SectionOutputs)."""
-
-    def __init__(self, node: 'TRBSpectraNode'):
-        self._node = node
-
-    def result(self, job, result, solver):
-        """Worker thread: the result messages, published and recorded."""
-        n = self._node
-        bands = conv.bands_message(result, stamp=job.stamp, section_id=job.settings.section_id,
-                                   limits=thresholds(job.settings))
-        n.section.keep_worst({st.name: (_rank(st), st) for st in bands.status})
-        n.last_bands = bands
-        msgs = {'~/bands': bands,
-                '~/band_levels': conv.band_levels_message(result, stamp=job.stamp),
-                '~/third_octave': conv.third_octave_message(result, stamp=job.stamp),
-                '~/spectra': conv.spectra_message(result, stamp=job.stamp)}
-        record_spectra = n.recording.spectra_due(result.parameters)
-        for key, msg in msgs.items():
-            if n.section.worker.stopping:
-                return
-            n.publish(key, msg, record=key != '~/spectra' or record_spectra)
-
-    def passage(self, passage, worst):
-        """Publish a closed passage: its worst statuses (else the last results)."""
-        n = self._node
-        statuses = list(worst) or (list(n.last_bands.status) if n.last_bands else [])
-        exit_s = passage.exit_stamp_s
-        stamp = (RosTime(nanoseconds=int(round(exit_s * 1e9))).to_msg()
-                 if math.isfinite(exit_s) and exit_s >= 0 else n.get_clock().now().to_msg())
-        n.publish('~/passage', conv.passage_message(passage, statuses, stamp=stamp))
-        n.passages_published += 1
-
-    def estimate(self, job, estimate, level, message, applied):
-        """Publish ``~/pad_estimate`` and ``~/residual`` (identifier thread)."""
-        n, s = self._node, job.settings
-        msgs = {'~/pad_estimate': conv.pad_estimate_message(
-                    estimate, stamp=job.stamp, section_id=s.section_id, level=level,
-                    message=message, passage_ids=[p.passage_id for p in job.passages],
-                    applied=applied),
-                '~/residual': conv.residual_message(
-                    estimate, job.passages[-1].passage_id, stamp=job.stamp,
-                    section_id=s.section_id)}
-        for key, msg in msgs.items():
-            if n.section.worker.stopping:
-                return
-            n.publish(key, msg)
-
-    def request_parameters(self, changes, stamp, source):
-        """Through the node's own parameter service: one validation, on /parameter_events."""
-        return self._node.parameters.request(changes, stamp, source)
-
-    def reject(self, line):
-        self._node.get_logger().warning(line)
-
-    def log(self, level, line):
-        getattr(self._node.get_logger(), level)(line)
 
 
 class TRBSpectraNode(Node):
@@ -178,7 +84,7 @@ class TRBSpectraNode(Node):
     def _start(self, settings, compute_share, parameter_events, line_inputs, timers):
         """Make the section, the endpoints and the recording; submit the first compute."""
         try:
-            self.section = Section(self.parameters.params, settings, _Outputs(self),
+            self.section = Section(self.parameters.params, settings, NodeOutputs(self),
                                    compute_share=compute_share)
         except SectionError as e:
             raise StartupError(str(e)) from None
