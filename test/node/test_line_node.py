@@ -110,7 +110,9 @@ def test_a_fleet_line_takes_positions_from_its_one_subscription(ros, tmp_path):
     feed = ros.node('line_feed')
     pub = feed.create_publisher(Odometry, '/line1/train_position', 10)
     assert ros.spin_until(lambda: pub.get_subscription_count() == 1, 30)   # one, not six
-    assert ros.spin_until(lambda: all(n.last_result is not None for n in fleet.nodes), 60)
+    # each start-up compute counted (the worker counts it after it set last_result: under
+    # two suites at once a count taken between the two was one short)
+    assert ros.spin_until(lambda: all(n.worker_stats.recomputes >= 1 for n in fleet.nodes), 60)
     before = [n.worker_stats.recomputes for n in fleet.nodes]
     pub.publish(conv.odometry_message('T1', 85.0, 15.0, Time(sec=1_800_000_000)))
     assert ros.spin_until(lambda: fleet.nodes[2].worker_stats.recomputes == before[2] + 1, 30)

@@ -74,8 +74,9 @@ def test_a_train_passing_computes_on_entry_and_publishes_one_passage_record(ros,
     node = start_node(ros, tmp_path / 'rec', **{'section.chainage_m': CHAINAGE})
     probe = LineProbe(ros)
     probe.wait_connected()
-    # the start-up compute first (under load it had not ended when the count was taken)
-    assert ros.spin_until(lambda: node.last_result is not None, 60)
+    # the start-up compute counted first (under load it had not ended when the count was
+    # taken; the worker counts it after it sets last_result)
+    assert ros.spin_until(lambda: node.worker_stats.recomputes >= 1, 60)
     recomputes = node.worker_stats.recomputes
     # 40 s of a train at 20 m/s from 600 m: on the span from 1000 m to its rear past 1030 m
     probe.drive('T101', 600.0, 20.0, t0=1_800_000_000.0, steps=80)
