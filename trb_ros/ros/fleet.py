@@ -450,11 +450,16 @@ def main(args=None) -> int:
 
 def _running(sections, workers) -> Running:
     """Build the fleet and its two executors (its own node on a thread of its own)."""
+    fleet = None
     try:
-        fleet = TRBSpectraFleet(sections, workers=workers)
+        fleet = TRBSpectraFleet(sections, workers=workers)      # cleans up after itself
+        executor, own = fleet.add_to(SingleThreadedExecutor(), SingleThreadedExecutor())
     except StartupError:
         raise
     except BaseException:
+        if fleet is not None:           # made, then the context shut down under the start-up
+            ignore_stop_signals()
+            fleet.destroy(timeout=STOP_TIMEOUT_S, leave_by=time.monotonic() + FLEET_STOP_S)
         if rclpy.ok():
             raise
         # a stop during the start-up: every file made is finished, the rest of the sections'
@@ -462,12 +467,6 @@ def _running(sections, workers) -> Running:
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(0)
-    try:
-        executor, own = fleet.add_to(SingleThreadedExecutor(), SingleThreadedExecutor())
-    except BaseException:
-        ignore_stop_signals()           # the context shut down under the start-up
-        fleet.destroy(timeout=STOP_TIMEOUT_S, leave_by=time.monotonic())
-        raise
 
     def spin_own():
         while True:             # the fleet's own thread: routing, housekeeping, events

@@ -78,7 +78,8 @@ class TRBSpectraNode(Node):
         try:
             self._start(settings, compute_share, parameter_events, line_inputs, timers)
         except BaseException:
-            self._undo_start()      # a start-up that failed midway leaves nothing running
+            self.request_stop()     # a start-up that failed midway leaves nothing running
+            self.finish(STOP_TIMEOUT_S)
             raise
 
     def _start(self, settings, compute_share, parameter_events, line_inputs, timers):
@@ -129,17 +130,6 @@ class TRBSpectraNode(Node):
                                                 .housekeep(time.monotonic())),
                                   clock=self._steady)
         self.section.submit(self.get_clock().now().to_msg(), 'start-up')
-
-    def _undo_start(self):
-        """Stop the threads a failed start-up had started; finish the file it had opened."""
-        if self.section is not None:
-            self.section.request_stop()
-        if self.recording is not None:
-            self.recording.request_close()
-        if self.section is not None:
-            self.section.close(STOP_TIMEOUT_S)
-        if self.recording is not None:
-            self.recording.close(STOP_TIMEOUT_S)
 
     # -- inputs: decode, hand to the section, record what it took ------------------------
     def _guarded(self, key, take):
@@ -327,12 +317,17 @@ class TRBSpectraNode(Node):
     # -- stopping ------------------------------------------------------------------------
     def request_stop(self):
         """Stop computing after the work under way and finish the recording, not waiting."""
-        self.section.request_stop()
-        self.recording.request_close()
+        if self.section is not None:        # None: a start-up that failed before it was made
+            self.section.request_stop()
+        if self.recording is not None:
+            self.recording.request_close()
 
     def finish(self, timeout: float = 10.0):
         """Stop the section's threads (up to ``timeout`` s) and finish the recording."""
-        self.section.close(timeout)
+        if self.section is not None:
+            self.section.close(timeout)
+        if self.recording is None:
+            return
         dropped = self.recording.close(max(timeout, 1.0))   # summary and index written
         if dropped:
             self.get_logger().warning(f'recording: {dropped} queued messages could not be '
