@@ -33,7 +33,8 @@ def measured(passages, components=MEASURED, rng=None, offset=OFFSET_DB, bands=No
                 lv = lv + NOISE_DB * rng.standard_normal(lv.size)
             spectra.append(MeasuredSpectrum(component=s.component,
                                             band_hz=[s.band_hz[i] for i in keep], level_db=lv))
-        out.append(Passage(passage_id=p.passage_id, speed_mps=p.speed_mps, spectra=spectra))
+        out.append(Passage(passage_id=p.passage_id, speed_mps=p.speed_mps, spectra=spectra,
+                           temperature_c=p.temperature_c))
     return out
 
 

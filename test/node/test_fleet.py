@@ -332,6 +332,28 @@ def test_a_fleet_shares_geometry_and_keeps_sections_apart(ros, tmp_path):
     assert np.array_equal(b.last_result.acceleration_m_s2, ref_b.acceleration_m_s2)
 
 
+def test_one_pad_temperature_sensor_remapped_to_two_sections_sets_both(ros, tmp_path):
+    # issue 34: a section's pad_temperature is remappable, so one sensor serves two spans;
+    # the third section keeps its own topic and its temperature
+    sensor = '/line1/deck_sensor/temperature'
+    sections = [Section(namespace=f'/line1/bridge_{x}', parameters=dict(SWEEP),
+                        remap={'pad_temperature': sensor}) for x in 'ab']
+    sections.append(Section(namespace='/line1/bridge_c', parameters=dict(SWEEP)))
+    fleet = start_fleet(ros, tmp_path, sections, workers=2)
+    a, b, c = fleet.nodes
+    assert ros.spin_until(lambda: all(n.last_result is not None for n in fleet.nodes), 60)
+    probe = ros.node('temperature_probe')
+    from trb_ros.ros.messages import temperature_message
+    pub = probe.create_publisher(TOPICS['pad_temperature'].message_class(), sensor,
+                                 TOPICS['pad_temperature'].qos.profile())
+    assert ros.spin_until(lambda: pub.get_subscription_count() == 2, 20)
+    pub.publish(temperature_message(-8.0, probe.get_clock().now().to_msg()))
+    assert ros.spin_until(lambda: all(
+        n.last_result.parameters.fastener.temperature_c == -8.0 for n in (a, b)), 30)
+    assert c.last_result.parameters.fastener.temperature_c == 20.0
+    assert c.get_parameter('fastener.temperature_c').value == 20.0
+
+
 @pytest.mark.slow
 def test_a_slow_section_does_not_stall_the_others(ros, tmp_path):
     # "slow": a frequency step of 0.03 Hz (6633 frequencies) costs several seconds

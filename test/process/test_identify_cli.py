@@ -135,3 +135,34 @@ def test_readmes_identify_example_says_what_it_prints(tmp_path):
     assert f'{e["estimate"]["fastener.slope"]:.4f}' == said.group(2)
     assert (f'{lo / 1e6:.2f}', f'{hi / 1e6:.2f}') == said.group(3, 4)
     assert not lo <= 2.5e7 <= hi and abs(e['estimate'][k] / 2.5e7 - 1) < 0.005
+
+
+def test_trb_identify_reads_each_passages_temperature_and_gives_k0_at_the_reference(tmp_path):
+    # issue 34: the FE reference's healthy pads at -10, 15 and 40 degC (seasons_k0_40.csv),
+    # the column temperature_c per passage: K0 at 20 degC as declared, and K at each
+    # passage's temperature in the JSON
+    import json
+    from fe_data import DATA
+    rows = (DATA / 'seasons_k0_40.csv').read_text().splitlines()
+    keep = [rows[0]] + [r for r in rows[1:] if r.split(',')[2] in ('-10', '15', '40')
+                        and r.split(',')[3] in ('wheelset', 'rail', 'bridge')]
+    path = tmp_path / 'year.csv'
+    path.write_text('\n'.join(keep) + '\n')
+    r = trb_identify('--params', str(CONFIG), '--measured', str(path))
+    assert r.returncode == 0, r.stderr
+    assert 'at 20 degC' in r.stdout and 'pads at -10 to 40 degC' in r.stdout, r.stdout
+    r = trb_identify('--params', str(CONFIG), '--measured', str(path), '--json',
+                     str(tmp_path / 'e.json'))
+    assert r.returncode == 0, r.stderr
+    d = json.loads((tmp_path / 'e.json').read_text())
+    assert abs(d['estimate'][K0] / 4.0e7 - 1) < 0.02, d['estimate']    # noise-free FE levels
+    assert d['reference_temperature_c'] == 20.0
+    at = {a['passage']: a for a in d['at_temperature']}
+    assert at['-10C_60kmh']['temperature_c'] == -10.0 and len(at) == 6
+    # stiffer at -10 degC, softer at 40 degC: a_T^k of the default WLF (2.07 and 0.73, by hand
+    # in test_temperature.py)
+    k = d['stiffness_at_identified_n_per_m']
+    assert at['-10C_60kmh']['stiffness_at_identified_n_per_m'] / k == pytest.approx(
+        (10 ** (222 / 91.6)) ** 0.1306, rel=1e-6)
+    assert at['40C_80kmh']['stiffness_at_identified_n_per_m'] / k == pytest.approx(
+        (10 ** (-148 / 141.6)) ** 0.1306, rel=1e-6)

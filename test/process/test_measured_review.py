@@ -34,7 +34,7 @@ def test_fe_passages_give_the_pad_estimate_within_5_percent_and_warn_35_percent_
     assert e['level'] == 'WARN', e['message']             # |0.65 - 1| = 0.35: warn 0.2, error 0.5
     assert abs(e['drift_ratio'] - 0.35) < 0.05
     # issue 33: the line leads with K0 (the datasheet stiffness), K(f*) beside it, both named
-    assert e['message'].startswith(f'pad K0 {e[K0] / 1e6:.4g} kN/mm (90 %: ')
+    assert e['message'].startswith(f'pad K0 at 20 degC {e[K0] / 1e6:.4g} kN/mm (90 %: ')
     assert f'stiffness at the identified frequency {e["identified_frequency_hz"]:.0f} Hz' in \
         e['message']
     assert e['passage_ids'].count(',') == 2 and e['better_model'] in ('CS', 'FDS')
@@ -106,3 +106,70 @@ def test_fe_passages_give_the_pad_estimate_within_5_percent_and_warn_35_percent_
     assert d['stiffness_at_identified_n_per_m'] == pytest.approx(
         e['stiffness_at_identified_n_per_m'], rel=1e-6)
     assert d['residual_rms_db']['fitted'] == pytest.approx(e['residual_rms_fitted_db'], rel=1e-6)
+
+
+@pytest.mark.slow
+def test_pads_through_the_seasons_live_compensated_then_reviewed(ros, tmp_path):
+    # issue 34 live: pad_temperature steps, then FE-made passages at those temperatures
+    # (test/data/fe_passages/seasons_*.csv, the FE reference's pads at each temperature):
+    # healthy pads on a -10 degC morning and worn ones (0.7 K0) on a 40 degC afternoon,
+    # the passages carrying no temperature (the node takes its own); then healthy pads whose
+    # passages carry temperature_c = -5 while the node still reads 40 degC
+    import dataclasses
+    import numpy as np
+    from fe_data import DATA, measured
+    from sensor_msgs.msg import Temperature
+    from trb_ros.measurement import read_passages_csv
+    from trb_ros.ros.interface import TOPICS
+    node = start_node(ros, tmp_path / 'rec')
+    probe = MeasuringProbe(ros)
+    temp = probe.n.create_publisher(Temperature, 'pad_temperature',
+                                    TOPICS['pad_temperature'].qos.profile())
+    probe.wait_connected()
+    assert ros.spin_until(lambda: temp.get_subscription_count() > 0, 30)
+    rng, sec = np.random.default_rng(2026), [1_800_000_000]
+    declared = node.get_parameter(K0).value
+
+    def year(name):
+        return read_passages_csv(DATA / name)
+
+    def send_at(name, t, *, own_temperature=None, set_temperature=True):
+        if set_temperature:
+            temp.publish(conv.temperature_message(t, Time(sec=sec[0])))
+            assert ros.spin_until(lambda: node.get_parameter('fastener.temperature_c').value
+                                  == t, 30)
+        day = [p for p in year(name) if p.temperature_c == t]
+        for i in range(5):
+            sec[0] += 60
+            p = measured([day[i % len(day)]], rng=rng)[0]
+            probe.send(dataclasses.replace(p, temperature_c=own_temperature), sec[0])
+        assert ros.spin_until(lambda: node.identify_idle and probe.estimates and
+                              probe.estimates[-1].header.stamp.sec == sec[0], 120)
+        return probe.estimate()
+
+    cold = send_at('seasons_k0_40.csv', -10.0)
+    assert abs(cold[K0] / declared - 1) < 0.05 and cold['level'] == 'OK', cold['message']
+    assert cold['temperature_c'] == -10.0 and cold['reference_temperature_c'] == 20.0
+    assert cold['stiffness_at_temperature_n_per_m'] > 1.8 * cold['stiffness_at_identified_n_per_m']
+    assert "at the newest passage's -10 degC" in cold['message']
+    hot = send_at('seasons_k0_28.csv', 40.0)
+    assert abs(hot[K0] / (0.7 * declared) - 1) < 0.05 and hot['level'] == 'WARN', hot['message']
+    assert (hot['temperature_min_c'], hot['temperature_max_c']) == (40.0, 40.0)
+    own = send_at('seasons_k0_40.csv', -5.0, own_temperature=-5.0, set_temperature=False)
+    assert node.get_parameter('fastener.temperature_c').value == 40.0
+    assert abs(own[K0] / declared - 1) < 0.05 and own['level'] == 'OK', own['message']
+    assert own['passage_temperature_c'] == '-5,-5,-5,-5,-5'
+    node.finish()
+    files = [str(f) for f in sorted((tmp_path / 'rec').glob('*.mcap'))]
+    r = subprocess.run([sys.executable, '-m', 'trb_ros.cli.review', *files, '--pads',
+                        str(tmp_path / 'pads')], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    import csv
+    with open(tmp_path / 'pads' / 'pad_estimates.csv') as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r['temperature_c']) for r in rows][-1] == -5.0
+    assert {float(r['temperature_c']) for r in rows} >= {-10.0, 40.0, -5.0}
+    assert all(float(r['reference_temperature_c']) == 20.0 for r in rows)
+    from PIL import Image
+    png = Image.open(tmp_path / 'pads' / 'pad_trend.png')
+    assert png.size == (900, 1040)      # four panels of 2.6 in at 100 dpi: the temperature's too

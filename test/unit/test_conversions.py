@@ -221,7 +221,9 @@ def _estimate():
         stiffness_at_identified_ci90=(3.2e7, 3.8e7), excitation_offset_db={'p1': 0.0},
         residual_rms_db={'declared': 2.0, 'fitted': 0.5, 'CS': 2.5, 'FDS': 2.0},
         better_model='FDS', passages=3, bands=12, levels=72, band_hz=(20.0, 25.0),
-        evaluations=9, compute_s=0.25, converged=True, per_component=(), sensitivity_db=0.8)
+        evaluations=9, compute_s=0.25, converged=True, per_component=(), sensitivity_db=0.8,
+        reference_temperature_c=20.0, passage_temperature_c={'p0': 15.0, 'p1': -5.0},
+        stiffness_at_passage_n_per_m={'p0': 4.0e7, 'p1': 7.0e7})
 
 
 def test_a_pad_estimate_has_one_flat_schema_that_the_message_and_review_render():
@@ -234,6 +236,10 @@ def test_a_pad_estimate_has_one_flat_schema_that_the_message_and_review_render()
                           + [f for f, _ in PAD_ESTIMATE_FIELDS] + [f'correlation.{k}|{s}'])
     assert flat['drift_ratio'] == pytest.approx(0.3)          # |3.5 / 5.0 - 1|, by hand
     assert flat[f'{s}.identifiable'] is False and flat['band_hz'] == '20,25'
+    assert (flat['temperature_c'], flat['stiffness_at_temperature_n_per_m']) == (-5.0, 7.0e7)
+    assert (flat['temperature_min_c'], flat['temperature_max_c']) == (-5.0, 15.0)
+    assert flat['passage_temperature_c'] == '15,-5'          # the passages' order
+    assert flat['passage_stiffness_at_identified_n_per_m'] == '40000000.0,70000000.0'
     msg = conv.pad_estimate_message(e, stamp=Time(), section_id='b1',
                                     level=Level.WARN, message='m', passage_ids=('p1',))
     back = conv.pad_estimate_from_message(msg)
@@ -274,9 +280,10 @@ def test_a_pad_estimates_line_leads_with_k0_and_names_the_stiffness_at_f_star():
     e = _estimate()
     level, line = pad_estimate_level(e, NodeSettings().alarm)
     assert level == Level.WARN                          # |35 / 50 - 1| = 0.3 >= warn 0.2
-    assert line.startswith('pad K0 28 kN/mm (90 %: 25 - 31), declared 40 (-30.0 %); '
-                           'stiffness at the identified frequency 77 Hz 35 kN/mm, declared 50 '
-                           '(-30.0 %); residual 0.50 dB RMS'), line
+    assert line.startswith('pad K0 at 20 degC 28 kN/mm (90 %: 25 - 31), declared 40 '
+                           '(-30.0 %); stiffness at the identified frequency 77 Hz 35 kN/mm, '
+                           "declared 50 (-30.0 %), 70 kN/mm at the newest passage's -5 degC; "
+                           'residual 0.50 dB RMS'), line
     k = 'fastener.stiffness_n_per_m'
     blind = dataclasses.replace(e, identifiable={**e.identifiable, k: False},
                                 stiffness_at_identified_ci90=(1e6, 1e9))
@@ -293,3 +300,27 @@ def test_a_pad_temperature_that_is_not_plausible_is_refused_in_one_line(value):
                        r'number in \[-60, 90\] degC$'):
         conv.temperature_from_message(m)
     assert conv.temperature_from_message(conv.temperature_message(-12.5)) == -12.5
+
+
+def test_a_measured_passage_carries_its_pads_temperature_or_none():
+    # issue 34: measured_vibration's optional temperature_c (degC), the same in every status
+    from trb_ros.measurement import MeasuredSpectrum, Passage
+    spec = [MeasuredSpectrum(component=c, band_hz=(50.0, 63.0, 80.0), level_db=(1.0, 2.0, 3.0))
+            for c in ('rail', 'bridge')]
+    p = Passage(passage_id='a', speed_mps=20.0, spectra=spec, temperature_c=-7.5)
+    assert conv.passage_from_diagnostics(conv.measured_vibration_message(p)).temperature_c \
+        == -7.5
+    bare = Passage(passage_id='a', speed_mps=20.0, spectra=spec)
+    m = conv.measured_vibration_message(bare)
+    assert 'temperature_c' not in {kv.key for st in m.status for kv in st.values}
+    assert conv.passage_from_diagnostics(m).temperature_c is None
+    m = conv.measured_vibration_message(p)
+    m.status[1].values[-1].value = '-7'
+    with pytest.raises(conv.InputError, match=r'^measured_vibration: temperature_c -7.5 and -7 '
+                       r'degC in one passage; allowed: the same in every status$'):
+        conv.passage_from_diagnostics(m)
+    for st in m.status:
+        st.values[-1].value = '120'
+    with pytest.raises(conv.InputError, match=r'^measured_vibration: passage .*: '
+                       r'fastener.temperature_c = 120 .*allowed: .*-60.*90'):
+        conv.passage_from_diagnostics(m)

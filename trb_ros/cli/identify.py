@@ -33,7 +33,8 @@ def _parser():
                     help="parameter file of the declared case (the node's file does)")
     ap.add_argument('--node', default=None, help='node name in FILE (default: its only node)')
     ap.add_argument('--measured', metavar='PASSAGES.csv', required=True,
-                    help='measured third-octave levels, one row per passage, component, band')
+                    help='measured third-octave levels, one row per passage, component, band '
+                         "(an optional column temperature_c: the pads' degC per passage)")
     ap.add_argument('--fit', default=','.join(DEFAULT_FIT),
                     help='comma-separated parameters to fit (default: %(default)s)')
     ap.add_argument('--no-offset', action='store_true',

@@ -109,8 +109,9 @@ def _k0_text(estimate) -> str:
     lo, hi = estimate.ci90[_K0]
     if not estimate.identifiable[_K0]:
         return f'pad K0 not identifiable (declared {k0d / 1e6:.4g} kN/mm)'
-    return (f'pad K0 {k0 / 1e6:.4g} kN/mm (90 %: {lo / 1e6:.4g} - {hi / 1e6:.4g}), declared '
-            f'{k0d / 1e6:.4g} ({100 * (k0 / k0d - 1):+.1f} %)')
+    return (f'pad K0 at {estimate.reference_temperature_c:g} degC {k0 / 1e6:.4g} kN/mm (90 %: '
+            f'{lo / 1e6:.4g} - {hi / 1e6:.4g}), declared {k0d / 1e6:.4g} '
+            f'({100 * (k0 / k0d - 1):+.1f} %)')
 
 
 #: above this (Hz) a car body's measured levels do not tell the pads: the model's car body
@@ -148,10 +149,12 @@ def pad_estimate_level(estimate, alarm):
 
     The line leads with K0, the datasheet stiffness at the reference frequency, and its 90 %
     interval, then the dynamic stiffness at the identified frequency f* (what the drift
-    alarm compares: K0 and the slope trade off in the band the data see, K(f*) does not).
-    ERROR when |K(f*)/K_declared(f*) - 1| reaches ``error_ratio``, WARN when it reaches
-    ``warn_ratio`` or the fitted residual RMS reaches ``alarm.residual.warn_db``; data that
-    cannot see the pads are OK and say so (they tell nothing of the pads).
+    alarm compares: K0 and the slope trade off in the band the data see, K(f*) does not),
+    both at T_ref (temperature-compensated: a cold morning's stiff pads are healthy pads), and
+    K(f*) at the newest passage's temperature when it is not T_ref.  ERROR when
+    |K(f*)/K_declared(f*) - 1| reaches ``error_ratio``, WARN when it reaches ``warn_ratio``
+    or the fitted residual RMS reaches ``alarm.residual.warn_db``; data that cannot see the
+    pads are OK and say so (they tell nothing of the pads).
     """
     d, r = estimate.drift_ratio, estimate.residual_rms_db['fitted']
     f, k = estimate.identified_frequency_hz, estimate.stiffness_at_identified_n_per_m
@@ -162,6 +165,10 @@ def pad_estimate_level(estimate, alarm):
     else:
         text += (f'stiffness at the identified frequency {f:.0f} Hz {k / 1e6:.4g} kN/mm, '
                  f'declared {kd / 1e6:.4g} ({100 * (k / kd - 1):+.1f} %)')
+        t, tr = estimate.temperature_c, estimate.reference_temperature_c
+        if math.isfinite(t) and t != tr:
+            text += (f', {estimate.stiffness_at_temperature_n_per_m / 1e6:.4g} kN/mm at the '
+                     f"newest passage's {t:g} degC")
     text += f'; residual {r:.2f} dB RMS, {estimate.better_model} explains the data better'
     text += ''.join(f'; warning: {w}' for w in estimate_warnings(estimate))
     level = Level.OK

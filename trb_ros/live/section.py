@@ -398,13 +398,19 @@ class Section:
         """
         Take a measured passage; tell whether it was accepted (to be recorded).
 
-        Its bands are checked against the case (:func:`trb_ros.measurement.check_bands`) and
-        its speed against the model's range; an accepted passage starts a fit of the newest
-        ``identify.passages``.
+        Its bands are checked against the case (:func:`trb_ros.measurement.check_bands`), its
+        speed against the model's range and its pads' temperature against the WLF law's (a
+        passage without one is at the case's ``fastener.temperature_c`` now); an accepted
+        passage starts a fit of the newest ``identify.passages``, each at its temperature.
         """
+        params = self.params
         try:
             check_speed(passage.speed_mps, f'{source}: speed_mps')
-            passage = check_bands(passage, self.params)
+            if passage.temperature_c is None:   # not measured: the pads' temperature now
+                passage = dataclasses.replace(passage,
+                                              temperature_c=params.fastener.temperature_c)
+            passage = check_bands(passage, params)
+            params.replace(**{'fastener.temperature_c': passage.temperature_c})  # WLF's range
         except (MeasurementError, ParameterError) as e:
             self._refuse(f'{source} rejected: {e}')
             return False

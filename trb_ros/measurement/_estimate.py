@@ -38,7 +38,11 @@ PAD_ESTIMATE_FIELDS = (
     ('residual_rms_declared_db', 'dB'), ('residual_rms_fitted_db', 'dB'),
     ('residual_rms_cs_db', 'dB'), ('residual_rms_fds_db', 'dB'), ('better_model', ''),
     ('passages', ''), ('bands', ''), ('band_hz', 'Hz'), ('levels', ''), ('evaluations', ''),
-    ('compute_s', 's'), ('converged', ''), ('sensitivity_db', 'dB'))
+    ('compute_s', 's'), ('converged', ''), ('sensitivity_db', 'dB'),
+    ('reference_temperature_c', 'degC'), ('temperature_c', 'degC'),
+    ('stiffness_at_temperature_n_per_m', 'N/m'), ('temperature_min_c', 'degC'),
+    ('temperature_max_c', 'degC'), ('passage_temperature_c', 'degC'),
+    ('passage_stiffness_at_identified_n_per_m', 'N/m'))
 
 
 @dataclass(frozen=True)
@@ -107,6 +111,14 @@ class PadEstimate:
         passage's mean taken out when offsets are fitted) for a 10 % change of the stiffness
         at every frequency.  Below :data:`LOW_SENSITIVITY_DB` the data barely see the pads,
         whatever the interval says.
+    reference_temperature_c : float
+        T_ref (°C): the estimate and ``stiffness_at_identified_n_per_m`` are the pads at
+        T_ref (temperature-compensated), as the declared values are.
+    passage_temperature_c : dict
+        ``{passage id: T_p}``, the pads' temperature each passage was evaluated at (°C).
+    stiffness_at_passage_n_per_m : dict
+        ``{passage id: Re K(f*, T_p)}``, the fitted stiffness at each passage's temperature
+        (N/m): ``stiffness_at_identified_n_per_m`` × a_T(T_p)^k.
 
     """
 
@@ -132,6 +144,19 @@ class PadEstimate:
     converged: bool
     per_component: tuple = field(repr=False)
     sensitivity_db: float = math.nan
+    reference_temperature_c: float = 20.0
+    passage_temperature_c: dict = field(default_factory=dict)
+    stiffness_at_passage_n_per_m: dict = field(default_factory=dict)
+
+    @property
+    def temperature_c(self) -> float:
+        """Give the newest passage's pads' temperature (°C; NaN without passages)."""
+        return next(reversed(self.passage_temperature_c.values()), math.nan)
+
+    @property
+    def stiffness_at_temperature_n_per_m(self) -> float:
+        """Give Re K(f*) at the newest passage's temperature (N/m; NaN without passages)."""
+        return next(reversed(self.stiffness_at_passage_n_per_m.values()), math.nan)
 
     @property
     def drift_ratio(self) -> float:
@@ -153,7 +178,9 @@ class PadEstimate:
 
         First per fitted parameter (:data:`PAD_PARAMETER_FIELDS`), then
         :data:`PAD_ESTIMATE_FIELDS`, then the correlations.  Values are float, int, bool or
-        str (``better_model``; ``band_hz`` comma-separated); SI units as the keys say.
+        str (``better_model``; ``band_hz`` and the per-passage ``passage_*`` lists
+        comma-separated, in the passages' order); SI units as the keys say (°C for
+        temperatures).
         """
         out = {}
         for n in self.fitted:
@@ -163,6 +190,7 @@ class PadEstimate:
                         f'{n}.identifiable': bool(self.identifiable[n])})
         lo, hi = self.stiffness_at_identified_ci90
         r = self.residual_rms_db
+        temps = [float(v) for v in self.passage_temperature_c.values()]
         own = {'identified_frequency_hz': float(self.identified_frequency_hz),
                'stiffness_at_identified_n_per_m': float(self.stiffness_at_identified_n_per_m),
                'stiffness_at_identified_ci90_low': float(lo),
@@ -177,7 +205,15 @@ class PadEstimate:
                'bands': int(self.bands), 'band_hz': ','.join(f'{v:g}' for v in self.band_hz),
                'levels': int(self.levels), 'evaluations': int(self.evaluations),
                'compute_s': float(self.compute_s), 'converged': bool(self.converged),
-               'sensitivity_db': float(self.sensitivity_db)}
+               'sensitivity_db': float(self.sensitivity_db),
+               'reference_temperature_c': float(self.reference_temperature_c),
+               'temperature_c': float(self.temperature_c),
+               'stiffness_at_temperature_n_per_m': float(self.stiffness_at_temperature_n_per_m),
+               'temperature_min_c': min(temps, default=math.nan),
+               'temperature_max_c': max(temps, default=math.nan),
+               'passage_temperature_c': ','.join(f'{v:g}' for v in temps),
+               'passage_stiffness_at_identified_n_per_m': ','.join(
+                   repr(float(v)) for v in self.stiffness_at_passage_n_per_m.values())}
         out.update((k, own[k]) for k, _ in PAD_ESTIMATE_FIELDS)     # the schema's order
         for i, a in enumerate(self.fitted):
             for j, b in enumerate(self.fitted[i + 1:], i + 1):
@@ -201,7 +237,13 @@ class PadEstimate:
         k = (f'{self.stiffness_at_identified_n_per_m:.5g} N/m (90 %: {lo:.5g} - {hi:.5g}), '
              f'declared {self.declared_stiffness_at_identified_n_per_m:.5g} N/m'
              if self.stiffness_identifiable else 'not identifiable')
-        out.append(f'identified frequency {self.identified_frequency_hz:.1f} Hz: K = {k}')
+        out.append(f'identified frequency {self.identified_frequency_hz:.1f} Hz: K = {k}'
+                   f' at {self.reference_temperature_c:g} degC')
+        temps = list(self.passage_temperature_c.values())
+        if temps and (min(temps) != max(temps) or temps[0] != self.reference_temperature_c):
+            out.append(f'pads at {min(temps):g} to {max(temps):g} degC; K at the newest '
+                       f"passage's {self.temperature_c:g} degC: "
+                       f'{self.stiffness_at_temperature_n_per_m:.5g} N/m')
         r = self.residual_rms_db
         out.append(f'residual RMS: declared {r["declared"]:.2f} dB, fitted {r["fitted"]:.2f} '
                    f'dB; declared pads CS {r["CS"]:.2f} dB, FDS {r["FDS"]:.2f} dB '
@@ -238,4 +280,10 @@ class PadEstimate:
                 'better_model': self.better_model,
                 'passages': self.passages, 'bands': self.bands, 'levels': self.levels,
                 'evaluations': self.evaluations, 'compute_s': self.compute_s,
-                'converged': self.converged}
+                'converged': self.converged,
+                'reference_temperature_c': num(self.reference_temperature_c),
+                'at_temperature': [
+                    {'passage': pid, 'temperature_c': num(t),
+                     'stiffness_at_identified_n_per_m':
+                         num(self.stiffness_at_passage_n_per_m.get(pid, math.nan))}
+                    for pid, t in self.passage_temperature_c.items()]}

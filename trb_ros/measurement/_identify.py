@@ -25,6 +25,13 @@ The frequency the data see
     least variance.  ``stiffness_at_identified_n_per_m`` = Re K(f*) = K₀ (f*/f₀)^k and its
     interval are what a drift alarm compares: K₀ and k alone trade off in the band the data
     see, K(f*) does not.
+Temperature
+    Each passage is evaluated at its own pads' temperature T_p (``Passage.temperature_c``,
+    else the case's ``fastener.temperature_c``): K(f, T_p) = a_T(T_p)^k K(f, T_ref), the WLF
+    shift of the pad law (docs/model.md).  θ holds the pads at T_ref, so the estimate of
+    K₀ and K(f*) is temperature-compensated: what a drift alarm compares with the declared
+    pads whatever the season.  ``fastener.wlf_c1`` may be fitted beside them when the
+    passages span enough temperature (docs/measurement.md says how much).
 """
 from __future__ import annotations
 
@@ -35,14 +42,16 @@ import numpy as np
 
 from ._estimate import ComponentLevels, IDENTIFIABLE_FACTOR, IDENTIFIABLE_SLOPE, PadEstimate
 from ._passages import match_bands, MeasurementError
-from ..model import COMPONENTS, ComputeAborted, MODELS, PARAMETER_SPECS, TRBModel
+from ..model import COMPONENTS, ComputeAborted, MODELS, PARAMETER_SPECS, ParameterError
+from ..model import TRBModel
 from ..model import TRBParameters
 
 __all__ = ['FITTABLE', 'DEFAULT_FIT', 'identify_pads', 'check_fit_names', 'SEARCH_FACTOR']
 
 #: the parameters the fit may estimate, and the coordinate each is searched in
 FITTABLE = {'fastener.stiffness_n_per_m': 'log', 'fastener.slope': 'linear',
-            'fastener.loss_factor': 'log'}
+            'fastener.loss_factor': 'log', 'fastener.wlf_c1': 'log'}
+_TEMPERATURE = 'fastener.temperature_c'
 DEFAULT_FIT = ('fastener.stiffness_n_per_m',)
 #: a log-searched parameter is searched within this factor of its declared value
 SEARCH_FACTOR = 10.0
@@ -76,6 +85,16 @@ class _Problem:
             raise MeasurementError('no passage to identify from; allowed: at least one')
         self.params, self.passages, self.model, self.abort = params, list(passages), model, abort
         self.offsets = offsets
+        #: each passage's pads' temperature (degC): its own, else the case's
+        self.temperature_c = [params.fastener.temperature_c if p.temperature_c is None
+                              else p.temperature_c for p in self.passages]
+        for p, t in zip(self.passages, self.temperature_c):
+            try:
+                params.replace(**{_TEMPERATURE: t})
+            except ParameterError as e:
+                raise MeasurementError(f'passage {p.passage_id}: {e}') from None
+        #: the evaluation order: passages at one temperature in a row share their pad stage
+        self.order = sorted(range(len(self.passages)), key=lambda i: self.temperature_c[i])
         ref = model.compute(params.replace(speed_mps=self.passages[0].speed_mps)).third_octave
         self.nominal_hz, self.centre_hz = ref.nominal_hz, ref.centre_hz
         rows, y, group = [], [], []
@@ -99,8 +118,12 @@ class _Problem:
         if self.abort is not None and self.abort():
             raise ComputeAborted('pad identification aborted')
         base = self.params.replace(**values) if values else self.params
-        results = self.model.compute_many([base.replace(speed_mps=p.speed_mps)
-                                           for p in self.passages])
+        ordered = self.model.compute_many([
+            base.replace(speed_mps=self.passages[i].speed_mps,
+                         **{_TEMPERATURE: self.temperature_c[i]}) for i in self.order])
+        results = [None] * len(ordered)
+        for i, r in zip(self.order, ordered):
+            results[i] = r
         self.evaluations += 1
         out = np.concatenate([results[p_i].third_octave.level_db[:, c, idx]
                               for p_i, c, idx in self.rows], axis=1)
@@ -144,6 +167,11 @@ def _coordinates(names, declared):
 
 def _values(names, x) -> dict:
     return {n: float(math.exp(v) if FITTABLE[n] == 'log' else v) for n, v in zip(names, x)}
+
+
+def _exp(v: float, otherwise: float) -> float:
+    """Give e^v, or ``otherwise`` where it is not a finite number (NaN, or over 1e308)."""
+    return math.exp(v) if math.isfinite(v) and v < 709.0 else otherwise
 
 
 def _rms(r):
@@ -251,13 +279,7 @@ def identify_pads(params: TRBParameters, passages, *, fit=DEFAULT_FIT,
     n_off = len(prob.passages) if excitation_offset else 0
     dof = prob.y.size - len(names) - n_off
     s2 = float(np.sum(r ** 2)) / dof if dof > 0 else math.inf
-    info = Jp.T @ Jp
-    with np.errstate(divide='ignore', invalid='ignore'):
-        try:
-            cov = s2 * np.linalg.inv(info) if np.all(np.isfinite(info)) and \
-                np.linalg.cond(info) < 1e12 else np.full(info.shape, np.inf)
-        except np.linalg.LinAlgError:
-            cov = np.full(info.shape, np.inf)
+    cov = _covariance(Jp, s2)
     sd = np.sqrt(np.abs(np.diag(cov)))
     from scipy import stats
     tq = float(stats.t.ppf(0.95, dof)) if dof > 0 else math.inf
@@ -266,8 +288,7 @@ def identify_pads(params: TRBParameters, passages, *, fit=DEFAULT_FIT,
         half = tq * sd[i]
         lo_i, hi_i = x[i] - half, x[i] + half
         if FITTABLE[n] == 'log':
-            ci90[n] = (math.exp(lo_i) if math.isfinite(lo_i) else 0.0,
-                       math.exp(hi_i) if math.isfinite(hi_i) else math.inf)
+            ci90[n] = (_exp(lo_i, 0.0), _exp(hi_i, math.inf))
             narrow = half < math.log(IDENTIFIABLE_FACTOR)
         else:
             ci90[n] = (lo_i, hi_i)
@@ -296,9 +317,11 @@ def identify_pads(params: TRBParameters, passages, *, fit=DEFAULT_FIT,
     k_declared = float(flat['fastener.stiffness_n_per_m']) * math.exp(
         float(flat['fastener.slope']) * u_star)
     if np.any(g):
-        var = float(g @ cov @ g) if np.all(np.isfinite(cov)) else math.inf
+        on = np.flatnonzero(g)                  # K(f*, T_ref) does not depend on C1
+        sub = cov[np.ix_(on, on)]
+        var = float(g[on] @ sub @ g[on]) if np.all(np.isfinite(sub)) else math.inf
         half = tq * math.sqrt(max(var, 0.0))
-        k_ci = (k_star * math.exp(-half), k_star * math.exp(half)) if math.isfinite(half) \
+        k_ci = (k_star * _exp(-half, 0.0), k_star * _exp(half, math.inf)) if math.isfinite(half) \
             else (0.0, math.inf)
     else:                               # only the loss factor fitted: K(f*) is as declared
         k_ci = (math.nan, math.nan)
@@ -310,6 +333,9 @@ def identify_pads(params: TRBParameters, passages, *, fit=DEFAULT_FIT,
     offsets = prob.offset(prob.y - fitted_levels[_FDS])
     per = _per_component(prob, declared_levels, fitted_levels[_FDS])
     used = sorted({float(prob.nominal_hz[i]) for i in prob.band_index})
+    fitted_case = params.replace(**estimate)
+    scale = [fitted_case.replace(**{_TEMPERATURE: t}).fastener.shift_factor() ** slope_fit
+             for t in prob.temperature_c]           # K(f, T_p) / K(f, T_ref), Eq. (28) x a_T^k
     return PadEstimate(
         fitted=names, declared=declared, estimate=estimate, ci90=ci90,
         identifiable=identifiable, correlation=corr, identified_frequency_hz=f_star,
@@ -321,7 +347,34 @@ def identify_pads(params: TRBParameters, passages, *, fit=DEFAULT_FIT,
         passages=len(prob.passages), bands=len(used), levels=int(prob.y.size),
         band_hz=tuple(used), evaluations=prob.evaluations,
         compute_s=time.perf_counter() - t0, converged=converged, per_component=per,
-        sensitivity_db=float(np.sqrt(np.mean(dp ** 2))) * math.log(1.1) if dp.size else math.nan)
+        sensitivity_db=float(np.sqrt(np.mean(dp ** 2))) * math.log(1.1) if dp.size else math.nan,
+        reference_temperature_c=float(params.fastener.reference_temperature_c),
+        passage_temperature_c={p.passage_id: float(t) for p, t in
+                               zip(prob.passages, prob.temperature_c)},
+        stiffness_at_passage_n_per_m={p.passage_id: k_star * a for p, a in
+                                      zip(prob.passages, scale)})
+
+
+def _covariance(Jp, s2) -> np.ndarray:
+    """
+    Give s²(JᵀJ)⁻¹ of the parameters the data move; inf for those they do not move at all.
+
+    A parameter whose column is zero (``fastener.wlf_c1`` with every passage at T_ref) is
+    left out of the inversion, so that it does not blind the others; an ill-conditioned rest
+    (cond > 1e12) is inf throughout.
+    """
+    n = Jp.shape[1]
+    cov = np.full((n, n), np.inf)
+    seen = np.flatnonzero(np.any(Jp != 0, axis=0)) if np.all(np.isfinite(Jp)) else []
+    if len(seen):
+        info = Jp[:, seen].T @ Jp[:, seen]
+        with np.errstate(divide='ignore', invalid='ignore'):
+            try:
+                if np.linalg.cond(info) < 1e12:
+                    cov[np.ix_(seen, seen)] = s2 * np.linalg.inv(info)
+            except np.linalg.LinAlgError:
+                pass
+    return cov
 
 
 class _Budget(Exception):

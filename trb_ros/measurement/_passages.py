@@ -20,10 +20,13 @@ from ..model import COMPONENTS, PARAMETER_SPECS, ParameterError, read_text_bound
 from ..model import ThirdOctaveBands
 
 __all__ = ['MeasurementError', 'MeasuredSpectrum', 'Passage', 'read_passages_csv',
-           'passages_from_rows', 'PASSAGE_COLUMNS', 'MIN_BANDS', 'match_bands', 'check_bands']
+           'passages_from_rows', 'PASSAGE_COLUMNS', 'TEMPERATURE_COLUMN', 'MIN_BANDS',
+           'match_bands', 'check_bands']
 
 #: the columns of a passages CSV file, in any order
 PASSAGE_COLUMNS = ('passage', 'speed_mps', 'component', 'band_hz', 'level_db')
+#: the optional column of a passages CSV file: the pads' temperature at the passage (degC)
+TEMPERATURE_COLUMN = 'temperature_c'
 #: the fewest usable bands a measured spectrum may have
 MIN_BANDS = 3
 #: a nominal label names an exact centre within this relative distance (31.5 -> 31.62 Hz)
@@ -113,6 +116,9 @@ class Passage:
         At most one per component.
     stamp_ns : int
         The passage's time (ns since the epoch; 0 = unknown).
+    temperature_c : float or None
+        The pads' temperature at the passage (°C), within ``fastener.temperature_c``'s
+        range; None: not measured (the fit takes the case's ``fastener.temperature_c``).
 
     """
 
@@ -120,12 +126,17 @@ class Passage:
     speed_mps: float
     spectra: tuple
     stamp_ns: int = 0
+    temperature_c: float | None = None
 
     def __post_init__(self):
         try:
             PARAMETER_SPECS['speed_mps'].check(self.speed_mps)
+            if self.temperature_c is not None:
+                PARAMETER_SPECS['fastener.temperature_c'].check(self.temperature_c)
         except ParameterError as e:
             raise MeasurementError(f'passage {self.passage_id}: {e}') from None
+        if self.temperature_c is not None:
+            object.__setattr__(self, 'temperature_c', float(self.temperature_c))
         spectra = tuple(self.spectra)
         if not spectra:
             raise MeasurementError(f'passage {self.passage_id}: no measured spectrum')
@@ -194,8 +205,10 @@ def passages_from_rows(rows) -> list:
     """
     Build passages from rows ``{passage, speed_mps, component, band_hz, level_db}``.
 
-    The rows may come in any order; a passage's speed must be the same on all its rows.
-    Passages are returned in their first appearance's order.  Raises MeasurementError.
+    An optional ``temperature_c`` (°C, :data:`TEMPERATURE_COLUMN`; empty: not measured) is
+    the pads' temperature.  The rows may come in any order; a passage's speed and temperature
+    must be the same on all its rows.  Passages are returned in their first appearance's
+    order.  Raises MeasurementError.
     """
     table: dict = {}
     for line, row in rows:
@@ -203,13 +216,20 @@ def passages_from_rows(rows) -> list:
         if not pid:
             raise MeasurementError(f'line {line}: passage is empty; allowed: an id')
         speed = _row_value(row, 'speed_mps', line)
+        temp = (_row_value(row, TEMPERATURE_COLUMN, line)
+                if (row.get(TEMPERATURE_COLUMN) or '').strip() else None)
         comp = (row.get('component') or '').strip()
         band, level = _row_value(row, 'band_hz', line), _row_value(row, 'level_db', line)
-        entry = table.setdefault(pid, {'speed': speed, 'line': line, 'spectra': {}})
+        entry = table.setdefault(pid, {'speed': speed, 'temp': temp, 'line': line,
+                                       'spectra': {}})
         if entry['speed'] != speed:
             raise MeasurementError(f'line {line}: passage {pid} speed_mps = {speed:g}, but '
                                    f'{entry["speed"]:g} on line {entry["line"]}; allowed: one '
                                    'speed per passage')
+        if entry['temp'] != temp:
+            raise MeasurementError(f'line {line}: passage {pid} {TEMPERATURE_COLUMN} = {temp}, '
+                                   f'but {entry["temp"]} on line {entry["line"]}; allowed: one '
+                                   'temperature per passage')
         bands = entry['spectra'].setdefault(comp, {})
         if band in bands:
             raise MeasurementError(f'line {line}: passage {pid} {comp} band {band:g} Hz given '
@@ -225,7 +245,8 @@ def passages_from_rows(rows) -> list:
                                                 level_db=[bands[b] for b in order]))
             except MeasurementError as err:
                 raise MeasurementError(f'passage {pid}: {err}') from None
-        out.append(Passage(passage_id=pid, speed_mps=e['speed'], spectra=spectra))
+        out.append(Passage(passage_id=pid, speed_mps=e['speed'], spectra=spectra,
+                           temperature_c=e['temp']))
     return out
 
 
@@ -233,7 +254,8 @@ def read_passages_csv(path) -> list:
     """
     Read a passages CSV file (header ``passage,speed_mps,component,band_hz,level_db``).
 
-    One row per passage, component and band, in any order.  Raises MeasurementError (one
+    One row per passage, component and band, in any order; an optional column
+    ``temperature_c`` gives the pads' temperature per passage (°C).  Raises MeasurementError (one
     line: the file, the line, what is wrong) for a file that is not such a table.
     """
     from ..model import FileFormatError

@@ -48,15 +48,22 @@ def plot_pad_trend(estimates, path, *, title: str, warn_ratio: float, error_rati
     K0 (the datasheet stiffness) with its 90 % interval against the declared value, when
     fitted; the stiffness at the identified frequency with its interval against the
     declared, over the drift alarm's WARN and ERROR bands (``warn_ratio``,
-    ``error_ratio``); the identified frequency (Hz).
+    ``error_ratio``), both at T_ref (temperature-compensated, what the alarm compares), with
+    the stiffness at the newest passage's temperature beside them; the pads' temperature of
+    the newest passage and the range of the passages fitted (°C), when recorded; the
+    identified frequency (Hz).
     """
     import numpy as np
     plt = pyplot()
     t = clock(e['stamp'] for e in estimates)
     fitted = all(_K0 in e for e in estimates)
-    rows = 3 if fitted else 2
+    warm = all(isinstance(e.get('temperature_c'), float) for e in estimates)
+    rows = 2 + fitted + warm
     fig, axes = plt.subplots(rows, 1, figsize=(9, 2.6 * rows), sharex=True,
-                             gridspec_kw={'height_ratios': [3] * (rows - 1) + [1]})
+                             gridspec_kw={'height_ratios': [3] * (rows - 1 - warm) +
+                                          [2] * warm + [1]})
+    ref = (f" at {estimates[-1]['reference_temperature_c']:g} °C"
+           if isinstance(estimates[-1].get('reference_temperature_c'), float) else '')
 
     def series(key, scale=1e6):
         return np.array([float(e[key]) for e in estimates]) / scale
@@ -66,10 +73,10 @@ def plot_pad_trend(estimates, path, *, title: str, warn_ratio: float, error_rati
         ax.errorbar(t, k0, yerr=[k0 - series(f'{_K0}.ci90_low'), series(f'{_K0}.ci90_high') - k0],
                     fmt='o', color='C3', capsize=3, label='K0 identified, 90 % interval')
         ax.step(t, series(f'{_K0}.declared'), 'k--', where='post', label='K0 declared')
-        ax.set_ylabel('K0, datasheet (kN/mm)')
+        ax.set_ylabel(f'K0, datasheet{ref} (kN/mm)')
         ax.legend(fontsize=7, loc='best', framealpha=0.6)
         ax.grid(True, alpha=0.3)
-    ax = axes[-2]
+    ax = axes[-2 - warm]
     k = series('stiffness_at_identified_n_per_m')
     kd = series('declared_stiffness_at_identified_n_per_m')
     _ratio_bands(ax, t, kd, warn_ratio, error_ratio)
@@ -78,10 +85,23 @@ def plot_pad_trend(estimates, path, *, title: str, warn_ratio: float, error_rati
                 fmt='o', color='C0', capsize=3, label='identified, 90 % interval')
     ax.step(t, kd, 'k--', where='post', label='declared')
     finite = np.concatenate([k[np.isfinite(k)], kd])
+    if warm:
+        kt = series('stiffness_at_temperature_n_per_m')
+        ax.plot(t, kt, 'x', color='0.45', label="at the newest passage's temperature")
+        finite = np.concatenate([finite, kt[np.isfinite(kt)]])
     ax.set_ylim(0.5 * finite.min(), 1.5 * finite.max())
-    ax.set_ylabel('K at the identified f (kN/mm)')
+    ax.set_ylabel(f'K at the identified f{ref}\n(kN/mm)')
     ax.legend(fontsize=7, loc='best', framealpha=0.6)
     ax.grid(True, alpha=0.3)
+    if warm:
+        axt = axes[-2]
+        temp = series('temperature_c', 1.0)
+        axt.fill_between(t, series('temperature_min_c', 1.0), series('temperature_max_c', 1.0),
+                         step='mid', color='C1', alpha=0.25, label='passages fitted')
+        axt.plot(t, temp, 'o-', color='C1', label='newest passage')
+        axt.set_ylabel("pads' temperature (°C)")
+        axt.legend(fontsize=7, loc='best', framealpha=0.6)
+        axt.grid(True, alpha=0.3)
     axf = axes[-1]
     axf.plot(t, series('identified_frequency_hz', 1.0), 'o-', color='C2')
     axf.set_ylabel('identified f (Hz)')

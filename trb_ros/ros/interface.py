@@ -185,7 +185,8 @@ _TOPICS = (
     Topic('measured_vibration', 'diagnostic_msgs/msg/DiagnosticArray', QoS(depth=10), 'in',
           'a measured passage: one status per component (name car_body, bogie, wheelset, rail '
           'or bridge; hardware_id the sensor), KeyValues band_hz (nominal third-octave '
-          'centres, Hz), level_db (dB re 1e-6 m/s^2), speed_mps; header.stamp the passage'),
+          'centres, Hz), level_db (dB re 1e-6 m/s^2), speed_mps, optionally temperature_c (the '
+          "pads' degC; else fastener.temperature_c at arrival); header.stamp the passage"),
     *(Topic(f'acceleration/{c}', 'sensor_msgs/msg/Imu', RAW_SAMPLES, 'in',
             f'raw acceleration of the {c.replace("_", " ")}: linear_acceleration.z (m/s^2, '
             'vertical, gravity included or not), timing from header.stamp; subscribed when '

@@ -310,8 +310,10 @@ class IdentifySettings(ParameterGroup):
     """Identification of the pads' state from measured passages."""
 
     _prefix = 'identify'
-    parameters: tuple = _n(DEFAULT_FIT, '', 'Pad parameters fitted to the measured passages',
-                           kind='str_list', choices=tuple(FITTABLE))
+    parameters: tuple = _n(DEFAULT_FIT, '', 'Pad parameters fitted to the measured passages, '
+                           "each passage at its pads' temperature (K0 at T_ref: compensated); "
+                           'fastener.wlf_c1 needs passages over 10 degC or more apart '
+                           '(docs/measurement.md)', kind='str_list', choices=tuple(FITTABLE))
     passages: int = _n(5, '', 'The fit uses the last this many measured passages', kind='int',
                        low=1, high=1000)
     excitation_offset: bool = _n(True, '', 'Fit a level offset (dB) per passage: the pads are '

@@ -181,6 +181,8 @@ def roughness_message(wavelength_m, level_db, stamp=None,
 
 #: the KeyValues of a ``measured_vibration`` status
 MEASURED_KEYS = ('band_hz', 'level_db', 'speed_mps')
+#: its optional KeyValue: the pads' temperature at the passage (degC)
+MEASURED_OPTIONAL_KEYS = ('temperature_c',)
 
 
 def passage_from_diagnostics(msg):
@@ -189,20 +191,22 @@ def passage_from_diagnostics(msg):
 
     One status per measured component: ``name`` the component, ``hardware_id`` the sensor,
     KeyValues ``band_hz`` and ``level_db`` (comma-separated, equal length) and ``speed_mps``
-    (the same in every status).  The passage's id is its stamp.  Raises InputError (one line).
+    (the same in every status), optionally ``temperature_c`` (the pads' temperature, degC; the
+    same in every status that gives it; absent: the node takes its ``fastener.temperature_c``
+    at the passage's arrival).  The passage's id is its stamp.  Raises InputError (one line).
     """
     from ...measurement import MeasuredSpectrum, MeasurementError, Passage
     topic = 'measured_vibration'
     if not msg.status:
         raise InputError(f'{topic}: no status; allowed: one per measured component')
-    spectra, speeds = [], []
+    spectra, speeds, temps = [], [], []
     for st in msg.status:
         values = {}
         for kv in st.values:
             key = kv.key.strip()
-            if key not in MEASURED_KEYS:
+            if key not in MEASURED_KEYS + MEASURED_OPTIONAL_KEYS:
                 raise InputError(f"{topic}: unknown key '{short(key)}'; allowed: "
-                                 + ', '.join(MEASURED_KEYS))
+                                 + ', '.join(MEASURED_KEYS + MEASURED_OPTIONAL_KEYS))
             if key in values:
                 raise InputError(f"{topic}: key '{key}' given twice in {short(st.name)}")
             values[key] = kv.value
@@ -211,6 +215,8 @@ def passage_from_diagnostics(msg):
             raise InputError(f'{topic}: {short(st.name)} has no {missing[0]}; allowed: '
                              'KeyValues ' + ', '.join(MEASURED_KEYS))
         speeds.append(number('speed_mps', values['speed_mps'], topic))
+        if 'temperature_c' in values:
+            temps.append(number('temperature_c', values['temperature_c'], topic))
         try:
             spectra.append(MeasuredSpectrum(
                 component=st.name.strip(), sensor_id=st.hardware_id,
@@ -221,9 +227,13 @@ def passage_from_diagnostics(msg):
     if max(speeds) != min(speeds):
         raise InputError(f'{topic}: speed_mps {min(speeds):g} and {max(speeds):g} m/s in one '
                          'passage; allowed: the same in every status')
+    if temps and max(temps) != min(temps):
+        raise InputError(f'{topic}: temperature_c {min(temps):g} and {max(temps):g} degC in '
+                         'one passage; allowed: the same in every status')
     try:
         return Passage(passage_id=stamp_text(msg.header.stamp), speed_mps=speeds[0],
-                       spectra=spectra, stamp_ns=stamp_ns(msg.header.stamp))
+                       spectra=spectra, stamp_ns=stamp_ns(msg.header.stamp),
+                       temperature_c=temps[0] if temps else None)
     except MeasurementError as e:
         raise InputError(f'{topic}: {e}') from None
 
@@ -237,7 +247,9 @@ def measured_vibration_message(passage, stamp=None) -> DiagnosticArray:
         m.status.append(DiagnosticStatus(name=s.component, hardware_id=s.sensor_id, values=[
             KeyValue(key='band_hz', value=','.join(f'{b:g}' for b in s.band_hz)),
             KeyValue(key='level_db', value=','.join(repr(float(v)) for v in s.level_db)),
-            KeyValue(key='speed_mps', value=repr(float(passage.speed_mps)))]))
+            KeyValue(key='speed_mps', value=repr(float(passage.speed_mps)))]
+            + ([] if passage.temperature_c is None else
+               [KeyValue(key='temperature_c', value=repr(float(passage.temperature_c)))])))
     return m
 
 
@@ -327,4 +339,5 @@ def odometry_message(train_id: str, chainage_m: float, speed_mps: float, stamp=N
 
 
 INPUT_KEYS.update({'fastener_params': _FASTENER_KEYS + _CURVE_KEYS,
-                   'roughness': tuple(ROUGHNESS_KEYS), 'measured_vibration': MEASURED_KEYS})
+                   'roughness': tuple(ROUGHNESS_KEYS),
+                   'measured_vibration': MEASURED_KEYS + MEASURED_OPTIONAL_KEYS})
