@@ -27,8 +27,8 @@
   <!-- Runtime dependencies without a rosdep key in ros/rosdistro (rosdep/python.yaml at
        8468e88, 2026-12-14), installed by pip from requirements.txt (pinned): mcap for
        recording, review and replay; threadpoolctl for the maths-library threads; dask,
-       distributed and pyarrow for trb-sweep.
-       pip-only: mcap threadpoolctl dask distributed pyarrow -->
+       distributed and pyarrow for trb-sweep; foxglove (PyPI foxglove-sdk) for trb-foxglove.
+       pip-only: mcap threadpoolctl dask distributed pyarrow foxglove -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

@@ -37,6 +37,7 @@ setup(
             'trb-review = trb_ros.cli.review:main',
             'trb-replay = trb_ros.cli.replay:main',
             'trb-publish = trb_ros.cli.publish:main',
+            'trb-foxglove = trb_ros.cli.foxglove:main',
             'trb-sweep = trb_ros.cli.sweep:main',
             'trb-calibrate = trb_ros.cli.calibrate:main',
             'trb-identify = trb_ros.cli.identify:main',

@@ -28,7 +28,7 @@ def test_package_xml_declares_every_runtime_import():
     xml = (root / 'package.xml').read_text()
     deps = set(re.findall(r'<exec_depend>([^<]+)</exec_depend>', xml))
     pip_only = set(re.search(r'pip-only: ([a-z0-9_ ]+) -->', xml).group(1).split())
-    assert pip_only == {'mcap', 'threadpoolctl', 'dask', 'distributed', 'pyarrow'}
+    assert pip_only == {'mcap', 'threadpoolctl', 'dask', 'distributed', 'pyarrow', 'foxglove'}
     keys = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
             'matplotlib': 'python3-matplotlib', 'pytest': 'python3-pytest'}
     found = set()
@@ -68,7 +68,8 @@ def test_requirements_split_runtime_from_development_and_agree_with_package_xml(
                 'sensor_msgs': 'ros-jazzy-common-interfaces',
                 'nav_msgs': 'ros-jazzy-common-interfaces',
                 'python3-numpy': 'numpy', 'python3-scipy': 'scipy', 'python3-yaml': 'pyyaml',
-                'python3-matplotlib': 'matplotlib', 'python3-pytest': 'pytest'}
+                'python3-matplotlib': 'matplotlib', 'python3-pytest': 'pytest',
+                'foxglove': 'foxglove-sdk'}
     for key in exec_deps | pip_only:
         assert provides.get(key, key) in runtime, f'{key} (package.xml) is not in requirements.txt'
     # the middleware: rclpy alone has none

@@ -1,0 +1,130 @@
+"""
+trb-foxglove as an operator runs it (issue 35), with a real Foxglove client.
+
+The bridge is a child process; the client speaks the Foxglove WebSocket protocol
+(test/foxglove_client.py, not a mock of the server); the sections are in this test's graph.
+"""
+import json
+import os
+import subprocess
+import sys
+import time
+
+from foxglove_client import FoxgloveClient
+import pytest
+from trb_ros.ros.interface import TOPICS
+from trb_ros.ros.messages import twist_message
+from trb_ros.ros.sections import Section
+from trb_ros.testing import start_fleet, start_node
+
+SWEEP = {'model.pad_solver': 'sweep'}
+CHAINAGES = (12000.0, 12040.0, 12080.0)
+
+
+def start_bridge(*args):
+    """Start trb-foxglove on a free port; give (process, port) once it says it serves."""
+    p = subprocess.Popen([sys.executable, '-m', 'trb_ros.cli.foxglove', '--port', '0', *args],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=dict(os.environ))
+    line = p.stdout.readline()
+    assert line.startswith('trb-foxglove: serving ws://127.0.0.1:'), (line, p.stderr.read())
+    return p, int(line.split('ws://127.0.0.1:')[1].split()[0])
+
+
+def stop(p):
+    p.send_signal(2)
+    out, err = p.communicate(timeout=20)
+    assert p.returncode == 0, err
+    return out, err
+
+
+@pytest.fixture
+def line(ros, tmp_path):
+    """One node (/solo) and a fleet of three sections on a line, one train_position feed."""
+    node = start_node(ros, tmp_path / 'solo', namespace='/solo', **SWEEP)
+    sections = [Section(namespace=f'/line1/bridge_{i:03d}',
+                        parameters={**SWEEP, 'section_id': f'bridge_{i:03d}',
+                                    'section.chainage_m': c,
+                                    **({'bridge.span_m': 24.0} if i == 2 else {})},
+                        remap={'train_position': '/line1/train_position'})
+                for i, c in enumerate(CHAINAGES)]
+    fleet = start_fleet(ros, tmp_path / 'fleet', sections, workers=2)
+    assert ros.spin_until(lambda: node.last_result is not None, 60)
+    return node, fleet
+
+
+@pytest.mark.slow
+def test_a_foxglove_client_sees_numbers_spectra_against_hz_and_the_line(ros, line):
+    node, fleet = line
+    bridge, port = start_bridge()
+    client = FoxgloveClient(port, spin=lambda: ros.spin_for(0.05))
+    try:
+        solo = '/solo/trb_spectra'
+        wanted = [f'{solo}/{k}' for k in ('bands', 'spectra', 'third_octave')]
+        # the channels, named after the ROS topics, each with its JSON schema
+        client.wait_for(lambda: all(t in client.channels for t in wanted), 30,
+                        what=lambda: sorted(client.channels))
+        bands = client.channels[f'{solo}/bands']
+        assert bands['encoding'] == 'json' and bands['schemaEncoding'] == 'jsonschema'
+        schema = json.loads(bands['schema'])
+        rail = schema['properties']['FDS']['properties']['rail']['properties']
+        assert rail['vlz_max_db']['type'] == ['number', 'null']
+        assert 'dB' in rail['vlz_max_db']['description']
+        assert 'm/s^2' in rail['high_rms_m_s2']['description']
+        client.subscribe(*wanted)
+        # latched: the last results arrive at once, as numbers
+        client.wait_for(lambda: client.messages(f'{solo}/bands'), 30)
+        b = client.messages(f'{solo}/bands')[-1]
+        assert isinstance(b['FDS']['rail']['vlz_max_db'], float)
+        assert isinstance(b['speed_mps'], float) and b['section'] == solo
+        # a speed change arrives as a new message within a second of its result
+        probe = ros.node('fox_probe')
+        sp = probe.create_publisher(TOPICS['speed'].message_class(), '/solo/speed',
+                                    TOPICS['speed'].qos.profile())
+        assert ros.spin_until(lambda: sp.get_subscription_count() > 0, 20)
+        sp.publish(twist_message(21.5, probe.get_clock().now().to_msg()))
+        assert ros.spin_until(lambda: node.last_result.parameters.speed_mps == 21.5, 30)
+        computed = time.monotonic()
+        got = client.wait_for(lambda: [(t, m) for t, tp, _, m in client.received
+                                       if tp == f'{solo}/bands'
+                                       and json.loads(m)['speed_mps'] == 21.5], 10)
+        assert got[0][0] - computed < 1.0, got[0][0] - computed
+        # a spectrum's axis is as long as its levels: Plot draws level against Hz
+        client.wait_for(lambda: client.messages(f'{solo}/spectra'), 10)
+        s = client.messages(f'{solo}/spectra')[-1]
+        assert len(s['frequency_hz']) == len(s['FDS']['rail']) == len(s['CS']['bridge']) > 100
+        t = client.messages(f'{solo}/third_octave')[-1]
+        assert t['band_hz'][:3] == [1.25, 1.6, 2.0] and len(t['FDS']['rail']) == len(t['band_hz'])
+        # the line picture: one entity per section at its chainage, a train where reported
+        client.wait_for(lambda: '/trb_foxglove/line' in client.channels, 30)
+        client.subscribe('/trb_foxglove/line')
+        from nav_msgs.msg import Odometry
+        pos = probe.create_publisher(Odometry, '/line1/train_position',
+                                     TOPICS['train_position'].qos.profile())
+        assert ros.spin_until(lambda: pos.get_subscription_count() >= 2, 20)   # fleet, bridge
+
+        def scene_with_train():
+            m = Odometry()
+            m.header.stamp = probe.get_clock().now().to_msg()
+            m.child_frame_id = 'T1'
+            m.pose.pose.position.x = 12050.0
+            m.twist.twist.linear.x = 20.0
+            pos.publish(m)
+            ros.spin_for(0.1)
+            client.pump(0.2)
+            scenes = client.messages('/trb_foxglove/line')
+            return scenes and {e.id for e in scenes[-1].entities} >= {
+                'train:T1', *(f'section:/line1/bridge_{i:03d}/trb_spectra' for i in range(3))}
+        client.wait_for(scene_with_train, 30)
+        scene = client.messages('/trb_foxglove/line')[-1]
+        ents = {e.id: e for e in scene.entities}
+        for i, c in enumerate(CHAINAGES):
+            cube = ents[f'section:/line1/bridge_{i:03d}/trb_spectra'].cubes[0]
+            span = 24.0 if i == 2 else 30.0
+            assert cube.pose.position.x == pytest.approx(c + span / 2)
+            assert cube.size.x == pytest.approx(span)
+        assert ents['train:T1'].spheres[0].pose.position.x == pytest.approx(12050.0)
+        assert 'section:/solo/trb_spectra' not in ents          # off the line: no chainage
+    finally:
+        client.close()
+        stop(bridge)

@@ -1,0 +1,322 @@
+"""
+``trb-foxglove``'s ROS side: discover every section on the graph and serve its outputs.
+
+:class:`FoxgloveBridge` is a node of its own (``trb_foxglove``) in its own process: the
+sections do not know it exists.  Every second it reads the graph: a topic
+``<node>/bands`` of type DiagnosticArray is a section (a trb_spectra node or a fleet section,
+any process, any machine of the domain; ``namespace`` limits it to names under it), and it
+subscribes to the section's outputs with their declared QoS (:data:`trb_ros.ros.interface.TOPICS`),
+its health in ``/diagnostics``, its ``section.chainage_m`` (parameter service), and every
+``nav_msgs/Odometry`` topic a section listens to (the trains).  Each message is decoded by
+:mod:`trb_ros.ros.messages`, rendered by :mod:`trb_ros.view` and logged on one Foxglove
+channel per section and output, named after the ROS topic, with its JSON schema; the line
+picture (``/trb_foxglove/line``, foxglove.SceneUpdate) and one figure against chainage
+(``/trb_foxglove/along_line``) are logged whenever a section's level or a train moves.
+
+Threads: everything here runs on the bridge's one executor thread; the Foxglove server's
+own threads only take what is logged (a copy) and send it, each client from a bounded
+queue of ``backlog`` messages (the oldest dropped first), so a slow client costs the bridge
+a bounded amount and the sections nothing.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+from rclpy.node import Node
+
+from . import messages as conv
+from .interface import NODE_NAME, TOPICS
+from ..view import figure_along_line, line_scene, LineState, render, schema_of, SectionView
+
+__all__ = ['FoxgloveBridge', 'Listener', 'serve', 'ServeError', 'BRIDGE_NODE', 'LINE_TOPIC',
+           'ALONG_LINE_TOPIC', 'LOOPBACK']
+
+BRIDGE_NODE = 'trb_foxglove'
+LINE_TOPIC = '/trb_foxglove/line'
+ALONG_LINE_TOPIC = '/trb_foxglove/along_line'
+_OUTPUTS = ('bands', 'spectra', 'third_octave', 'passage', 'pad_estimate', 'residual')
+_DECODE = {'bands': conv.bands_from_message, 'spectra': conv.spectra_from_message,
+           'third_octave': conv.third_octave_from_message, 'passage': conv.bands_from_message,
+           'pad_estimate': conv.pad_estimate_from_message,
+           'residual': lambda m: {s.name.rsplit('/', 1)[-1]: conv.status_values(s)
+                                  for s in m.status}}
+_LEVELS = {'OK': 0, 'WARN': 1, 'ERROR': 2, 'STALE': 3}
+
+
+class _Channels:
+    """
+    Hold the Foxglove channels and each one's latest message.
+
+    A channel is made on first use with the first object's schema; its latest message is
+    sent again to a client that subscribes (the sections' outputs are latched: a viewer
+    that connects sees the line at once, not at its next change).
+
+    The executor thread logs; the server's thread asks for a channel's latest on a
+    subscription (:meth:`resend`): the one lock here is all that crosses.
+    """
+
+    def __init__(self, context=None):
+        import threading
+        self._context, self._channels, self._latest = context, {}, {}
+        self._lock = threading.Lock()
+
+    def log(self, topic: str, kind: str, obj: dict):
+        from foxglove import Channel, Schema
+        payload = json.dumps(obj, allow_nan=False).encode()
+        with self._lock:
+            ch = self._channels.get(topic)
+            if ch is None:
+                schema = Schema(name=f'trb_ros.{kind}', encoding='jsonschema',
+                                data=json.dumps(schema_of(kind, obj)).encode())
+                ch = self._channels[topic] = Channel(topic, schema=schema,
+                                                     message_encoding='json',
+                                                     context=self._context)
+            self._latest[ch.id()] = (ch, payload)
+        ch.log(payload)
+
+    def scene(self, topic: str, update):
+        from foxglove.channels import SceneUpdateChannel
+        with self._lock:
+            ch = self._channels.get(topic)
+            if ch is None:
+                ch = self._channels[topic] = SceneUpdateChannel(topic, context=self._context)
+            self._latest[ch.id()] = (ch, update)
+        ch.log(update)
+
+    def resend(self, channel_id: int):
+        """Log channel ``channel_id``'s latest message again (the server's thread)."""
+        with self._lock:
+            ch, msg = self._latest.get(channel_id, (None, None))
+        if ch is not None:
+            ch.log(msg)
+
+    @property
+    def topics(self) -> list:
+        with self._lock:
+            return sorted(self._channels)
+
+
+def _listener_base():
+    from foxglove.websocket import ServerListener
+    return ServerListener
+
+
+class Listener(_listener_base()):
+    """The server's listener: a client's subscription gets the channel's latest message."""
+
+    def __init__(self):
+        self.channels = None
+
+    def on_subscribe(self, client, channel):
+        """Send the latest message of ``channel`` (the server's thread)."""
+        if self.channels is not None:
+            self.channels.resend(channel.id)
+
+
+class FoxgloveBridge(Node):
+    """
+    Serve every section's outputs as Foxglove channels (see the module docstring).
+
+    Parameters
+    ----------
+    namespace : str
+        Only sections whose node name is under it ('/' for all).
+    figure : str
+        The ``~/bands`` figure drawn against chainage (the worst over models and
+        components), e.g. ``vlz_max_db``.
+    context : foxglove.Context, optional
+        Where the channels log (the server's); default the SDK's global context.
+    listener : Listener, optional
+        The server's listener: a subscription gets the channel's latest message.
+    discovery_s : float
+        How often the graph is read (s).
+    rclpy_context : rclpy.context.Context, optional
+        The node's rclpy Context (a test's own); default the global one.
+
+    """
+
+    def __init__(self, *, namespace: str = '/', figure: str = 'vlz_max_db', context=None,
+                 listener: Listener | None = None, discovery_s: float = 1.0,
+                 rclpy_context=None):
+        super().__init__(BRIDGE_NODE, context=rclpy_context)
+        self._ns = '/' + namespace.strip('/')
+        self._figure = figure
+        self._channels = _Channels(context)
+        if listener is not None:
+            listener.channels = self._channels
+        self.line = LineState()
+        self._sections, self._odometry, self._params = {}, set(), {}
+        self._subs = []
+        from diagnostic_msgs.msg import DiagnosticArray
+        self._subs.append(self.create_subscription(
+            DiagnosticArray, '/diagnostics', self._on_diagnostics,
+            TOPICS['/diagnostics'].qos.profile()))
+        self._timer = self.create_timer(discovery_s, self.discover)
+        self.discover()
+
+    # -- the graph ---------------------------------------------------------------------
+    def _mine(self, name: str) -> bool:
+        return self._ns == '/' or name == self._ns or name.startswith(self._ns + '/')
+
+    def discover(self):
+        """Read the graph once: subscribe to new sections and train feeds (executor thread)."""
+        for topic, types in self.get_topic_names_and_types():
+            if (topic.endswith('/bands') and 'diagnostic_msgs/msg/DiagnosticArray' in types
+                    and topic.count('/') >= 2):
+                section = topic[:-len('/bands')]
+                if section not in self._sections and self._mine(section) \
+                        and section.rsplit('/', 1)[-1] == NODE_NAME:
+                    self._add_section(section)
+            elif 'nav_msgs/msg/Odometry' in types and topic not in self._odometry:
+                # a section's, or a fleet's node (trb_spectra_fleet_*) that reads the line
+                if any(i.node_name.startswith(NODE_NAME) and (self._mine(topic) or self._mine(
+                        f'{i.node_namespace.rstrip("/")}/{i.node_name}'))
+                       for i in self.get_subscriptions_info_by_topic(topic)):
+                    self._add_odometry(topic)
+        for section, client in list(self._params.items()):
+            self._ask_chainage(section, client)
+
+    def _add_section(self, section: str):
+        self._sections[section] = True
+        self.line.sections.setdefault(section, SectionView())
+        for kind in _OUTPUTS:
+            declared = TOPICS[f'~/{kind}']
+            self._subs.append(self.create_subscription(
+                declared.message_class(), f'{section}/{kind}',
+                lambda m, s=section, k=kind: self._on_output(s, k, m), declared.qos.profile()))
+        from rclpy.parameter_client import AsyncParameterClient
+        self._params[section] = AsyncParameterClient(self, section)
+        self.get_logger().info(f'serving section {section}')
+
+    def _ask_chainage(self, section, client):
+        if not client.services_are_ready():
+            return
+        del self._params[section]
+        future = client.get_parameters(['section.chainage_m', 'bridge.span_m'])
+        future.add_done_callback(lambda f, s=section: self._on_chainage(s, f))
+
+    def _on_chainage(self, section, future):
+        try:
+            values = [conv.parameter_value(v) for v in future.result().values]
+        except Exception:                   # noqa: BLE001 - a section gone meanwhile
+            return
+        view = self.line.sections[section]
+        c, span = (values + [None, None])[:2]
+        if isinstance(c, (int, float)) and c >= 0:
+            view.chainage_m = float(c)
+        if isinstance(span, (int, float)) and span > 0:
+            view.span_m = float(span)
+        self._draw()
+
+    def _add_odometry(self, topic: str):
+        self._odometry.add(topic)
+        declared = TOPICS['train_position']
+        self._subs.append(self.create_subscription(
+            declared.message_class(), topic, self._on_position, declared.qos.profile()))
+
+    # -- the messages (executor thread) ------------------------------------------------
+    def _on_output(self, section: str, kind: str, msg):
+        try:
+            obj = render(kind, _DECODE[kind](msg), section=section)
+        except (ValueError, KeyError, IndexError) as e:      # not ours to crash on
+            self.get_logger().warning(f'{section}/{kind}: not shown: {e}')
+            return
+        self._channels.log(f'{section}/{kind}', kind, obj)
+        view = self.line.sections[section]
+        if kind == 'bands':
+            view.level = int(obj['level'])
+            worst = [f.get(self._figure) for m, comps in obj.items() if m in ('CS', 'FDS')
+                     for f in comps.values()]
+            worst = [v for v in worst if isinstance(v, float)]
+            view.figure = max(worst) if worst else math.nan
+            if isinstance(obj.get('span_m'), float):
+                view.span_m = obj['span_m']
+            self._draw()
+        elif kind == 'pad_estimate':
+            view.pad_level = _LEVELS.get(str(obj.get('level')), 3)
+            self._draw()
+
+    def _on_diagnostics(self, msg):
+        for st in msg.status:
+            section, _, what = st.name.partition(': ')
+            if what == 'health' and section in self._sections:
+                values = conv.status_values(st)
+                values['level'] = st.level[0] if isinstance(st.level, bytes) else st.level
+                self._channels.log(f'{section}/health', 'health',
+                                   render('health', values, section=section))
+
+    def _on_position(self, msg):
+        try:
+            report = conv.position_from_odometry(msg, 0.0)
+        except conv.InputError:
+            return
+        self.line.trains[report.train_id] = report.chainage_m
+        self._draw()
+
+    def _draw(self):
+        self._channels.scene(LINE_TOPIC, line_scene(self.line))
+        self._channels.log(ALONG_LINE_TOPIC, 'along_line',
+                           figure_along_line(self.line, self._figure))
+
+    @property
+    def channel_topics(self) -> list:
+        """Give the Foxglove channels made so far (their topics)."""
+        return self._channels.topics
+
+
+class ServeError(RuntimeError):
+    """The server cannot start (the address is taken or not this machine's): one line."""
+
+
+#: the addresses that reach this machine only
+LOOPBACK = ('127.0.0.1', 'localhost', '::1')
+
+
+def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
+          figure: str = 'vlz_max_db', backlog: int = 64, say=print, warn=print) -> None:
+    """
+    Run the bridge until SIGINT/SIGTERM: a Foxglove server and the ROS node that feeds it.
+
+    Parameters
+    ----------
+    host, port : str, int
+        Where the WebSocket server listens (port 0: any free one, said in the first line).
+    namespace : str
+        Only sections under it.
+    figure : str
+        The ``~/bands`` figure drawn against chainage.
+    backlog : int
+        Messages queued per client before the oldest is dropped.
+    say, warn : callable(str)
+        Where its lines go: "serving ws://...", "stopped"; a bind beyond this machine.
+
+    """
+    import foxglove
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    listener = Listener()
+    try:
+        server = foxglove.start_server(name='trb_ros', host=host, port=port,
+                                       message_backlog_size=backlog, server_listener=listener)
+    except Exception as e:              # noqa: BLE001 - the SDK's bind error, as one line
+        raise ServeError(f'cannot serve on {host}:{port}: {e}') from None
+    if host not in LOOPBACK:
+        warn(f'bound to {host}, not 127.0.0.1: anyone who can reach this address sees the '
+             'line (the Foxglove protocol has no authentication)')
+    rclpy.init(args=['trb-foxglove'])
+    node = FoxgloveBridge(namespace=namespace, figure=figure, listener=listener)
+    say(f'serving ws://{host}:{server.port} (sections under {namespace}); open it in '
+        'Foxglove: Open connection, Foxglove WebSocket')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        server.stop()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    say('stopped')
