@@ -27,8 +27,8 @@ def start_bridge(*args):
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env=dict(os.environ))
     line = p.stdout.readline()
-    assert line.startswith('trb-foxglove: serving ws://127.0.0.1:'), (line, p.stderr.read())
-    return p, int(line.split('ws://127.0.0.1:')[1].split()[0])
+    assert line.startswith('trb-foxglove: serving ws://'), (line, p.stderr.read())
+    return p, int(line.split('ws://')[1].split()[0].rsplit(':', 1)[1])
 
 
 def stop(p):
@@ -128,3 +128,86 @@ def test_a_foxglove_client_sees_numbers_spectra_against_hz_and_the_line(ros, lin
     finally:
         client.close()
         stop(bridge)
+
+
+def _speed_publisher(ros, topic='/solo/speed'):
+    probe = ros.node('fox_speed')
+    sp = probe.create_publisher(TOPICS['speed'].message_class(), topic,
+                                TOPICS['speed'].qos.profile())
+    assert ros.spin_until(lambda: sp.get_subscription_count() > 0, 20)
+    return lambda v: sp.publish(twist_message(v, probe.get_clock().now().to_msg()))
+
+
+@pytest.mark.slow
+def test_bad_clients_are_refused_or_dropped_and_the_others_are_served(ros, tmp_path):
+    import socket
+    from websockets.sync.client import connect
+    node = start_node(ros, tmp_path / 'solo', namespace='/solo', **SWEEP)
+    assert ros.spin_until(lambda: node.last_result is not None, 60)
+    bridge, port = start_bridge()
+    bad = []
+    try:
+        # another subprotocol than Foxglove's: the handshake is refused
+        from websockets.exceptions import InvalidStatus
+        with pytest.raises(InvalidStatus, match='HTTP 400'):
+            connect(f'ws://127.0.0.1:{port}', subprotocols=['chat'], open_timeout=5)
+        # garbage, an unknown op, a subscription to a channel that does not exist
+        for frame in ('{{{', 'not json', json.dumps({'op': 'launch'}), b'\x99\x00\xff',
+                      json.dumps({'op': 'subscribe',
+                                  'subscriptions': [{'id': 1, 'channelId': 999999}]}),
+                      json.dumps({'op': 'subscribe', 'subscriptions': 'all'})):
+            c = FoxgloveClient(port)
+            try:
+                c.ws.send(frame)
+                c.pump(0.2)
+            except Exception:           # noqa: BLE001 - dropped by the server: as it may
+                pass
+            bad.append(c)
+        # a hundred connections at once, never read
+        many = [FoxgloveClient(port) for _ in range(100)]
+        # half a handshake and half a frame, then gone
+        s = socket.create_connection(('127.0.0.1', port))
+        s.sendall(b'GET / HTTP/1.1\r\nHost: x\r\nUpgrade: websock')
+        s.close()
+        c = FoxgloveClient(port)
+        c.ws.socket.sendall(b'\x81\xfe\x01')            # a text frame's first bytes only
+        c.ws.socket.close()
+        # the bridge still serves a good client: latest at once, then a new speed's result
+        good = FoxgloveClient(port, spin=lambda: ros.spin_for(0.05))
+        topic = '/solo/trb_spectra/bands'
+        good.wait_for(lambda: topic in good.channels, 30)
+        good.subscribe(topic)
+        good.wait_for(lambda: good.messages(topic), 10)
+        send = _speed_publisher(ros)
+        send(17.5)
+        good.wait_for(lambda: any(m['speed_mps'] == 17.5 for m in good.messages(topic)), 20)
+        assert bridge.poll() is None
+        for c in many:
+            c.close()
+    finally:
+        for c in bad:
+            try:
+                c.close()
+            except Exception:           # noqa: BLE001 - already dropped
+                pass
+        out, err = stop(bridge)
+    assert 'Traceback' not in err
+
+
+def test_another_address_than_loopback_is_said_in_one_line(ros):
+    bridge, port = start_bridge('--host', '0.0.0.0')
+    out, err = stop(bridge)
+    assert 'trb-foxglove: warning: bound to 0.0.0.0, not 127.0.0.1: anyone who can reach ' \
+        'this address sees the line' in err
+
+
+@pytest.mark.parametrize('args, said', [
+    (['--figure', 'vlz'], "--figure = 'vlz'; allowed: low_rms_m_s2"),
+    (['--port', '70000'], '--port = 70000; allowed: 0 to 65535'),
+    (['--namespace', 'line1'], "--namespace = 'line1'; allowed: an absolute name"),
+    (['--backlog', '0'], '--backlog = 0; allowed: 1 to 100000')])
+def test_a_bad_option_is_one_line_and_exit_2(args, said):
+    r = subprocess.run([sys.executable, '-m', 'trb_ros.cli.foxglove', *args],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and r.stderr.startswith(f'trb-foxglove: error: {said}'), r.stderr
+    assert len(r.stderr.splitlines()) == 1

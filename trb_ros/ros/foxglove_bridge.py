@@ -27,6 +27,7 @@ from rclpy.node import Node
 
 from . import messages as conv
 from .interface import NODE_NAME, TOPICS
+from ..live.stamps import stamp_text
 from ..view import figure_along_line, line_scene, LineState, render, schema_of, SectionView
 
 __all__ = ['FoxgloveBridge', 'Listener', 'serve', 'ServeError', 'BRIDGE_NODE', 'LINE_TOPIC',
