@@ -211,3 +211,97 @@ def test_a_bad_option_is_one_line_and_exit_2(args, said):
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and r.stderr.startswith(f'trb-foxglove: error: {said}'), r.stderr
     assert len(r.stderr.splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_a_recording_becomes_the_same_channels_for_foxglove(ros, tmp_path):
+    # issue 35 item 4: trb-review --foxglove writes a recording as the bridge serves the live
+    # line, at the recorded log times, so that Foxglove scrubs it in the same layout
+    from mcap.reader import make_reader
+    from trb_ros.recording.mcap import read_messages
+    node = start_node(ros, tmp_path / 'rec', namespace='/solo', **SWEEP)
+    assert ros.spin_until(lambda: node.last_result is not None, 60)
+    send = _speed_publisher(ros)
+    for v in (12.0, 18.0, 24.0):
+        send(v)
+        assert ros.spin_until(lambda: node.last_result.parameters.speed_mps == v, 30)
+    node.finish()
+    files = sorted((tmp_path / 'rec').glob('*.mcap'))
+    recorded = [m for f in files for m in read_messages(f).messages
+                if m.topic == '/solo/trb_spectra/bands']
+    out = tmp_path / 'day.mcap'
+    review = [sys.executable, '-m', 'trb_ros.cli.review', str(tmp_path / 'rec'), '--foxglove',
+              str(out)]
+    r = subprocess.run(review, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert f'wrote {out}: ' in r.stdout
+    with open(out, 'rb') as fh:
+        reader = make_reader(fh)
+        got = {}
+        for schema, channel, message in reader.iter_messages():
+            got.setdefault(channel.topic, []).append((schema, channel, message))
+    bands = got['/solo/trb_spectra/bands']
+    assert [m.log_time for _, _, m in bands] == [m.log_time_ns for m in recorded]
+    schema, channel, message = bands[-1]
+    assert channel.message_encoding == 'json' and schema.name == 'trb_ros.bands'
+    assert json.loads(message.data)['speed_mps'] == 24.0
+    assert isinstance(json.loads(message.data)['FDS']['rail']['vlz_max_db'], float)
+    s = json.loads(got['/solo/trb_spectra/spectra'][-1][2].data)
+    assert len(s['frequency_hz']) == len(s['FDS']['rail'])
+    assert got['/trb_foxglove/line'][0][0].name == 'foxglove.SceneUpdate'
+    # a new file only: the same command again refuses to overwrite it, in one line
+    r = subprocess.run(review, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and 'the file exists; allowed: a new file' in r.stderr
+
+
+@pytest.mark.slow
+def test_a_stalled_client_costs_the_bridge_a_bounded_amount(ros, tmp_path):
+    # issue 35 item 2: a client that subscribes to everything and never reads; the node
+    # answers 5 speeds a second (a 359 kB spectra message each); the bridge queues at most
+    # --backlog 8 messages for it (the oldest dropped), so its memory stays flat where an
+    # unbounded queue would grow by > 30 MB in 25 s (125 spectra); and a reading client
+    # still gets every new speed's bands
+    import psutil
+    from websockets.sync.client import connect
+    node = start_node(ros, tmp_path / 'solo', namespace='/solo', **SWEEP,
+                      **{'record.enabled': False})
+    assert ros.spin_until(lambda: node.last_result is not None, 60)
+    bridge, port = start_bridge('--backlog', '8')
+    reader = FoxgloveClient(port, spin=lambda: ros.spin_for(0.02))
+    topics = [f'/solo/trb_spectra/{k}' for k in ('bands', 'spectra', 'third_octave')]
+    reader.wait_for(lambda: all(t in reader.channels for t in topics), 30)
+    stalled = connect(f'ws://127.0.0.1:{port}', subprotocols=['foxglove.sdk.v1'], max_queue=1,
+                      close_timeout=1, ping_interval=None)
+    ids = []
+    while len(ids) < len(topics):
+        d = json.loads(stalled.recv(timeout=10))
+        if d.get('op') == 'advertise':
+            ids += [c['id'] for c in d['channels'] if c['topic'] in topics]
+    stalled.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+        {'id': i + 1, 'channelId': c} for i, c in enumerate(ids)]}))
+    reader.subscribe(*topics)
+    send = _speed_publisher(ros)
+    proc = psutil.Process(bridge.pid)
+    rss, t0, i = [], time.monotonic(), 0
+    try:
+        while time.monotonic() - t0 < 30:
+            v = 10.0 + (i % 50) * 0.3
+            send(v)
+            i += 1
+            reader.wait_for(lambda: any(json.loads(p).get('speed_mps') == v
+                                        for _, t, _, p in reader.received[-5:]
+                                        if t == topics[0]), 10)
+            reader.received.clear()
+            ros.spin_for(0.15)
+            if time.monotonic() - t0 > 5:
+                rss.append(proc.memory_info().rss)
+        growth = (max(rss[len(rss) // 2:]) - rss[0]) / 2 ** 20
+        assert i >= 100, i                                    # it was fed: >= 100 results
+        assert growth < 15.0, f'{growth:.1f} MB in {i} results'
+    finally:
+        reader.close()
+        try:
+            stalled.close()
+        except Exception:               # noqa: BLE001 - it is stalled: the close times out
+            pass
+        stop(bridge)

@@ -121,3 +121,62 @@ def test_the_line_picture_puts_each_span_at_its_chainage_coloured_by_its_level()
                      'value': [110.0, 120.5], 'section': ['/l/b1/trb_spectra',
                                                           '/l/b2/trb_spectra']}
     assert math.isnan(SectionView().chainage_m)
+
+
+def _resolve(obj, path):
+    """Follow a Foxglove message path's fields (``a.b.c`` or ``a.b[:]``) through ``obj``."""
+    for part in path.removesuffix('[:]').split('.'):
+        obj = obj[part]
+    return obj
+
+
+def test_the_shipped_layout_reads_fields_the_channels_write(result):
+    # docs/foxglove/line1_bridge_017.json is line_layout's (trb-foxglove --layout), and each
+    # of its plots' paths names a channel the bridge serves and a field it writes: an array
+    # where the path slices ([:]), a number where it plots over time
+    from pathlib import Path
+    from test_conversions import _estimate
+    from trb_ros.live.alarms import thresholds
+    from trb_ros.view import ALONG_LINE_TOPIC, layout_paths, line_layout
+    root = Path(__file__).resolve().parents[2]
+    section = '/line1/bridge_017/trb_spectra'
+    shipped = (root / 'docs' / 'foxglove' / 'line1_bridge_017.json').read_text()
+    assert shipped == line_layout(section).to_json() + '\n'
+    stamp = _time()
+    objects = {
+        f'{section}/bands': render('bands', conv.bands_from_message(conv.bands_message(
+            result, stamp=stamp, section_id='b', limits=thresholds(NodeSettings()))),
+            section=section),
+        f'{section}/spectra': render('spectra', conv.spectra_from_message(
+            conv.spectra_message(result, stamp)), section=section),
+        f'{section}/third_octave': render('third_octave', conv.third_octave_from_message(
+            conv.third_octave_message(result, stamp)), section=section),
+        f'{section}/pad_estimate': render('pad_estimate', conv.pad_estimate_from_message(
+            conv.pad_estimate_message(_estimate(), stamp=stamp, section_id='b',
+                                      level=Level.OK, message='')), section=section),
+        ALONG_LINE_TOPIC: figure_along_line(LineState(sections={section: SectionView(
+            chainage_m=0.0, span_m=30.0, figure=1.0)}), 'vlz_max_db')}
+    paths = layout_paths(shipped)
+    assert len(paths) >= 20
+    for p in paths:
+        topic, _, field_path = p.partition('.')
+        value = _resolve(objects[topic], field_path)
+        if p.endswith('[:]'):
+            assert isinstance(value, list) and value, p
+        else:
+            assert isinstance(value, float), p
+    assert '"/trb_foxglove/line":{"visible":true}' in shipped
+
+
+def test_a_passage_is_numbers_with_its_train(result):
+    from trb_ros.line import TrainPassage
+    from trb_ros.live.alarms import thresholds
+    bands = conv.bands_message(result, stamp=_time(), section_id='b1',
+                               limits=thresholds(NodeSettings()))
+    p = TrainPassage(train_id='T7', direction=1, entry_stamp_s=1.0, last_stamp_s=2.0,
+                     last_received_s=0.0, exit_stamp_s=3.0)
+    msg = conv.passage_message(p, bands.status, stamp=_time())
+    obj = render('passage', conv.passage_from_message(msg), section='/l/b1/trb_spectra')
+    assert obj['train_id'] == 'T7' and obj['direction'] == 1.0 and obj['complete'] is False
+    assert isinstance(obj['FDS']['bridge']['vlz_max_db'], float)
+    assert obj['FDS']['bridge']['results'] == 'own'

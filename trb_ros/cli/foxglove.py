@@ -2,6 +2,7 @@
 ``trb-foxglove``: see the line live in Foxglove, without foxglove_bridge or a ros2 command.
 
     trb-foxglove [--host 127.0.0.1] [--port 8765] [--namespace /line1] [--figure vlz_max_db]
+    trb-foxglove --layout OUT.json [--section /line1/bridge_017/trb_spectra]
 
 Discovers every trb_spectra node and fleet section on the ROS graph (this ROS_DOMAIN_ID, any
 process or machine) and serves their outputs as Foxglove channels (JSON numbers with units,
@@ -30,6 +31,10 @@ def _main(argv):
     ap.add_argument('--namespace', default='/', help='only sections under this namespace')
     ap.add_argument('--figure', default='vlz_max_db',
                     help='the ~/bands figure drawn against chainage (default vlz_max_db)')
+    ap.add_argument('--layout', metavar='OUT.json',
+                    help='write the Foxglove layout of --section (and the line) and exit')
+    ap.add_argument('--section', default='/line1/bridge_017/trb_spectra',
+                    help="the section --layout shows (its node's name; default %(default)s)")
     ap.add_argument('--backlog', type=int, default=BACKLOG,
                     help=f'messages queued per client, oldest dropped first (default {BACKLOG})')
     args = ap.parse_args(argv)
@@ -42,6 +47,13 @@ def _main(argv):
         raise UsageError(f'--figure = {args.figure!r}; allowed: ' + ', '.join(figure_names()))
     if not args.namespace.startswith('/'):
         raise UsageError(f'--namespace = {args.namespace!r}; allowed: an absolute name, /...')
+    if args.layout:
+        from ..host import atomic_write, check_output
+        from ..view import line_layout
+        check_output(args.layout, '--layout')
+        atomic_write(args.layout, line_layout(args.section, args.figure).to_json() + '\n')
+        print(f'trb-foxglove: wrote the layout of {args.section} to {args.layout}')
+        return 0
     from ..ros.foxglove_bridge import serve, ServeError
     try:
         serve(host=args.host, port=args.port, namespace=args.namespace, figure=args.figure,

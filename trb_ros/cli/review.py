@@ -2,7 +2,7 @@
 ``trb-review``: what a recording saw and computed, offline (no ROS graph needed).
 
     trb-review FILE.mcap|DIR [FILE.mcap|DIR ...] [--csv OUT.csv] [--plot OUT.png] [--at SECONDS]
-               [--recompute] [--pads DIR] [--passages DIR]
+               [--recompute] [--pads DIR] [--passages DIR] [--foxglove OUT.mcap]
 
 Prints a summary (time span, message counts, speeds and pad parameters seen), the band
 levels and the VLz over time.  ``--csv`` exports the band table with the Wk-weighted
@@ -14,7 +14,10 @@ core and reports the largest difference; ``--pads DIR`` writes the pads' trend
 (pad_estimates.csv, pad_trend.png: K at the identified frequency and its interval per
 passage against the declared value) and the measured against predicted third octaves
 (residuals.csv, residual_<passage>.png); ``--passages DIR`` the section's train passages
-(passages.csv, passages.png: each passage's figures over time).  A file that cannot be
+(passages.csv, passages.png: each passage's figures over time); ``--foxglove OUT.mcap``
+writes the recordings as ``trb-foxglove`` serves the live line (the same channels: numbers,
+spectra against Hz, the line picture), a new file that Foxglove opens with the same layout
+(docs/foxglove.md) and scrubs with its player.  A file that cannot be
 read, or is not a trb_spectra recording, is skipped and named; files of several sections
 are reviewed section by section (``--csv``/``--plot`` then write one file per section, the
 section's name appended).  A directory stands for the recordings in it and below (a
@@ -25,7 +28,7 @@ from __future__ import annotations
 from pathlib import Path
 import sys
 
-from .common import argument_parser, run_cli
+from .common import argument_parser, run_cli, UsageError
 from ..host import check_output
 from ..recording.mcap import RecordingError
 from ..ros.review import (load_sessions, plot_session, recompute, summary_text, write_csv,
@@ -43,13 +46,24 @@ def _main(argv):
                     help="the pads' trend and measured vs predicted third octaves (CSV, PNG)")
     ap.add_argument('--passages', metavar='DIR',
                     help="the section's train passages over time (CSV, PNG)")
+    ap.add_argument('--foxglove', metavar='OUT.mcap',
+                    help="the recordings as trb-foxglove's channels, for Foxglove (a new file)")
     ap.add_argument('--recompute', action='store_true',
                     help='recompute the recorded results with the model core')
     args = ap.parse_args(argv)
-    for option, path in (('--csv', args.csv), ('--plot', args.plot)):
+    for option, path in (('--csv', args.csv), ('--plot', args.plot),
+                         ('--foxglove', args.foxglove)):
         if path:
             check_output(path, option)
+    if args.foxglove and Path(args.foxglove).exists():
+        raise UsageError(f'--foxglove {args.foxglove}: the file exists; allowed: a new file '
+                         '(nothing is overwritten)')
     sessions = load_sessions(args.files)
+    if args.foxglove:
+        from ..ros.foxglove_bridge import write_foxglove_mcap
+        counts = write_foxglove_mcap(args.files, args.foxglove)
+        print(f'wrote {args.foxglove}: {sum(counts.values())} messages of {len(counts)} '
+              "topics as trb-foxglove's channels")
     worst = 0
     for s in sessions:
         if len(sessions) > 1:

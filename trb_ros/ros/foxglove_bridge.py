@@ -27,18 +27,16 @@ from rclpy.node import Node
 
 from . import messages as conv
 from .interface import NODE_NAME, TOPICS
-from ..live.stamps import stamp_text
-from ..view import figure_along_line, line_scene, LineState, render, schema_of, SectionView
+from ..view import ALONG_LINE_TOPIC, figure_along_line, line_scene, LINE_TOPIC, LineState
+from ..view import render, schema_of, SectionView
 
-__all__ = ['FoxgloveBridge', 'Listener', 'serve', 'ServeError', 'BRIDGE_NODE', 'LINE_TOPIC',
-           'ALONG_LINE_TOPIC', 'LOOPBACK']
+__all__ = ['FoxgloveBridge', 'LineFeed', 'Listener', 'write_foxglove_mcap', 'serve',
+           'ServeError', 'BRIDGE_NODE', 'LINE_TOPIC', 'ALONG_LINE_TOPIC', 'LOOPBACK']
 
 BRIDGE_NODE = 'trb_foxglove'
-LINE_TOPIC = '/trb_foxglove/line'
-ALONG_LINE_TOPIC = '/trb_foxglove/along_line'
 _OUTPUTS = ('bands', 'spectra', 'third_octave', 'passage', 'pad_estimate', 'residual')
 _DECODE = {'bands': conv.bands_from_message, 'spectra': conv.spectra_from_message,
-           'third_octave': conv.third_octave_from_message, 'passage': conv.bands_from_message,
+           'third_octave': conv.third_octave_from_message, 'passage': conv.passage_from_message,
            'pad_estimate': conv.pad_estimate_from_message,
            'residual': lambda m: {s.name.rsplit('/', 1)[-1]: conv.status_values(s)
                                   for s in m.status}}
@@ -62,7 +60,7 @@ class _Channels:
         self._context, self._channels, self._latest = context, {}, {}
         self._lock = threading.Lock()
 
-    def log(self, topic: str, kind: str, obj: dict):
+    def log(self, topic: str, kind: str, obj: dict, log_time=None):
         from foxglove import Channel, Schema
         payload = json.dumps(obj, allow_nan=False).encode()
         with self._lock:
@@ -74,16 +72,16 @@ class _Channels:
                                                      message_encoding='json',
                                                      context=self._context)
             self._latest[ch.id()] = (ch, payload)
-        ch.log(payload)
+        ch.log(payload, log_time=log_time)
 
-    def scene(self, topic: str, update):
+    def scene(self, topic: str, update, log_time=None):
         from foxglove.channels import SceneUpdateChannel
         with self._lock:
             ch = self._channels.get(topic)
             if ch is None:
                 ch = self._channels[topic] = SceneUpdateChannel(topic, context=self._context)
             self._latest[ch.id()] = (ch, update)
-        ch.log(update)
+        ch.log(update, log_time=log_time)
 
     def resend(self, channel_id: int):
         """Log channel ``channel_id``'s latest message again (the server's thread)."""
@@ -115,6 +113,77 @@ class Listener(_listener_base()):
             self.channels.resend(channel.id)
 
 
+class LineFeed:
+    """
+    What the bridge does with each message, without a graph: decode, render, log, draw.
+
+    One owner: the thread that feeds it (the bridge's executor, or a file's reader).
+    ``log_time`` (ns) is the message's time in a file; live, the server's clock.
+    """
+
+    def __init__(self, channels: _Channels, figure: str):
+        self.channels, self.figure = channels, figure
+        self.line = LineState()
+
+    def add_section(self, section: str):
+        self.line.sections.setdefault(section, SectionView())
+
+    def place(self, section: str, chainage_m, span_m, log_time=None):
+        """Set a section's chainage and span (m) when they are numbers (chainage >= 0)."""
+        view = self.line.sections.setdefault(section, SectionView())
+        if isinstance(chainage_m, (int, float)) and chainage_m >= 0:
+            view.chainage_m = float(chainage_m)
+        if isinstance(span_m, (int, float)) and span_m > 0:
+            view.span_m = float(span_m)
+        self.draw(log_time)
+
+    def output(self, section: str, kind: str, msg, log_time=None) -> str:
+        """Serve one output message; give '' or the one line why it was not shown."""
+        try:
+            obj = render(kind, _DECODE[kind](msg), section=section)
+        except (ValueError, KeyError, IndexError, TypeError) as e:
+            return f'{section}/{kind}: not shown: {e}'
+        self.channels.log(f'{section}/{kind}', kind, obj, log_time)
+        view = self.line.sections.setdefault(section, SectionView())
+        if kind == 'bands':
+            view.level = int(obj['level'])
+            worst = [f.get(self.figure) for m, comps in obj.items() if m in ('CS', 'FDS')
+                     for f in comps.values()]
+            worst = [v for v in worst if isinstance(v, float)]
+            view.figure = max(worst) if worst else math.nan
+            if isinstance(obj.get('span_m'), float):
+                view.span_m = obj['span_m']
+            self.draw(log_time)
+        elif kind == 'pad_estimate':
+            view.pad_level = _LEVELS.get(str(obj.get('level')), 3)
+            self.draw(log_time)
+        return ''
+
+    def diagnostics(self, msg, log_time=None):
+        """Serve the health status of each known section in a ``/diagnostics`` message."""
+        for st in msg.status:
+            section, _, what = st.name.partition(': ')
+            if what == 'health' and section in self.line.sections:
+                values = conv.status_values(st)
+                values['level'] = st.level[0] if isinstance(st.level, bytes) else st.level
+                self.channels.log(f'{section}/health', 'health',
+                                  render('health', values, section=section), log_time)
+
+    def position(self, msg, log_time=None):
+        """Move a train to the chainage a ``train_position`` Odometry reports."""
+        try:
+            report = conv.position_from_odometry(msg, 0.0)
+        except conv.InputError:
+            return
+        self.line.trains[report.train_id] = report.chainage_m
+        self.draw(log_time)
+
+    def draw(self, log_time=None):
+        self.channels.scene(LINE_TOPIC, line_scene(self.line), log_time)
+        self.channels.log(ALONG_LINE_TOPIC, 'along_line',
+                          figure_along_line(self.line, self.figure), log_time)
+
+
 class FoxgloveBridge(Node):
     """
     Serve every section's outputs as Foxglove channels (see the module docstring).
@@ -142,21 +211,18 @@ class FoxgloveBridge(Node):
                  rclpy_context=None):
         super().__init__(BRIDGE_NODE, context=rclpy_context)
         self._ns = '/' + namespace.strip('/')
-        self._figure = figure
-        self._channels = _Channels(context)
+        channels = _Channels(context)
         if listener is not None:
-            listener.channels = self._channels
-        self.line = LineState()
-        self._sections, self._odometry, self._params = {}, set(), {}
-        self._subs = []
+            listener.channels = channels
+        self.feed = LineFeed(channels, figure)
+        self._sections, self._odometry, self._params, self._subs = set(), set(), {}, []
         from diagnostic_msgs.msg import DiagnosticArray
         self._subs.append(self.create_subscription(
-            DiagnosticArray, '/diagnostics', self._on_diagnostics,
+            DiagnosticArray, '/diagnostics', self.feed.diagnostics,
             TOPICS['/diagnostics'].qos.profile()))
         self._timer = self.create_timer(discovery_s, self.discover)
         self.discover()
 
-    # -- the graph ---------------------------------------------------------------------
     def _mine(self, name: str) -> bool:
         return self._ns == '/' or name == self._ns or name.startswith(self._ns + '/')
 
@@ -174,96 +240,45 @@ class FoxgloveBridge(Node):
                 if any(i.node_name.startswith(NODE_NAME) and (self._mine(topic) or self._mine(
                         f'{i.node_namespace.rstrip("/")}/{i.node_name}'))
                        for i in self.get_subscriptions_info_by_topic(topic)):
-                    self._add_odometry(topic)
+                    self._odometry.add(topic)
+                    declared = TOPICS['train_position']
+                    self._subs.append(self.create_subscription(
+                        declared.message_class(), topic, self.feed.position,
+                        declared.qos.profile()))
         for section, client in list(self._params.items()):
-            self._ask_chainage(section, client)
+            if client.services_are_ready():
+                del self._params[section]
+                future = client.get_parameters(['section.chainage_m', 'bridge.span_m'])
+                future.add_done_callback(lambda f, s=section: self._placed(s, f))
 
     def _add_section(self, section: str):
-        self._sections[section] = True
-        self.line.sections.setdefault(section, SectionView())
+        self._sections.add(section)
+        self.feed.add_section(section)
         for kind in _OUTPUTS:
             declared = TOPICS[f'~/{kind}']
             self._subs.append(self.create_subscription(
                 declared.message_class(), f'{section}/{kind}',
-                lambda m, s=section, k=kind: self._on_output(s, k, m), declared.qos.profile()))
+                lambda m, s=section, k=kind: self._output(s, k, m), declared.qos.profile()))
         from rclpy.parameter_client import AsyncParameterClient
         self._params[section] = AsyncParameterClient(self, section)
         self.get_logger().info(f'serving section {section}')
 
-    def _ask_chainage(self, section, client):
-        if not client.services_are_ready():
-            return
-        del self._params[section]
-        future = client.get_parameters(['section.chainage_m', 'bridge.span_m'])
-        future.add_done_callback(lambda f, s=section: self._on_chainage(s, f))
+    def _output(self, section, kind, msg):
+        why = self.feed.output(section, kind, msg)
+        if why:
+            self.get_logger().warning(why)
 
-    def _on_chainage(self, section, future):
+    def _placed(self, section, future):
         try:
             values = [conv.parameter_value(v) for v in future.result().values]
         except Exception:                   # noqa: BLE001 - a section gone meanwhile
             return
-        view = self.line.sections[section]
-        c, span = (values + [None, None])[:2]
-        if isinstance(c, (int, float)) and c >= 0:
-            view.chainage_m = float(c)
-        if isinstance(span, (int, float)) and span > 0:
-            view.span_m = float(span)
-        self._draw()
-
-    def _add_odometry(self, topic: str):
-        self._odometry.add(topic)
-        declared = TOPICS['train_position']
-        self._subs.append(self.create_subscription(
-            declared.message_class(), topic, self._on_position, declared.qos.profile()))
-
-    # -- the messages (executor thread) ------------------------------------------------
-    def _on_output(self, section: str, kind: str, msg):
-        try:
-            obj = render(kind, _DECODE[kind](msg), section=section)
-        except (ValueError, KeyError, IndexError) as e:      # not ours to crash on
-            self.get_logger().warning(f'{section}/{kind}: not shown: {e}')
-            return
-        self._channels.log(f'{section}/{kind}', kind, obj)
-        view = self.line.sections[section]
-        if kind == 'bands':
-            view.level = int(obj['level'])
-            worst = [f.get(self._figure) for m, comps in obj.items() if m in ('CS', 'FDS')
-                     for f in comps.values()]
-            worst = [v for v in worst if isinstance(v, float)]
-            view.figure = max(worst) if worst else math.nan
-            if isinstance(obj.get('span_m'), float):
-                view.span_m = obj['span_m']
-            self._draw()
-        elif kind == 'pad_estimate':
-            view.pad_level = _LEVELS.get(str(obj.get('level')), 3)
-            self._draw()
-
-    def _on_diagnostics(self, msg):
-        for st in msg.status:
-            section, _, what = st.name.partition(': ')
-            if what == 'health' and section in self._sections:
-                values = conv.status_values(st)
-                values['level'] = st.level[0] if isinstance(st.level, bytes) else st.level
-                self._channels.log(f'{section}/health', 'health',
-                                   render('health', values, section=section))
-
-    def _on_position(self, msg):
-        try:
-            report = conv.position_from_odometry(msg, 0.0)
-        except conv.InputError:
-            return
-        self.line.trains[report.train_id] = report.chainage_m
-        self._draw()
-
-    def _draw(self):
-        self._channels.scene(LINE_TOPIC, line_scene(self.line))
-        self._channels.log(ALONG_LINE_TOPIC, 'along_line',
-                           figure_along_line(self.line, self._figure))
+        self.feed.place(section, *(values + [None, None])[:2])
 
     @property
     def channel_topics(self) -> list:
         """Give the Foxglove channels made so far (their topics)."""
-        return self._channels.topics
+        return self.feed.channels.topics
 
 
 class ServeError(RuntimeError):
@@ -321,3 +336,60 @@ def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
         node.destroy_node()
         rclpy.try_shutdown()
     say('stopped')
+
+
+def write_foxglove_mcap(paths, out) -> dict:
+    """
+    Write recordings as the live bridge serves them: one MCAP of the same channels.
+
+    ``paths``: recordings (files or directories, as ``trb-review`` takes them); ``out``: the
+    new MCAP file.  Every recorded section output, health status and train position goes
+    through the same :class:`LineFeed` as live, at its recorded log time, so that Foxglove
+    opens the file with the same layout and scrubs a recorded day with its own player.
+    Gives ``{topic: messages written}``.  RecordingError for an unusable recording.
+    """
+    import foxglove
+    from rclpy.serialization import deserialize_message
+    from .interface import message_class
+    from .review import recording_paths
+    from ..recording.mcap import read_messages
+    files = recording_paths(paths)
+    context = foxglove.Context()
+    counts = {}
+    writer = foxglove.open_mcap(str(out), allow_overwrite=False, context=context)
+    try:
+        channels = _Channels(context)
+        feed = LineFeed(channels, 'vlz_max_db')
+        recs = [read_messages(p) for p in files]
+        for r in recs:
+            snap = json.loads(r.metadata.get('trb_parameters', {}).get('json', '{}'))
+            for topic in r.topics():
+                if topic.endswith(f'/{NODE_NAME}/bands'):
+                    section = topic[:-len('/bands')]
+                    feed.place(section, snap.get('section.chainage_m'),
+                               snap.get('bridge.span_m'))
+        messages = sorted((m for r in recs for m in r.messages), key=lambda m: m.log_time_ns)
+        classes = {}
+        for m in messages:
+            section, _, kind = m.topic.rpartition('/')
+            try:
+                if m.type_name not in classes:
+                    classes[m.type_name] = message_class(m.type_name)
+                if kind in _OUTPUTS and section.endswith(f'/{NODE_NAME}'):
+                    if feed.output(section, kind, deserialize_message(
+                            m.data, classes[m.type_name]), m.log_time_ns):
+                        continue
+                elif m.topic == '/diagnostics':
+                    feed.diagnostics(deserialize_message(m.data, classes[m.type_name]),
+                                     m.log_time_ns)
+                elif m.type_name == 'nav_msgs/msg/Odometry':
+                    feed.position(deserialize_message(m.data, classes[m.type_name]),
+                                  m.log_time_ns)
+                else:
+                    continue
+            except Exception:               # noqa: BLE001 - a record that does not decode
+                continue
+            counts[m.topic] = counts.get(m.topic, 0) + 1
+    finally:
+        writer.close()
+    return counts

@@ -126,9 +126,14 @@ def render(kind: str, decoded, *, section: str) -> dict:
                 out['stamp_s'] = _stamp(v)
             else:
                 out[k] = _num(v)
-        if kind == 'pad_estimate' and 'fastener.stiffness_n_per_m.ci90_low' in out:
-            out['k0_ci90'] = [out['fastener.stiffness_n_per_m.ci90_low'],
-                              out['fastener.stiffness_n_per_m.ci90_high']]
+        k0 = 'fastener.stiffness_n_per_m'
+        if kind == 'pad_estimate' and f'{k0}.ci90_low' in out:
+            # K0 under names a message path can reach (no dots), its interval as two numbers
+            out['k0_n_per_m'] = out[k0]
+            out['k0_ci90_low_n_per_m'] = out[f'{k0}.ci90_low']
+            out['k0_ci90_high_n_per_m'] = out[f'{k0}.ci90_high']
+            out['k0_declared_n_per_m'] = out[f'{k0}.declared']
+            out['k0_ci90'] = [out[f'{k0}.ci90_low'], out[f'{k0}.ci90_high']]
     elif kind == 'residual':
         for comp, values in decoded.items():
             out[comp] = {k: ([_num(x) for x in str(v).split(',')] if ',' in str(v) or

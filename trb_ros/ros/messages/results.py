@@ -22,7 +22,7 @@ __all__ = ['CASE_VALUE_KEYS', 'bands_message', 'BandsMessage', 'case_parameters'
            'bands_from_message', 'STAMP_DIM', 'band_levels_message', 'band_levels_from_message',
            'third_octave_message', 'ThirdOctaveMessage', 'third_octave_from_message',
            'spectra_rows', 'spectra_message', 'SpectraMessage', 'spectra_from_message',
-           'PASSAGE_KEYS', 'SPAN_WORST_PREFIX', 'passage_message']
+           'PASSAGE_KEYS', 'SPAN_WORST_PREFIX', 'passage_message', 'passage_from_message']
 
 
 #: The case parameters each ``~/bands`` status carries after its figures: the value's key
@@ -356,3 +356,26 @@ def passage_message(passage, statuses, *, stamp, own: bool = True,
                                            hardware_id=st.hardware_id, message=st.message,
                                            values=list(st.values) + extra + also))
     return arr
+
+
+def passage_from_message(msg) -> BandsMessage:
+    """
+    Decode ``~/passage`` (the inverse of :func:`passage_message`) as a ``~/bands`` message.
+
+    Its figures are numbers; the train's texts (``train_id``, ``results``,
+    ``other_trains``, ``complete``, ``direction``) and ``pad_model`` stay text.
+    """
+    texts = {'train_id', 'results', 'other_trains', 'complete', 'direction', *_TEXT_VALUES}
+    values, levels, messages, hw = {}, {}, {}, ''
+    for st in msg.status:
+        parts = st.name.split('/')
+        if len(parts) != 3:
+            continue
+        key = (parts[1], parts[2])
+        values[key] = {kv.key: (kv.value if kv.key in texts else float(kv.value))
+                       for kv in st.values}
+        levels[key] = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
+        messages[key] = st.message
+        hw = st.hardware_id
+    return BandsMessage(stamp=stamp_text(msg.header.stamp), values=values, levels=levels,
+                        messages=messages, hardware_id=hw)
