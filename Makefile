@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.trb_ros-installed
 
 .PHONY: demo test check test-under-load bench latency startup sweep-bench fleet-bench line-bench \
-        identify-bench record-rate fit-bench imu-loss \
+        identify-bench record-rate fit-bench imu-loss foxglove-bench seasons-bench \
         spectra paper venv clean
 
 venv: $(STAMP)
@@ -75,6 +75,14 @@ record-rate: $(STAMP)
 imu-loss: $(STAMP)
 	$(PY) -m benchmarks.imu_loss --components 1
 	$(PY) -m benchmarks.imu_loss --components 2
+
+# a slow Foxglove viewer: latency with and without clients, memory under a stalled one (11 min)
+foxglove-bench: $(STAMP)
+	$(PY) -m benchmarks.foxglove_bench
+
+# the temperature-compensated pad fit through a year, and what the data must span to see C1
+seasons-bench: $(STAMP)
+	$(PY) -m benchmarks.seasons_bench
 
 spectra: $(STAMP)
 	$(VENV)/bin/trb-spectra --params config/nanchang_metro.yaml

@@ -125,7 +125,7 @@ def test_the_readme_tour_runs_as_written_in_a_fresh_directory(tmp_path, ros):
     commands = _tour_commands()
     assert [shlex.split(c)[0].removeprefix('.venv/bin/') for c in commands] == [
         'trb_spectra_node', 'trb-publish', 'trb_spectra_fleet', 'trb-spectra', 'trb-review',
-        'trb-replay', 'trb-sweep', 'trb-identify']
+        'trb-replay', 'trb-sweep', 'trb-identify', 'trb_spectra_fleet', 'trb-foxglove']
     env = dict(os.environ)
 
     def argv(command):
@@ -175,7 +175,7 @@ def test_the_readme_tour_runs_as_written_in_a_fresh_directory(tmp_path, ros):
         fleet.send_signal(signal.SIGINT)
         out, _ = fleet.communicate(timeout=60)
     assert fleet.returncode == 0 and 'Traceback' not in out, out[-2000:]
-    for command in commands[3:]:
+    for command in commands[3:8]:
         if 'trb-sweep' in command:
             continue                  # test_sweep_cli.py runs README's study as written
         command = command.replace('<file>.mcap', next(
@@ -187,6 +187,33 @@ def test_the_readme_tour_runs_as_written_in_a_fresh_directory(tmp_path, ros):
         if 'trb-review' in command:
             assert r.stdout.count('-> agreement') == 4, r.stdout[-2000:]   # node + 3 sections
     assert (tmp_path / 'out' / 'review_trb_spectra.png').is_file()
+    # see it live: the line's fleet, then the bridge (on a free port: another run on this
+    # machine may hold 8765), and a Foxglove client sees the three spans at their chainages
+    from foxglove_client import FoxgloveClient
+    fleet = subprocess.Popen(argv(commands[8]), cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True)
+    bridge = subprocess.Popen(argv(commands[9]) + ['--port', '0'], cwd=tmp_path, env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = bridge.stdout.readline()
+        assert line.startswith('trb-foxglove: serving ws://127.0.0.1:'), line
+        client = FoxgloveClient(int(line.split('ws://127.0.0.1:')[1].split()[0]))
+        client.wait_for(lambda: '/trb_foxglove/line' in client.channels, 120)
+        client.subscribe('/trb_foxglove/line')
+
+        def spans():
+            scenes = client.messages('/trb_foxglove/line')
+            return scenes and sorted(round(e.cubes[0].pose.position.x) for e in
+                                     scenes[-1].entities if e.id.startswith('section:'))
+        assert client.wait_for(lambda: spans() == [12015, 12055, 12092], 120), spans()
+        client.close()
+    finally:
+        for p in (bridge, fleet):
+            p.send_signal(signal.SIGINT)
+        out_b, err_b = bridge.communicate(timeout=60)
+        out_f, _ = fleet.communicate(timeout=60)
+    assert bridge.returncode == 0 and 'Traceback' not in err_b, err_b[-2000:]
+    assert fleet.returncode == 0 and 'Traceback' not in out_f, out_f[-2000:]
 
 
 def test_every_repository_path_the_docs_name_exists():
