@@ -89,6 +89,11 @@ def test_a_foxglove_client_sees_numbers_spectra_against_hz_and_the_line(ros, lin
                                        if tp == f'{solo}/bands'
                                        and json.loads(m)['speed_mps'] == 21.5], 10)
         assert got[0][0] - computed < 1.0, got[0][0] - computed
+        # the section's health, as numbers
+        client.wait_for(lambda: f'{solo}/health' in client.channels, 30)
+        client.subscribe(f'{solo}/health')
+        health = client.wait_for(lambda: client.messages(f'{solo}/health'), 30)[-1]
+        assert isinstance(health['rejected'], float) and health['section'] == solo
         # a spectrum's axis is as long as its levels: Plot draws level against Hz
         client.wait_for(lambda: client.messages(f'{solo}/spectra'), 10)
         s = client.messages(f'{solo}/spectra')[-1]

@@ -180,3 +180,28 @@ def test_a_passage_is_numbers_with_its_train(result):
     assert obj['train_id'] == 'T7' and obj['direction'] == 1.0 and obj['complete'] is False
     assert isinstance(obj['FDS']['bridge']['vlz_max_db'], float)
     assert obj['FDS']['bridge']['results'] == 'own'
+
+
+def test_the_case_is_at_the_top_and_a_residual_is_arrays_of_numbers(result):
+    from test_conversions import _estimate
+    from trb_ros.live.alarms import thresholds
+    from trb_ros.measurement import ComponentLevels
+    import dataclasses
+    import numpy as np
+    msg = conv.bands_message(result, stamp=_time(), section_id='b1',
+                             limits=thresholds(NodeSettings()))
+    obj = render('bands', conv.bands_from_message(msg), section='/a')
+    case = {k: obj[k] for k in conv.CASE_VALUE_KEYS}              # speed, pads, geometry
+    p = TRBParameters()
+    assert (case['span_m'], case['coaches']) == (p.bridge.span_m, p.vehicle.coaches)
+    assert case['df_hz'] == p.analysis.df_hz
+    assert obj['pad_model'] == 'FDS' and 'vlz_max_db' not in obj
+    levels = ComponentLevels(passage_id='p1', component='rail', band_hz=(50.0, 63.0, 80.0),
+                             measured_db=np.array([1.0, 2.0, 3.0]), cs_db=np.zeros(3),
+                             fds_db=np.ones(3), fitted_db=np.full(3, 2.0))
+    e = dataclasses.replace(_estimate(), per_component=(levels,))
+    res = conv.residual_message(e, 'p1', stamp=_time(), section_id='b1')
+    decoded = {s.name.rsplit('/', 1)[-1]: conv.status_values(s) for s in res.status}
+    r = render('residual', decoded, section='/a')['rail']
+    assert r['band_hz'] == [50.0, 63.0, 80.0] and r['measured_db'] == [1.0, 2.0, 3.0]
+    assert r['fitted_db'] == [2.0, 2.0, 2.0] and isinstance(r['residual_rms_fitted_db'], float)

@@ -99,11 +99,12 @@ def render(kind: str, decoded, *, section: str) -> dict:
             case = figures
         out['level'] = max(decoded.levels.values(), default=0)
         out.update(per)
-        # the case and (for a passage) the train: the same in every status
-        for k in ('speed_mps', 'pad_stiffness_n_per_m', 'pad_slope', 'pad_loss_factor',
-                  'pad_temperature_c', 'span_m', 'train_id', 'direction', 'complete'):
-            if k in case:
-                out[k] = case[k]
+        # the case (speed, pads, temperature, geometry) and, for a passage, the train: the
+        # same in every status, so once at the top too
+        from ..model import figure_names
+        figures = set(figure_names())
+        out.update((k, v) for k, v in case.items()
+                   if k not in figures and not k.startswith('span_worst.') and k not in out)
     elif kind == 'spectra':
         out['stamp_s'] = _stamp(decoded.stamp)
         out['frequency_hz'] = _array(decoded.frequency_hz)
