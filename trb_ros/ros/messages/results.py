@@ -118,13 +118,18 @@ def bands_from_message(msg) -> BandsMessage:
 
     Statuses not named ``<prefix>/<model>/<component>`` are skipped.
     """
+    return _bands_like(msg, _TEXT_VALUES)
+
+
+def _bands_like(msg, text_keys) -> BandsMessage:
+    """Decode the ``<prefix>/<model>/<component>`` statuses; ``text_keys`` stay text."""
     values, levels, texts, hw = {}, {}, {}, ''
     for st in msg.status:
         parts = st.name.split('/')
         if len(parts) != 3:
             continue
         key = (parts[1], parts[2])
-        values[key] = {kv.key: (kv.value if kv.key in _TEXT_VALUES else float(kv.value))
+        values[key] = {kv.key: (kv.value if kv.key in text_keys else float(kv.value))
                        for kv in st.values}
         levels[key] = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
         texts[key] = st.message
@@ -365,17 +370,5 @@ def passage_from_message(msg) -> BandsMessage:
     Its figures are numbers; the train's texts (``train_id``, ``results``,
     ``other_trains``, ``complete``, ``direction``) and ``pad_model`` stay text.
     """
-    texts = {'train_id', 'results', 'other_trains', 'complete', 'direction', *_TEXT_VALUES}
-    values, levels, messages, hw = {}, {}, {}, ''
-    for st in msg.status:
-        parts = st.name.split('/')
-        if len(parts) != 3:
-            continue
-        key = (parts[1], parts[2])
-        values[key] = {kv.key: (kv.value if kv.key in texts else float(kv.value))
-                       for kv in st.values}
-        levels[key] = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
-        messages[key] = st.message
-        hw = st.hardware_id
-    return BandsMessage(stamp=stamp_text(msg.header.stamp), values=values, levels=levels,
-                        messages=messages, hardware_id=hw)
+    return _bands_like(msg, {'train_id', 'results', 'other_trains', 'complete', 'direction',
+                             'entry_stamp', 'exit_stamp', *_TEXT_VALUES})
