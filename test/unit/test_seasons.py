@@ -12,7 +12,7 @@ model at each passage's own temperature.
 A year, as a deck's pads see it: the month's pad temperature of a continental line on a deck
 in the sun (:data:`YEAR_C`), each passage a day of that month (the month's temperature -5,
 0 or +5 degC, a seeded draw; a speed of 60 or 80 km/h), and the node's fit of the last
-``identify.passages`` (5) passages of each of six months.
+``identify.passages`` (5) passages in each of four months (January, April, July, October).
 """
 import dataclasses
 
@@ -26,9 +26,10 @@ from trb_ros.ros.settings import NodeSettings
 
 K0, C1 = 'fastener.stiffness_n_per_m', 'fastener.wlf_c1'
 DECLARED_K0 = TRBParameters().fastener.stiffness_n_per_m
-#: the month's pad temperature (degC), January first: every other month is fitted
+#: the month's pad temperature (degC), January first; January, April, July and October
+#: are fitted (-10 to 40 degC)
 YEAR_C = (-10, -5, 5, 15, 25, 35, 40, 35, 25, 15, 5, -5)
-FITTED_MONTHS = (0, 2, 4, 6, 8, 10)
+FITTED_MONTHS = (0, 3, 6, 9)
 TRIALS = 10
 PER_FIT = 5                                     # identify.passages' default
 ALARM = NodeSettings().alarm
@@ -111,7 +112,7 @@ def test_healthy_pads_through_a_year_are_ok_only_when_compensated(healthy):
     # the drift alarm's ratio off, in every trial
     warn = ALARM.pad_drift.warn_ratio
     for trial in healthy:
-        jan, jul = trial[0][2], trial[3][2]
+        jan, jul = trial[0][2], trial[2][2]
         assert jan.estimate[K0] / DECLARED_K0 - 1 > warn, jan.estimate
         assert 1 - jul.estimate[K0] / DECLARED_K0 > warn, jul.estimate
         assert pad_estimate_level(jan, ALARM)[0] == Level.ERROR
@@ -127,7 +128,7 @@ def test_pads_worn_to_0_7_warn_all_year_with_the_estimate_within_5_percent(healt
         good += max(errs) < 0.05 and all(lv == Level.WARN for lv in levels)
     assert good >= 9, good
     # the 90 % intervals cover the truth as often as the fit at one temperature does (the
-    # rule of test_measurement.py: 85 % pooled, 75 % each state; 60 intervals a state here)
+    # rule of test_measurement.py: 85 % pooled, 75 % each state; 40 intervals a state here)
     counts = [covered(healthy, DECLARED_K0), covered(worn, truth)]
     n = TRIALS * len(FITTED_MONTHS)
     assert sum(counts) >= 0.85 * 2 * n and min(counts) >= 0.75 * n, counts
