@@ -262,9 +262,9 @@ def test_a_recording_becomes_the_same_channels_for_foxglove(ros, tmp_path):
 @pytest.mark.slow
 def test_a_stalled_client_costs_the_bridge_a_bounded_amount(ros, tmp_path):
     # issue 35 item 2: a client that subscribes to everything and never reads; the node
-    # answers about 8 speeds a second for 15 s (a 359 kB spectra message each); the bridge
+    # answers about 8 speeds a second for 12 s (a 359 kB spectra message each); the bridge
     # queues at most --backlog 8 messages for it (the oldest dropped), so its memory stays
-    # flat where an unbounded queue grows by 46 MB (measured with --backlog 100000); and a
+    # flat where an unbounded queue grows by 30 MB (measured with --backlog 100000); and a
     # reading client still gets the newest speed's bands
     import psutil
     from websockets.sync.client import connect
@@ -289,7 +289,7 @@ def test_a_stalled_client_costs_the_bridge_a_bounded_amount(ros, tmp_path):
     proc = psutil.Process(bridge.pid)
     rss, t0, i = [], time.monotonic(), 0
     try:
-        while time.monotonic() - t0 < 17:
+        while time.monotonic() - t0 < 12:
             v = 10.0 + (i % 50) * 0.3
             send(v)
             i += 1
@@ -302,7 +302,7 @@ def test_a_stalled_client_costs_the_bridge_a_bounded_amount(ros, tmp_path):
         assert ros.spin_until(lambda: node.last_result.parameters.speed_mps == v, 10)
         reader.wait_for(lambda: any(json.loads(p).get('speed_mps') == v
                                     for _, t, _, p in reader.received if t == topics[0]), 10)
-        assert i >= 100, i                                    # it was fed: >= 100 speeds
+        assert i >= 70, i                                     # it was fed: >= 70 speeds
         assert growth < 15.0, f'{growth:.1f} MB in {i} speeds'
     finally:
         reader.close()

@@ -64,8 +64,8 @@ def uncompensated(passages):
     return [dataclasses.replace(p, temperature_c=None) for p in passages]
 
 
-def year_trials(eigen_model, name, seed):
-    """Fit each trial's months; give [(month, compensated, uncompensated estimate)] per trial."""
+def year_trials(eigen_model, name, seed, uncompensated_too=False):
+    """Fit each trial's months; give [(month, compensated, uncompensated or None)] per trial."""
     table, rng, out = fe_year(name), np.random.default_rng(seed), []
     for _ in range(TRIALS):
         trial = []
@@ -73,7 +73,7 @@ def year_trials(eigen_model, name, seed):
             data = month_passages(table, m, rng)
             e = identify_pads(TRBParameters(), data, model=eigen_model)
             u = identify_pads(TRBParameters(), uncompensated(data), model=eigen_model) \
-                if m in (0, 6) else None
+                if uncompensated_too and m in (0, 6) else None
             trial.append((m, e, u))
         out.append(trial)
     return out
@@ -85,7 +85,7 @@ def covered(trials, truth):
 
 @pytest.fixture(scope='module')
 def healthy(eigen_model):
-    return year_trials(eigen_model, 'seasons_k0_40.csv', seed=34)
+    return year_trials(eigen_model, 'seasons_k0_40.csv', seed=34, uncompensated_too=True)
 
 
 @pytest.fixture(scope='module')
