@@ -255,8 +255,16 @@ def test_a_recording_becomes_the_same_channels_for_foxglove(ros, tmp_path):
     assert len(s['frequency_hz']) == len(s['FDS']['rail'])
     assert got['/trb_foxglove/line'][0][0].name == 'foxglove.SceneUpdate'
     # a new file only: the same command again refuses to overwrite it, in one line
+    before = out.read_bytes()
     r = subprocess.run(review, capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and 'the file exists; allowed: a new file' in r.stderr
+    assert out.read_bytes() == before
+    # a crafted file beside the recording is left out with its line, the rest is written
+    (tmp_path / 'rec' / 'trb_x_20260101T000000_0.mcap').write_bytes(b'\x89MCAP0\r\n' + b'x' * 64)
+    again = tmp_path / 'again.mcap'
+    r = subprocess.run(review[:-1] + [str(again)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and 'skipped: ' in r.stdout + r.stderr, r.stderr
+    assert again.stat().st_size > 0 and 'Traceback' not in r.stderr
 
 
 @pytest.mark.slow

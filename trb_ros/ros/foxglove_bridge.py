@@ -346,21 +346,31 @@ def write_foxglove_mcap(paths, out) -> dict:
     new MCAP file.  Every recorded section output, health status and train position goes
     through the same :class:`LineFeed` as live, at its recorded log time, so that Foxglove
     opens the file with the same layout and scrubs a recorded day with its own player.
-    Gives ``{topic: messages written}``.  RecordingError for an unusable recording.
+    Gives ``{topic: messages written}``.  A file that cannot be read is left out, as
+    ``trb-review`` leaves it out; RecordingError when none is usable (before ``out`` is made).
+    ``out`` is made new (an existing file is refused by the SDK) and removed again if the
+    writing fails, so that no half file is left.
     """
+    from pathlib import Path
     import foxglove
     from rclpy.serialization import deserialize_message
     from .interface import message_class
     from .review import recording_paths
-    from ..recording.mcap import read_messages
-    files = recording_paths(paths)
+    from ..recording.mcap import read_messages, RecordingError
+    recs, problems = [], []
+    for p in recording_paths(paths):
+        try:
+            recs.append(read_messages(p))
+        except RecordingError as e:
+            problems.append(str(e))
+    if not recs:
+        raise RecordingError('no readable recording: ' + '; '.join(problems))
     context = foxglove.Context()
     counts = {}
     writer = foxglove.open_mcap(str(out), allow_overwrite=False, context=context)
     try:
         channels = _Channels(context)
         feed = LineFeed(channels, 'vlz_max_db')
-        recs = [read_messages(p) for p in files]
         for r in recs:
             snap = json.loads(r.metadata.get('trb_parameters', {}).get('json', '{}'))
             for topic in r.topics():
@@ -390,6 +400,9 @@ def write_foxglove_mcap(paths, out) -> dict:
             except Exception:               # noqa: BLE001 - a record that does not decode
                 continue
             counts[m.topic] = counts.get(m.topic, 0) + 1
-    finally:
+    except BaseException:
         writer.close()
+        Path(out).unlink(missing_ok=True)           # ours, just made: no half file stays
+        raise
+    writer.close()
     return counts
