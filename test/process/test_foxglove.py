@@ -319,3 +319,14 @@ def test_a_stalled_client_costs_the_bridge_a_bounded_amount(ros, tmp_path):
         except Exception:               # noqa: BLE001 - it is stalled: the close times out
             pass
         stop(bridge)
+
+
+def test_a_stop_at_once_after_the_start_is_a_clean_end():
+    # found by CI: a Ctrl-C between the "serving" line and the executor's spin was exit 130;
+    # now the line comes once the node spins, and every stop says "stopped" and exits 0
+    p = subprocess.Popen([sys.executable, '-m', 'trb_ros.cli.foxglove', '--port', '0'],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = p.stdout.readline()
+    assert line.startswith('trb-foxglove: serving ws://'), line
+    out, err = stop(p)
+    assert out.strip().endswith('trb-foxglove: stopped') and 'Traceback' not in err

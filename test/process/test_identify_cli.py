@@ -148,9 +148,6 @@ def test_trb_identify_reads_each_passages_temperature_and_gives_k0_at_the_refere
                         and r.split(',')[3] in ('wheelset', 'rail', 'bridge')]
     path = tmp_path / 'year.csv'
     path.write_text('\n'.join(keep) + '\n')
-    r = trb_identify('--params', str(CONFIG), '--measured', str(path))
-    assert r.returncode == 0, r.stderr
-    assert 'at 20 degC' in r.stdout and 'pads at -10 to 40 degC' in r.stdout, r.stdout
     r = trb_identify('--params', str(CONFIG), '--measured', str(path), '--json',
                      str(tmp_path / 'e.json'))
     assert r.returncode == 0, r.stderr

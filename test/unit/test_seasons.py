@@ -170,6 +170,10 @@ def test_passages_without_a_temperature_are_at_the_cases_and_with_one_at_their_o
     e = identify_pads(TRBParameters(), measured([cold]), model=model)
     assert abs(e.estimate[K0] / DECLARED_K0 - 1) < 0.03, e.estimate
     assert e.passage_temperature_c == {cold.passage_id: -10.0}
+    lines = e.report_lines()                     # what trb-identify prints
+    assert any(line.startswith('identified frequency') and line.endswith(' at 20 degC')
+               for line in lines)
+    assert "pads at -10 to -10 degC; K at the newest passage's -10 degC: " in '\n'.join(lines)
     # without it, at the case's temperature: as declared at 20 degC they look twice as stiff,
     # declared at -10 degC the same as with it
     p = uncompensated([cold])

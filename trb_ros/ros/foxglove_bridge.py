@@ -317,24 +317,30 @@ def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
                                        message_backlog_size=backlog, server_listener=listener)
     except Exception as e:              # noqa: BLE001 - the SDK's bind error, as one line
         raise ServeError(f'cannot serve on {host}:{port}: {e}') from None
-    if host not in LOOPBACK:
-        warn(f'bound to {host}, not 127.0.0.1: anyone who can reach this address sees the '
-             'line (the Foxglove protocol has no authentication)')
-    rclpy.init(args=['trb-foxglove'])
-    node = FoxgloveBridge(namespace=namespace, figure=figure, listener=listener)
-    say(f'serving ws://{host}:{server.port} (sections under {namespace}); open it in '
-        'Foxglove: Open connection, Foxglove WebSocket')
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
+    node = executor = None
+    try:                                # a stop at any moment from here: the same clean end
+        if host not in LOOPBACK:
+            warn(f'bound to {host}, not 127.0.0.1: anyone who can reach this address sees '
+                 'the line (the Foxglove protocol has no authentication)')
+        rclpy.init(args=['trb-foxglove'])
+        node = FoxgloveBridge(namespace=namespace, figure=figure, listener=listener)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        say(f'serving ws://{host}:{server.port} (sections under {namespace}); open it in '
+            'Foxglove: Open connection, Foxglove WebSocket')
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        server.stop()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            server.stop()
+            if executor is not None:
+                executor.shutdown()
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        except KeyboardInterrupt:       # a second Ctrl-C while closing: closed enough
+            pass
     say('stopped')
 
 
