@@ -25,12 +25,12 @@ demo: $(STAMP)
 
 # everything, a test file at a time on each of two workers (each its own ROS domain)
 test: $(STAMP)
-	$(PY) -m pytest -n 2 --dist loadfile --durations=25
+	$(PY) -m pytest -n 2 --dist loadfile --no-loadscope-reorder --durations=25
 
 # the fast tier while editing (test/unit, not slow): under a minute on 2 cores; two test
 # workers on the two cores, one maths thread each
 check: $(STAMP)
-	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 TRB_FUZZ_EXAMPLES=50 $(PY) -m pytest test/unit -m 'not slow' -q -n 2 --dist loadfile --durations=10
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 TRB_FUZZ_EXAMPLES=50 $(PY) -m pytest test/unit -m 'not slow' -q -n 2 --dist loadfile --no-loadscope-reorder --durations=10
 
 # the whole suite with two CPU-bound busy loops beside it (a shared 2-core machine)
 test-under-load: $(STAMP)

@@ -89,15 +89,37 @@ def ros():
         h.close()
 
 
+#: the files whose tests take longest in all (measured with --durations in CI, 2026-12-24),
+#: longest first: run first, so that the two workers of ``make test`` (``--dist loadfile
+#: --no-loadscope-reorder``) end together instead of one finishing a long file alone (xdist's
+#: own reordering puts files of many short tests first and these last)
+LONGEST_FIRST = ('unit/test_measurement.py', 'process/test_recording.py', 'process/test_docs.py',
+                 'process/test_cli.py', 'process/test_foxglove.py', 'unit/test_seasons.py',
+                 'process/test_stops.py', 'unit/test_model.py', 'node/test_fleet.py',
+                 'process/test_surfaces.py', 'process/test_node_process.py',
+                 'unit/test_paper.py', 'process/test_measured_review.py',
+                 'node/test_measured_node.py')
+
+
 def pytest_collection_modifyitems(config, items):
-    """Mark each test with its tier, by its folder; a test outside the tiers is an error."""
+    """
+    Mark each test with its tier, by its folder (a test outside the tiers is an error).
+
+    Then run the longest files first (:data:`LONGEST_FIRST`), each file's tests in their order.
+    """
     root = Path(__file__).parent
+    gone = [f for f in LONGEST_FIRST if not (root / f).is_file()]
+    if gone:
+        raise pytest.UsageError(f'conftest.LONGEST_FIRST names {gone[0]}, not a test file')
     for item in items:
         rel = Path(item.fspath).relative_to(root)
         tier = rel.parts[0] if len(rel.parts) > 1 else ''
         if tier not in TIERS:
             raise pytest.UsageError(f'{rel}: a test belongs in one of test/{{{",".join(TIERS)}}}/')
         item.add_marker(getattr(pytest.mark, tier))
+    rank = {f: i for i, f in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda it: rank.get(Path(it.fspath).relative_to(root).as_posix(),
+                                       len(rank)))
 
 
 _EXIT = {}
