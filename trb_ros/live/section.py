@@ -44,7 +44,7 @@ from .health import Health
 from .identify import FitJob, PadIdentifier
 from .worker import ComputeShare, Job, ModelPool, RecomputeWorker
 from ..line import LineError, SectionOccupancy, Span
-from ..measurement import check_bands, MeasurementError
+from ..measurement import at_temperature, check_bands, MeasurementError
 from ..model import PARAMETER_SPECS, ParameterError
 
 __all__ = ['Section', 'SectionOutputs', 'SectionError', 'NODE_PASSAGES_KEPT', 'check_speed']
@@ -406,11 +406,7 @@ class Section:
         params = self.params
         try:
             check_speed(passage.speed_mps, f'{source}: speed_mps')
-            if passage.temperature_c is None:   # not measured: the pads' temperature now
-                passage = dataclasses.replace(passage,
-                                              temperature_c=params.fastener.temperature_c)
-            passage = check_bands(passage, params)
-            params.replace(**{'fastener.temperature_c': passage.temperature_c})  # WLF's range
+            passage = check_bands(at_temperature(passage, params), params)   # its T, or now
         except (MeasurementError, ParameterError) as e:
             self._refuse(f'{source} rejected: {e}')
             return False

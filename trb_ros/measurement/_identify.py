@@ -41,9 +41,8 @@ import time
 import numpy as np
 
 from ._estimate import ComponentLevels, IDENTIFIABLE_FACTOR, IDENTIFIABLE_SLOPE, PadEstimate
-from ._passages import match_bands, MeasurementError
-from ..model import COMPONENTS, ComputeAborted, MODELS, PARAMETER_SPECS, ParameterError
-from ..model import TRBModel
+from ._passages import at_temperature, match_bands, MeasurementError
+from ..model import COMPONENTS, ComputeAborted, MODELS, PARAMETER_SPECS, TRBModel
 from ..model import TRBParameters
 
 __all__ = ['FITTABLE', 'DEFAULT_FIT', 'identify_pads', 'check_fit_names', 'SEARCH_FACTOR']
@@ -83,16 +82,10 @@ class _Problem:
     def __init__(self, params, passages, model, abort, offsets):
         if not passages:
             raise MeasurementError('no passage to identify from; allowed: at least one')
-        self.params, self.passages, self.model, self.abort = params, list(passages), model, abort
-        self.offsets = offsets
-        #: each passage's pads' temperature (degC): its own, else the case's
-        self.temperature_c = [params.fastener.temperature_c if p.temperature_c is None
-                              else p.temperature_c for p in self.passages]
-        for p, t in zip(self.passages, self.temperature_c):
-            try:
-                params.replace(**{_TEMPERATURE: t})
-            except ParameterError as e:
-                raise MeasurementError(f'passage {p.passage_id}: {e}') from None
+        #: each passage at its pads' temperature (degC): its own, else the case's
+        self.passages = [at_temperature(p, params) for p in passages]
+        self.params, self.model, self.abort, self.offsets = params, model, abort, offsets
+        self.temperature_c = [p.temperature_c for p in self.passages]
         #: the evaluation order: passages at one temperature in a row share their pad stage
         self.order = sorted(range(len(self.passages)), key=lambda i: self.temperature_c[i])
         ref = model.compute(params.replace(speed_mps=self.passages[0].speed_mps)).third_octave

@@ -10,6 +10,7 @@ wheelset sensors on the reported coach (``analysis.coach``).
 from __future__ import annotations
 
 import csv
+import dataclasses
 from dataclasses import dataclass
 import io
 import math
@@ -21,7 +22,7 @@ from ..model import ThirdOctaveBands
 
 __all__ = ['MeasurementError', 'MeasuredSpectrum', 'Passage', 'read_passages_csv',
            'passages_from_rows', 'PASSAGE_COLUMNS', 'TEMPERATURE_COLUMN', 'MIN_BANDS',
-           'match_bands', 'check_bands']
+           'match_bands', 'check_bands', 'at_temperature']
 
 #: the columns of a passages CSV file, in any order
 PASSAGE_COLUMNS = ('passage', 'speed_mps', 'component', 'band_hz', 'level_db')
@@ -187,6 +188,24 @@ def check_bands(passage: Passage, params) -> Passage:
             match_bands(s.band_hz, bands.nominal_hz, bands.centre_hz)
         except MeasurementError as e:
             raise MeasurementError(f'passage {passage.passage_id} {s.component}: {e}') from None
+    return passage
+
+
+def at_temperature(passage: Passage, params) -> Passage:
+    """
+    Return ``passage`` at its pads' temperature: its own, else ``params``' temperature now.
+
+    The case's is its ``fastener.temperature_c``, taken when the passage has none; either is
+    checked against the case's WLF law (above ``reference_temperature_c - wlf_c2``); raises
+    MeasurementError naming the passage.
+    """
+    t = params.fastener.temperature_c if passage.temperature_c is None else passage.temperature_c
+    try:
+        params.replace(**{'fastener.temperature_c': t})
+    except ParameterError as e:
+        raise MeasurementError(f'passage {passage.passage_id}: {e}') from None
+    if passage.temperature_c is None:
+        passage = dataclasses.replace(passage, temperature_c=t)
     return passage
 
 
