@@ -536,20 +536,13 @@ def test_vlz_and_third_octaves_agree_everywhere(recorded, tmp_path):
     assert 'VLz over time' in r.stdout
 
 
-def test_review_detects_disagreement(recorded, tmp_path):
-    # a recording whose parameter record lies about the case: recompute must disagree
+def _with_parameter_record(src, path, text):
+    """Write ``src``'s messages into ``path`` with ``text`` as its trb_parameters record."""
     from mcap.writer import Writer
-    files, _, _, _ = recorded
-    src = read_messages(files[0])
-    meta = json.loads(src.metadata['trb_parameters']['json'])
-    meta['bridge.span_m'] = 25.0
-    meta['vehicle.position_m'] = 12.5
-    meta['analysis.output_position_m'] = 12.5
-    bad = tmp_path / 'lie.mcap'
-    with open(bad, 'wb') as fh:
+    with open(path, 'wb') as fh:
         w = Writer(fh)
         w.start(profile='ros2')
-        w.add_metadata('trb_parameters', {'json': json.dumps(meta)})
+        w.add_metadata('trb_parameters', {'json': text})
         ids = {}
         for m in src.messages:
             if m.topic not in ids:
@@ -558,8 +551,36 @@ def test_review_detects_disagreement(recorded, tmp_path):
                                                   {'offered_qos_profiles': m.qos})
             w.add_message(ids[m.topic], m.log_time_ns, m.data, m.publish_time_ns)
         w.finish()
+    return path
+
+
+def test_review_detects_disagreement(recorded, tmp_path):
+    # a recording whose parameter record lies about the case: recompute must disagree
+    files, _, _, _ = recorded
+    src = read_messages(files[0])
+    meta = json.loads(src.metadata['trb_parameters']['json'])
+    meta['bridge.span_m'] = 25.0
+    meta['vehicle.position_m'] = 12.5
+    meta['analysis.output_position_m'] = 12.5
+    bad = _with_parameter_record(src, tmp_path / 'lie.mcap', json.dumps(meta))
     r = _run('review', bad, '--recompute')
     assert r.returncode == 1 and 'DISAGREEMENT' in r.stdout
+
+
+@pytest.mark.parametrize('text', ['not json {', '[1, 2]', '"a string"'])
+def test_a_crafted_parameter_record_is_one_line_for_review_and_replay(recorded, tmp_path,
+                                                                        text):
+    # found reading the change: review (and --foxglove) ended in a JSONDecodeError traceback
+    files, _, _, _ = recorded
+    bad = _with_parameter_record(read_messages(files[0]), tmp_path / 'crafted.mcap', text)
+    for tool, *args in (('review', bad), ('review', bad, '--foxglove', tmp_path / 'f.mcap'),
+                        ('replay', bad, '--wait', '0')):
+        r = _run(tool, *args)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and 'Traceback' not in r.stderr, (tool, r.stderr[-2000:])
+        assert lines[-1].startswith(f'trb-{tool}: error: ') and lines[-1].endswith(
+            "its trb_parameters record is not a JSON object of the node's parameters"), lines
+    assert not (tmp_path / 'f.mcap').exists()
 
 
 @pytest.mark.slow

@@ -201,7 +201,6 @@ def test_the_case_is_at_the_top_and_a_residual_is_arrays_of_numbers(result):
                              fds_db=np.ones(3), fitted_db=np.full(3, 2.0))
     e = dataclasses.replace(_estimate(), per_component=(levels,))
     res = conv.residual_message(e, 'p1', stamp=_time(), section_id='b1')
-    decoded = {s.name.rsplit('/', 1)[-1]: conv.status_values(s) for s in res.status}
-    r = render('residual', decoded, section='/a')['rail']
+    r = render('residual', conv.residual_from_message(res), section='/a')['rail']
     assert r['band_hz'] == [50.0, 63.0, 80.0] and r['measured_db'] == [1.0, 2.0, 3.0]
     assert r['fitted_db'] == [2.0, 2.0, 2.0] and isinstance(r['residual_rms_fitted_db'], float)

@@ -31,8 +31,8 @@ import sys
 from .common import argument_parser, run_cli, UsageError
 from ..host import check_output
 from ..recording.mcap import RecordingError
-from ..ros.review import (load_sessions, plot_session, recompute, summary_text, write_csv,
-                          write_pads, write_passages)
+from ..ros.review import (plot_session, read_recordings, recompute, sessions_of,
+                          summary_text, write_csv, write_pads, write_passages)
 
 
 def _main(argv):
@@ -58,10 +58,11 @@ def _main(argv):
     if args.foxglove and Path(args.foxglove).exists():
         raise UsageError(f'--foxglove {args.foxglove}: the file exists; allowed: a new file '
                          '(nothing is overwritten)')
-    sessions = load_sessions(args.files)
+    recordings, warnings = read_recordings(args.files)
+    sessions = sessions_of(recordings, warnings)
     if args.foxglove:
         from ..ros.foxglove_bridge import write_foxglove_mcap
-        counts = write_foxglove_mcap(args.files, args.foxglove)
+        counts = write_foxglove_mcap(recordings, args.foxglove)
         print(f'wrote {args.foxglove}: {sum(counts.values())} messages of {len(counts)} '
               "topics as trb-foxglove's channels")
     worst = 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import io
+import json
 from pathlib import Path
 
 
@@ -41,6 +42,24 @@ class RecordedFile:
     truncated: bool
     problem: str = ''
     corrupt: list = field(default_factory=list)
+
+    def parameter_snapshot(self) -> dict:
+        """
+        Give the ``trb_parameters`` metadata record: the node's parameters at the file's start.
+
+        ``{}`` when the file has none; RecordingError (one line) when it is not a JSON object
+        (a crafted file), so that no reader of it fails with a traceback.
+        """
+        if 'trb_parameters' not in self.metadata:
+            return {}
+        try:
+            snap = json.loads(self.metadata['trb_parameters'].get('json', ''))
+        except (ValueError, RecursionError):
+            snap = None
+        if not isinstance(snap, dict):
+            raise RecordingError(f'{self.path}: its trb_parameters record is not a JSON object '
+                                 "of the node's parameters")
+        return snap
 
     def topics(self):
         out = {}

@@ -23,6 +23,10 @@ from __future__ import annotations
 import json
 import math
 
+import foxglove
+from foxglove import Channel, Schema
+from foxglove.channels import SceneUpdateChannel
+from foxglove.websocket import ServerListener
 from rclpy.node import Node
 
 from . import messages as conv
@@ -38,9 +42,9 @@ _OUTPUTS = ('bands', 'spectra', 'third_octave', 'passage', 'pad_estimate', 'resi
 _DECODE = {'bands': conv.bands_from_message, 'spectra': conv.spectra_from_message,
            'third_octave': conv.third_octave_from_message, 'passage': conv.passage_from_message,
            'pad_estimate': conv.pad_estimate_from_message,
-           'residual': lambda m: {s.name.rsplit('/', 1)[-1]: conv.status_values(s)
-                                  for s in m.status}}
+           'residual': conv.residual_from_message}
 _LEVELS = {'OK': 0, 'WARN': 1, 'ERROR': 2, 'STALE': 3}
+_ODOMETRY = 'nav_msgs/msg/Odometry'
 
 
 class _Channels:
@@ -61,27 +65,25 @@ class _Channels:
         self._lock = threading.Lock()
 
     def log(self, topic: str, kind: str, obj: dict, log_time=None):
-        from foxglove import Channel, Schema
-        payload = json.dumps(obj, allow_nan=False).encode()
-        with self._lock:
-            ch = self._channels.get(topic)
-            if ch is None:
-                schema = Schema(name=f'trb_ros.{kind}', encoding='jsonschema',
-                                data=json.dumps(schema_of(kind, obj)).encode())
-                ch = self._channels[topic] = Channel(topic, schema=schema,
-                                                     message_encoding='json',
-                                                     context=self._context)
-            self._latest[ch.id()] = (ch, payload)
-        ch.log(payload, log_time=log_time)
+        """Log ``obj`` as JSON on ``topic`` (its schema ``kind``'s, from the first object)."""
+        def make():
+            schema = Schema(name=f'trb_ros.{kind}', encoding='jsonschema',
+                            data=json.dumps(schema_of(kind, obj)).encode())
+            return Channel(topic, schema=schema, message_encoding='json', context=self._context)
+        self._send(topic, make, json.dumps(obj, allow_nan=False).encode(), log_time)
 
     def scene(self, topic: str, update, log_time=None):
-        from foxglove.channels import SceneUpdateChannel
+        """Log a ``foxglove.SceneUpdate`` on ``topic``."""
+        self._send(topic, lambda: SceneUpdateChannel(topic, context=self._context), update,
+                   log_time)
+
+    def _send(self, topic, make, msg, log_time):
         with self._lock:
             ch = self._channels.get(topic)
             if ch is None:
-                ch = self._channels[topic] = SceneUpdateChannel(topic, context=self._context)
-            self._latest[ch.id()] = (ch, update)
-        ch.log(update, log_time=log_time)
+                ch = self._channels[topic] = make()
+            self._latest[ch.id()] = (ch, msg)
+        ch.log(msg, log_time=log_time)
 
     def resend(self, channel_id: int):
         """Log channel ``channel_id``'s latest message again (the server's thread)."""
@@ -96,12 +98,7 @@ class _Channels:
             return sorted(self._channels)
 
 
-def _listener_base():
-    from foxglove.websocket import ServerListener
-    return ServerListener
-
-
-class Listener(_listener_base()):
+class Listener(ServerListener):
     """The server's listener: a client's subscription gets the channel's latest message."""
 
     def __init__(self):
@@ -235,7 +232,7 @@ class FoxgloveBridge(Node):
                 if section not in self._sections and self._mine(section) \
                         and section.rsplit('/', 1)[-1] == NODE_NAME:
                     self._add_section(section)
-            elif 'nav_msgs/msg/Odometry' in types and topic not in self._odometry:
+            elif _ODOMETRY in types and topic not in self._odometry:
                 # a section's, or a fleet's node (trb_spectra_fleet_*) that reads the line
                 if any(i.node_name.startswith(NODE_NAME) and (self._mine(topic) or self._mine(
                         f'{i.node_namespace.rstrip("/")}/{i.node_name}'))
@@ -308,7 +305,6 @@ def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
         Where its lines go: "serving ws://...", "stopped"; a bind beyond this machine.
 
     """
-    import foxglove
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     listener = Listener()
@@ -344,65 +340,51 @@ def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
     say('stopped')
 
 
-def write_foxglove_mcap(paths, out) -> dict:
+def write_foxglove_mcap(recordings, out) -> dict:
     """
     Write recordings as the live bridge serves them: one MCAP of the same channels.
 
-    ``paths``: recordings (files or directories, as ``trb-review`` takes them); ``out``: the
-    new MCAP file.  Every recorded section output, health status and train position goes
-    through the same :class:`LineFeed` as live, at its recorded log time, so that Foxglove
-    opens the file with the same layout and scrubs a recorded day with its own player.
-    Gives ``{topic: messages written}``.  A file that cannot be read is left out, as
-    ``trb-review`` leaves it out; RecordingError when none is usable (before ``out`` is made).
-    ``out`` is made new (an existing file is refused by the SDK) and removed again if the
-    writing fails, so that no half file is left.
+    ``recordings``: the RecordedFiles of :func:`trb_ros.ros.review.read_recordings` (what
+    ``trb-review`` reviews); ``out``: the new MCAP file.  Every recorded section output,
+    health status and train position goes through the same :class:`LineFeed` as live, at
+    its recorded log time, so that Foxglove opens the file with the same layout and scrubs a
+    recorded day with its own player; a record that does not decode is left out.  Gives
+    ``{topic: messages written}``.  ``out`` is made new (an existing file is refused by the
+    SDK) and removed again if the writing fails, so that no half file is left.
     """
     from pathlib import Path
-    import foxglove
     from rclpy.serialization import deserialize_message
     from .interface import message_class
-    from .review import recording_paths
-    from ..recording.mcap import read_messages, RecordingError
-    recs, problems = [], []
-    for p in recording_paths(paths):
-        try:
-            recs.append(read_messages(p))
-        except RecordingError as e:
-            problems.append(str(e))
-    if not recs:
-        raise RecordingError('no readable recording: ' + '; '.join(problems))
     context = foxglove.Context()
     counts = {}
     writer = foxglove.open_mcap(str(out), allow_overwrite=False, context=context)
     try:
-        channels = _Channels(context)
-        feed = LineFeed(channels, 'vlz_max_db')
-        for r in recs:
-            snap = json.loads(r.metadata.get('trb_parameters', {}).get('json', '{}'))
+        feed = LineFeed(_Channels(context), 'vlz_max_db')
+        for r in recordings:
+            snap = r.parameter_snapshot()
             for topic in r.topics():
                 if topic.endswith(f'/{NODE_NAME}/bands'):
-                    section = topic[:-len('/bands')]
-                    feed.place(section, snap.get('section.chainage_m'),
+                    feed.place(topic[:-len('/bands')], snap.get('section.chainage_m'),
                                snap.get('bridge.span_m'))
-        messages = sorted((m for r in recs for m in r.messages), key=lambda m: m.log_time_ns)
+        messages = sorted((m for r in recordings for m in r.messages),
+                          key=lambda m: m.log_time_ns)
         classes = {}
         for m in messages:
             section, _, kind = m.topic.rpartition('/')
+            output = kind in _OUTPUTS and section.endswith(f'/{NODE_NAME}')
+            if not (output or m.topic == '/diagnostics' or m.type_name == _ODOMETRY):
+                continue
             try:
                 if m.type_name not in classes:
                     classes[m.type_name] = message_class(m.type_name)
-                if kind in _OUTPUTS and section.endswith(f'/{NODE_NAME}'):
-                    if feed.output(section, kind, deserialize_message(
-                            m.data, classes[m.type_name]), m.log_time_ns):
-                        continue
+                msg = deserialize_message(m.data, classes[m.type_name])
+                if output:
+                    if feed.output(section, kind, msg, m.log_time_ns):
+                        continue                    # not shown (its line), not counted
                 elif m.topic == '/diagnostics':
-                    feed.diagnostics(deserialize_message(m.data, classes[m.type_name]),
-                                     m.log_time_ns)
-                elif m.type_name == 'nav_msgs/msg/Odometry':
-                    feed.position(deserialize_message(m.data, classes[m.type_name]),
-                                  m.log_time_ns)
+                    feed.diagnostics(msg, m.log_time_ns)
                 else:
-                    continue
+                    feed.position(msg, m.log_time_ns)
             except Exception:               # noqa: BLE001 - a record that does not decode
                 continue
             counts[m.topic] = counts.get(m.topic, 0) + 1

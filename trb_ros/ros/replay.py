@@ -18,7 +18,6 @@ that input, which makes them again: replaying both would compute each twice.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import json
 import time
 
 from . import messages as conv
@@ -119,9 +118,7 @@ def parameter_sets(recording, replayed_topics=()) -> tuple:
     known = recording.topics()
     if '/parameter_events' not in known:
         return [], 0
-    state = {}
-    if 'trb_parameters' in recording.metadata:      # the parameters at the file's start
-        state = json.loads(recording.metadata['trb_parameters']['json'])
+    state = recording.parameter_snapshot()          # the parameters at the file's start
     inputs = {}
     for t in replayed_topics:
         key = next((k for k in _SETTING_INPUTS if t.rsplit('/', 1)[-1] == k), None)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass, field
 import io
-import json
 
 import numpy as np
 
@@ -28,7 +27,8 @@ from ..recording.mcap import read_messages, RecordingError
 __all__ = ['CSV_COLUMNS', 'BandsRecord', 'Session', 'load_session', 'recording_paths',
            'summary_text',
            'band_rows', 'write_csv', 'recompute', 'plot_session', 'load_sessions',
-           'PAD_COLUMNS', 'write_pads', 'PASSAGE_COLUMNS', 'write_passages']
+           'PAD_COLUMNS', 'write_pads', 'read_recordings', 'sessions_of', 'PASSAGE_COLUMNS',
+           'write_passages']
 
 #: the columns of ``trb-review --passages DIR``'s passages.csv: one row per passage, model
 #: and component
@@ -108,15 +108,14 @@ def recording_paths(paths) -> list:
     return out
 
 
-def load_sessions(paths) -> list:
+def read_recordings(paths) -> tuple:
     """
-    Decode recordings into one :class:`Session` per section (its ``~/bands`` topic).
+    Read the trb_spectra recordings among ``paths``; give (RecordedFiles, warnings).
 
-    A directory stands for its recordings (:func:`recording_paths`).  Files are read in
-    turn: one that cannot be read, or holds no trb_spectra bands topic (a foreign MCAP), is
-    skipped and named in the warnings of every session; files of
-    several sections give several sessions, each in time order.  RecordingError when no
-    file is usable.
+    A directory stands for its recordings (:func:`recording_paths`).  A file that cannot be
+    read, or holds no trb_spectra bands topic (a foreign MCAP), is skipped with a warning
+    line, or raises RecordingError when it is the only one; RecordingError when no file is
+    usable.
     """
     paths = recording_paths(paths)
     recs, warnings = [], []
@@ -139,6 +138,24 @@ def load_sessions(paths) -> list:
         recs.append(r)
     if not recs:
         raise RecordingError('no readable recording: ' + '; '.join(warnings))
+    return recs, warnings
+
+
+def load_sessions(paths) -> list:
+    """
+    Decode recordings into one :class:`Session` per section (its ``~/bands`` topic).
+
+    A directory stands for its recordings (:func:`recording_paths`).  Files are read in
+    turn: one that cannot be read, or holds no trb_spectra bands topic (a foreign MCAP), is
+    skipped and named in the warnings of every session; files of
+    several sections give several sessions, each in time order.  RecordingError when no
+    file is usable.
+    """
+    return sessions_of(*read_recordings(paths))
+
+
+def sessions_of(recs, warnings=()) -> list:
+    """Decode recordings already read (:func:`read_recordings`) into one Session a section."""
     groups: dict = {}
     for r in recs:
         for topic in _bands_topics(r):
@@ -163,11 +180,8 @@ def _session(recs, bands_topic, warnings) -> Session:
     paths = [str(r.path) for r in recs]
     msgs = sorted((m for r in recs for m in r.messages), key=lambda m: m.log_time_ns)
     node_ns = bands_topic[:-len('/bands')]
-    snapshot = {}
-    for r in recs:
-        if 'trb_parameters' in r.metadata:
-            snapshot = json.loads(r.metadata['trb_parameters']['json'])
-            break
+    snapshot = next((r.parameter_snapshot() for r in recs if 'trb_parameters' in r.metadata),
+                    {})
     counts, bands, spectra, octaves, speeds, changes, fast = {}, [], [], [], [], [], 0
     pads, residuals, passages = [], [], []
     cls_cache, undecodable = {}, {}
@@ -210,15 +224,8 @@ def _session(recs, bands_topic, warnings) -> Session:
 
 def _residual_values(msg) -> dict:
     """``{component: {'passage': id, 'band_hz': array, 'measured_db': array, ...}}``."""
-    out = {}
-    for st in msg.status:
-        v = conv.status_values(st)
-        comp = st.name.rsplit('/', 1)[-1]
-        out[comp] = {'passage': v['passage'], 'stamp_s': stamp_seconds(msg.header.stamp),
-                     **{
-            k: np.array([float(x) for x in v[k].split(',')])
-            for k in ('band_hz', 'measured_db', 'cs_db', 'fds_db', 'fitted_db')}}
-    return out
+    return {comp: {**values, 'stamp_s': stamp_seconds(msg.header.stamp)}
+            for comp, values in conv.residual_from_message(msg).items()}
 
 
 def _decode_into(m, cls, bands_topic, node_ns, bands, spectra, octaves, speeds, changes,

@@ -84,7 +84,7 @@ def render(kind: str, decoded, *, section: str) -> dict:
         The output decoded by :mod:`trb_ros.ros.messages`: a ``BandsMessage`` (bands,
         passage: its ``values`` with the passage keys), a ``SpectraMessage``, a
         ``ThirdOctaveMessage``, a dict of KeyValues (pad_estimate, health) or
-        ``{component: KeyValues}`` (residual).
+        ``{component: values}`` (residual: ``residual_from_message``'s, arrays and numbers).
     section : str
         The section's node name (``/line1/bridge_001/trb_spectra``).
 
@@ -137,9 +137,8 @@ def render(kind: str, decoded, *, section: str) -> dict:
             out['k0_ci90'] = [out[f'{k0}.ci90_low'], out[f'{k0}.ci90_high']]
     elif kind == 'residual':
         for comp, values in decoded.items():
-            out[comp] = {k: ([_num(x) for x in str(v).split(',')] if ',' in str(v) or
-                             k.endswith('_db') and 'rms' not in k or k == 'band_hz'
-                             else _num(v)) for k, v in values.items()}
+            out[comp] = {k: (_array(v) if isinstance(v, np.ndarray) else _num(v))
+                         for k, v in values.items()}
     else:
         raise ValueError(f'output kind {kind!r}; allowed: ' + ', '.join(OUTPUT_KINDS))
     return out

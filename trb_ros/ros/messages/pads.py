@@ -10,7 +10,7 @@ from ...live.alarms import Level
 from ...live.stamps import stamp_text
 
 __all__ = ['PAD_ESTIMATE_STATUS', 'pad_estimate_message', 'pad_estimate_from_message',
-           'RESIDUAL_STATUS_PREFIX', 'residual_message']
+           'RESIDUAL_STATUS_PREFIX', 'residual_message', 'residual_from_message']
 
 
 #: the name of the ``~/pad_estimate`` status
@@ -82,3 +82,23 @@ def residual_message(estimate, passage_id: str, *, stamp, section_id: str) -> Di
                 kv('fds_db', csv_text(c.fds_db)), kv('fitted_db', csv_text(c.fitted_db)),
                 *(kv(f'residual_rms_{k}_db', v) for k, v in rms.items())]))
     return arr
+
+
+#: the per-band values of a ``~/residual`` status (comma-separated numbers)
+_RESIDUAL_ARRAYS = ('band_hz', 'measured_db', 'cs_db', 'fds_db', 'fitted_db')
+
+
+def residual_from_message(msg) -> dict:
+    """
+    Decode ``~/residual`` (the inverse of :func:`residual_message`).
+
+    ``{component: {'passage': id, 'band_hz': array, 'measured_db': array, 'cs_db', 'fds_db',
+    'fitted_db', 'residual_rms_<cs|fds|fitted>_db': float}}`` (Hz, dB).
+    """
+    out = {}
+    for st in msg.status:
+        v = status_values(st)
+        comp = {k: (np.array([float(x) for x in text.split(',')]) if k in _RESIDUAL_ARRAYS
+                    else text if k == 'passage' else float(text)) for k, text in v.items()}
+        out[st.name.rsplit('/', 1)[-1]] = comp
+    return out

@@ -368,7 +368,8 @@ def passage_from_message(msg) -> BandsMessage:
     Decode ``~/passage`` (the inverse of :func:`passage_message`) as a ``~/bands`` message.
 
     Its figures are numbers; the train's texts (``train_id``, ``results``,
-    ``other_trains``, ``complete``, ``direction``) and ``pad_model`` stay text.
+    ``other_trains``, ``complete``, ``direction``, ``entry_stamp``, ``exit_stamp``) and
+    ``pad_model`` stay text.
     """
     return _bands_like(msg, {'train_id', 'results', 'other_trains', 'complete', 'direction',
                              'entry_stamp', 'exit_stamp', *_TEXT_VALUES})
