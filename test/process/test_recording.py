@@ -568,8 +568,8 @@ def test_review_detects_disagreement(recorded, tmp_path):
 
 
 @pytest.mark.parametrize('text', ['not json {', '[1, 2]', '"a string"'])
-def test_a_crafted_parameter_record_is_one_line_for_review_and_replay(recorded, tmp_path,
-                                                                        text):
+def test_a_crafted_parameter_record_is_one_line_for_review_and_replay(
+        recorded, tmp_path, text):
     # found reading the change: review (and --foxglove) ended in a JSONDecodeError traceback
     files, _, _, _ = recorded
     bad = _with_parameter_record(read_messages(files[0]), tmp_path / 'crafted.mcap', text)

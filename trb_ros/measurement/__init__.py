@@ -14,13 +14,14 @@ Raw accelerations
     samples filled (:class:`WindowInfo`: what was lost and how uncertain the fill is).
 Identification
     :func:`identify_pads` -> :class:`PadEstimate` (with :class:`ComponentLevels`; its flat
-    schema :data:`PAD_ESTIMATE_FIELDS`, :data:`PAD_PARAMETER_FIELDS`),
+    schema :data:`PAD_ESTIMATE_FIELDS`, :data:`PAD_PARAMETER_FIELDS`, :data:`PAD_LIST_FIELDS`),
     :data:`FITTABLE`, :data:`DEFAULT_FIT`, :func:`check_fit_names`.
 
 This package imports numpy, scipy and :mod:`trb_ros.model` only.
 """
 from ._estimate import (ComponentLevels, IDENTIFIABLE_FACTOR, IDENTIFIABLE_SLOPE,
-                        LOW_SENSITIVITY_DB, PAD_ESTIMATE_FIELDS, PAD_PARAMETER_FIELDS,
+                        LOW_SENSITIVITY_DB, PAD_ESTIMATE_FIELDS, PAD_LIST_FIELDS,
+                        PAD_PARAMETER_FIELDS,
                         PadEstimate)
 from ._identify import check_fit_names, DEFAULT_FIT, FITTABLE, identify_pads
 from ._passages import (at_temperature, check_bands, MeasuredSpectrum, MeasurementError,
@@ -32,5 +33,5 @@ __all__ = ['Passage', 'MeasuredSpectrum', 'read_passages_csv', 'passages_from_ro
            'PASSAGE_COLUMNS', 'MeasurementError', 'MIN_BANDS', 'identify_pads', 'PadEstimate',
            'ComponentLevels', 'FITTABLE', 'DEFAULT_FIT', 'check_fit_names',
            'IDENTIFIABLE_FACTOR', 'IDENTIFIABLE_SLOPE', 'window_levels', 'check_bands',
-           'at_temperature',
-           'PAD_ESTIMATE_FIELDS', 'PAD_PARAMETER_FIELDS', 'WindowInfo', 'LOW_SENSITIVITY_DB']
+           'at_temperature', 'PAD_ESTIMATE_FIELDS', 'PAD_PARAMETER_FIELDS', 'PAD_LIST_FIELDS',
+           'WindowInfo', 'LOW_SENSITIVITY_DB']

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 __all__ = ['PadEstimate', 'ComponentLevels', 'PAD_ESTIMATE_FIELDS', 'PAD_PARAMETER_FIELDS',
-           'IDENTIFIABLE_FACTOR', 'IDENTIFIABLE_SLOPE', 'LOW_SENSITIVITY_DB']
+           'IDENTIFIABLE_FACTOR', 'IDENTIFIABLE_SLOPE', 'LOW_SENSITIVITY_DB', 'PAD_LIST_FIELDS']
 
 #: identifiable: a 90 % interval within this factor of the estimate (ln K0, ln eta_f) ...
 IDENTIFIABLE_FACTOR = 2.0
@@ -43,6 +43,8 @@ PAD_ESTIMATE_FIELDS = (
     ('stiffness_at_temperature_n_per_m', 'N/m'), ('temperature_min_c', 'degC'),
     ('temperature_max_c', 'degC'), ('passage_temperature_c', 'degC'),
     ('passage_stiffness_at_identified_n_per_m', 'N/m'))
+#: the fields of :data:`PAD_ESTIMATE_FIELDS` that are lists (comma-separated in the flat form)
+PAD_LIST_FIELDS = ('band_hz', 'passage_temperature_c', 'passage_stiffness_at_identified_n_per_m')
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ from rclpy.node import Node
 
 from . import messages as conv
 from .interface import NODE_NAME, TOPICS
+from ..model import MODELS
 from ..view import ALONG_LINE_TOPIC, figure_along_line, line_scene, LINE_TOPIC, LineState
 from ..view import render, schema_of, SectionView
 
@@ -144,8 +145,7 @@ class LineFeed:
         view = self.line.sections.setdefault(section, SectionView())
         if kind == 'bands':
             view.level = int(obj['level'])
-            worst = [f.get(self.figure) for m, comps in obj.items() if m in ('CS', 'FDS')
-                     for f in comps.values()]
+            worst = [f.get(self.figure) for m in MODELS for f in obj.get(m, {}).values()]
             worst = [v for v in worst if isinstance(v, float)]
             view.figure = max(worst) if worst else math.nan
             if isinstance(obj.get('span_m'), float):

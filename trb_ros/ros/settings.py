@@ -312,7 +312,7 @@ class IdentifySettings(ParameterGroup):
     _prefix = 'identify'
     parameters: tuple = _n(DEFAULT_FIT, '', 'Pad parameters fitted to the measured passages, '
                            "each passage at its pads' temperature (K0 at T_ref: compensated); "
-                           'fastener.wlf_c1 needs passages over 10 degC or more apart '
+                           'fastener.wlf_c1 needs passages 10 degC or more apart '
                            '(docs/measurement.md)', kind='str_list', choices=tuple(FITTABLE))
     passages: int = _n(5, '', 'The fit uses the last this many measured passages', kind='int',
                        low=1, high=1000)

@@ -14,6 +14,9 @@ import math
 
 import numpy as np
 
+from ..measurement import PAD_LIST_FIELDS
+from ..model import figure_names
+
 __all__ = ['OUTPUT_KINDS', 'render', 'schema_of', 'unit_of']
 
 #: the outputs served, ``{kind: what it is}``; a channel is ``<section's node>/<kind>``
@@ -30,6 +33,8 @@ OUTPUT_KINDS = {
                   "sections' mid-span chainage (m), for an XY plot",
 }
 
+#: the band figures of a ~/bands status (the rest of its keys are the case's)
+_FIGURES = frozenset(figure_names())
 #: key suffix -> unit, longest first
 _UNITS = (('_n_per_m', 'N/m'), ('_m_s2', 'm/s^2'), ('_mps', 'm/s'), ('_db', 'dB re 1e-6 m/s^2'),
           ('_hz', 'Hz'), ('_s', 's'), ('_c', 'degC'), ('_m', 'm'), ('_bytes', 'bytes'),
@@ -65,13 +70,6 @@ def _array(values) -> list:
     return [_num(v) for v in np.asarray(values, float).ravel()]
 
 
-def _stamp(text: str) -> float | None:
-    try:
-        return float(text)
-    except (TypeError, ValueError):
-        return None
-
-
 def render(kind: str, decoded, *, section: str) -> dict:
     """
     Give one output as a JSON object of numbers.
@@ -91,7 +89,7 @@ def render(kind: str, decoded, *, section: str) -> dict:
     """
     out = {'section': section}
     if kind in ('bands', 'passage'):
-        out['stamp_s'] = _stamp(decoded.stamp)
+        out['stamp_s'] = _num(decoded.stamp)
         per, case = {}, {}
         for (model, comp), values in decoded.values.items():
             figures = {k: _num(v) for k, v in values.items()}
@@ -101,18 +99,16 @@ def render(kind: str, decoded, *, section: str) -> dict:
         out.update(per)
         # the case (speed, pads, temperature, geometry) and, for a passage, the train: the
         # same in every status, so once at the top too
-        from ..model import figure_names
-        figures = set(figure_names())
         out.update((k, v) for k, v in case.items()
-                   if k not in figures and not k.startswith('span_worst.') and k not in out)
+                   if k not in _FIGURES and not k.startswith('span_worst.') and k not in out)
     elif kind == 'spectra':
-        out['stamp_s'] = _stamp(decoded.stamp)
+        out['stamp_s'] = _num(decoded.stamp)
         out['frequency_hz'] = _array(decoded.frequency_hz)
         for i, m in enumerate(decoded.models):
             out[m] = {c: _array(decoded.acceleration_m_s2[i, j])
                       for j, c in enumerate(decoded.components)}
     elif kind == 'third_octave':
-        out['stamp_s'] = _stamp(decoded.stamp)
+        out['stamp_s'] = _num(decoded.stamp)
         out['band_hz'] = _array(decoded.nominal_hz)
         with np.errstate(divide='ignore'):
             db = decoded.level_db
@@ -120,11 +116,10 @@ def render(kind: str, decoded, *, section: str) -> dict:
             out[m] = {c: _array(db[i, j]) for j, c in enumerate(decoded.components)}
     elif kind in ('pad_estimate', 'health'):
         for k, v in decoded.items():
-            if k in ('band_hz', 'passage_temperature_c',
-                     'passage_stiffness_at_identified_n_per_m'):
+            if k in PAD_LIST_FIELDS:
                 out[k] = [_num(x) for x in str(v).split(',') if x.strip()]
             elif k == 'stamp':
-                out['stamp_s'] = _stamp(v)
+                out['stamp_s'] = _num(v)
             else:
                 out[k] = _num(v)
         k0 = 'fastener.stiffness_n_per_m'

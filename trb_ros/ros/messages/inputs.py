@@ -17,7 +17,7 @@ import numpy as np
 
 from .common import InputError, keys_once, number, numbers, short
 from ...live.stamps import stamp_ns, stamp_seconds, stamp_text
-from ...model import fit_fds_law, FitResult
+from ...model import fit_fds_law, FitResult, PARAMETER_SPECS
 
 __all__ = ['speed_from_twist', 'twist_message', 'FastenerUpdate',
            'fastener_update_from_diagnostics', 'fastener_message', 'ROUGHNESS_KEYS',
@@ -257,9 +257,10 @@ def measured_vibration_message(passage, stamp=None) -> DiagnosticArray:
 MAX_TRAIN_ID_CHARS = 64
 
 
-#: the pads' temperatures a pad_temperature message may carry (degC): a sensor's plausible
-#: range, the same as fastener.temperature_c's
-PAD_TEMPERATURE_RANGE_C = (-60.0, 90.0)
+#: the pads' temperatures a pad_temperature message may carry (degC): fastener.temperature_c's
+#: declared range, the value it sets
+PAD_TEMPERATURE_RANGE_C = (PARAMETER_SPECS['fastener.temperature_c'].low,
+                           PARAMETER_SPECS['fastener.temperature_c'].high)
 
 
 def temperature_from_message(msg) -> float:
