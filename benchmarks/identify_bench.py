@@ -17,6 +17,7 @@ excitation offset:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 import statistics
@@ -25,7 +26,7 @@ import time
 import numpy as np
 
 from trb_ros.cli.common import run_measurement
-from trb_ros.measurement import (identify_pads, MeasuredSpectrum, Passage, read_passages_csv)
+from trb_ros.measurement import identify_pads, MeasuredSpectrum, read_passages_csv
 from trb_ros.model import TRBModel, TRBParameters
 
 DATA = Path(__file__).resolve().parents[1] / 'test' / 'data' / 'fe_passages'
@@ -33,15 +34,20 @@ K0, SLOPE = 'fastener.stiffness_n_per_m', 'fastener.slope'
 MEASURED = ('wheelset', 'rail', 'bridge')
 
 
-def _noisy(k0, slope, rng):
+def noisy(passages, rng):
+    """Give the passages' wheelset, rail and deck levels +4 dB, with seeded 1 dB noise."""
     out = []
-    for p in read_passages_csv(DATA / f'k0_{k0 / 1e6:.0f}_slope_{slope}.csv'):
+    for p in passages:
         spectra = [MeasuredSpectrum(component=s.component, band_hz=s.band_hz,
                                     level_db=np.array(s.level_db) + 4.0
                                     + rng.standard_normal(len(s.band_hz)))
                    for s in p.spectra if s.component in MEASURED]
-        out.append(Passage(passage_id=p.passage_id, speed_mps=p.speed_mps, spectra=spectra))
+        out.append(dataclasses.replace(p, spectra=tuple(spectra)))
     return out
+
+
+def _noisy(k0, slope, rng):
+    return noisy(read_passages_csv(DATA / f'k0_{k0 / 1e6:.0f}_slope_{slope}.csv'), rng)
 
 
 def _timing(repeat):

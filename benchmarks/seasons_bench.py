@@ -22,33 +22,24 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-from pathlib import Path
 import statistics
 
 import numpy as np
 
+from benchmarks.identify_bench import DATA, noisy
 from trb_ros.cli.common import run_measurement
-from trb_ros.measurement import identify_pads, MeasuredSpectrum, read_passages_csv
+from trb_ros.measurement import identify_pads, read_passages_csv
 from trb_ros.model import TRBModel, TRBParameters
 
-DATA = Path(__file__).resolve().parents[1] / 'test' / 'data' / 'fe_passages'
 K0, C1 = 'fastener.stiffness_n_per_m', 'fastener.wlf_c1'
-MEASURED = ('wheelset', 'rail', 'bridge')
 YEAR_C = (-10, -5, 5, 15, 25, 35, 40, 35, 25, 15, 5, -5)
 STATES = {'healthy': ('seasons_k0_40.csv', 1.0), 'worn': ('seasons_k0_28.csv', 0.7)}
 WINDOWS_C = ((15, 15), (15, 20), (10, 20), (5, 25), (0, 30), (-10, 40))
 
 
 def _noisy(passages, rng, *, keep_temperature=True):
-    out = []
-    for p in passages:
-        spectra = [MeasuredSpectrum(component=s.component, band_hz=s.band_hz,
-                                    level_db=np.array(s.level_db) + 4.0
-                                    + rng.standard_normal(len(s.band_hz)))
-                   for s in p.spectra if s.component in MEASURED]
-        out.append(dataclasses.replace(p, spectra=tuple(spectra), temperature_c=(
-            p.temperature_c if keep_temperature else None)))
-    return out
+    return [p if keep_temperature else dataclasses.replace(p, temperature_c=None)
+            for p in noisy(passages, rng)]
 
 
 def _month(table, month, rng, day0):
