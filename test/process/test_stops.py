@@ -354,3 +354,38 @@ def test_ctrl_c_stops_the_suite_after_a_test_that_ran_a_stop_in_process(tmp_path
             proc.wait()
     assert proc.returncode == 2, out[-2000:]               # pytest: interrupted
     assert 'KeyboardInterrupt' in out
+
+
+_RCLPY_SIGNAL_OPTIONS = """
+import os
+import signal
+import sys
+from rclpy.signals import get_current_signal_handlers_options as options
+from trb_ros.ros.foxglove_bridge import serve
+from trb_ros.ros.launch import start_ros
+
+
+def said(line):
+    print(line.split()[0], options().name, flush=True)
+    if line.startswith('serving'):
+        os.kill(os.getpid(), signal.SIGINT)         # a stop at once after the start
+if sys.argv[1] == 'bridge':
+    serve(port=0, say=said)
+else:
+    print('started', start_ros('t', ['t'], 'hint'), options().name, flush=True)
+"""
+
+
+@pytest.mark.parametrize('process', ['node', 'bridge'])
+def test_no_process_of_ours_runs_rclpys_signal_thread(process):
+    # CI: trb-foxglove stopped at once after its start died of SIGSEGV in
+    # rcl_trigger_guard_condition (1 stop in ~300 here): rclpy's signal thread walks the
+    # executors' guard conditions while the executor it woke shuts down and frees that list.
+    # The node, a fleet's shards (both start_ros) and the bridge start rclpy without its
+    # handlers; our stop path (trb_ros.ros.launch.stop_on_signals) wakes them instead.
+    import sys
+    out = subprocess.run([sys.executable, '-c', _RCLPY_SIGNAL_OPTIONS, process],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and 'Traceback' not in out.stderr, out.stderr[-2000:]
+    want = ['started 0 NO'] if process == 'node' else ['serving NO', 'stopped NO']
+    assert out.stdout.split('\n')[:-1] == want, out.stdout + out.stderr[-2000:]

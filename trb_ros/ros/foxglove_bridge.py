@@ -307,6 +307,9 @@ def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from .launch import init_ros, stop_on_signals, wake_on_stop
+    from ..host import EARLY_STOP, ignore_stop_signals, stop_early_on_signals
+    stop_early_on_signals()             # a stop from here on is a flag, then a wake: launch's
     listener = Listener()
     try:
         server = foxglove.start_server(name='trb_ros', host=host, port=port,
@@ -318,25 +321,29 @@ def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
         if host not in LOOPBACK:
             warn(f'bound to {host}, not 127.0.0.1: anyone who can reach this address sees '
                  'the line (the Foxglove protocol has no authentication)')
-        rclpy.init(args=['trb-foxglove'])
+        init_ros(['trb-foxglove'])
+        stop_on_signals()
         node = FoxgloveBridge(namespace=namespace, figure=figure, listener=listener)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        say(f'serving ws://{host}:{server.port} (sections under {namespace}); open it in '
-            'Foxglove: Open connection, Foxglove WebSocket')
-        executor.spin()
+        wake_on_stop(executor.wake)
+        if not EARLY_STOP.is_set():     # a stop before here: the pipe's thread shut rclpy down
+            say(f'serving ws://{host}:{server.port} (sections under {namespace}); open it in '
+                'Foxglove: Open connection, Foxglove WebSocket')
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():                  # a stop shuts the context down under a callback
+            raise
     finally:
-        try:
-            server.stop()
-            if executor is not None:
-                executor.shutdown()
-            if node is not None:
-                node.destroy_node()
-            rclpy.try_shutdown()
-        except KeyboardInterrupt:       # a second Ctrl-C while closing: closed enough
-            pass
+        ignore_stop_signals()           # a second stop must not cut the closing short
+        server.stop()
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
     say('stopped')
 
 

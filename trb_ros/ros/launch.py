@@ -3,7 +3,7 @@ The life of a ROS process of ours, written once: a lone node's and a fleet's.
 
 :func:`run` does every step in order: ``--help``/``--version`` without ROS
 (:func:`own_arguments`), the parameter files checked before rcl reads them
-(:func:`start_ros`), every stop signal made one that wakes the executors
+(:func:`start_ros`, :func:`init_ros`), every stop signal made one that wakes the executors
 (:func:`stop_on_signals`), the node or fleet built
 (a :class:`StartupError` is one line and exit 2; a stop signal during the start-up exits 0
 with no traceback), spun until a stop signal, stopped with every file finished
@@ -28,7 +28,8 @@ from ..host import EARLY_STOP, ignore_stop_signals, keep_freed_memory, stop_earl
 from ..host import STOP_SIGNALS
 from ..live.health import truncate
 
-__all__ = ['StartupError', 'Running', 'run', 'start_ros', 'stop_on_signals',
+__all__ = ['StartupError', 'Running', 'run', 'start_ros', 'init_ros', 'stop_on_signals',
+           'wake_on_stop',
            'ignore_stop_signals', 'spin_until_stopped', 'own_arguments', 'STOP_SIGNALS',
            'RCLPY_PARAMETERS', 'check_params_files', 'cli_parameters', 'check_cli_parameters',
            'stopped_starting']
@@ -177,7 +178,7 @@ def start_ros(prog: str, args, hint: str) -> int:
         print(f'{prog}: error: {problem}', file=sys.stderr)
         return 2
     try:
-        rclpy.init(args=args)
+        init_ros(args)
     except Exception as e:              # noqa: BLE001 - e.g. rcl cannot parse --params-file
         text = ' '.join(str(e).split()) or type(e).__name__
         print(f'{prog}: error: cannot start ROS ({hint}): {truncate(text, 300)}',
@@ -186,9 +187,30 @@ def start_ros(prog: str, args, hint: str) -> int:
     return 0
 
 
-#: what a stop signal wakes (each a callable), registered by :func:`run` once the node or
-#: fleet is built; written by the main thread, read by the stop-signal thread
+def init_ros(args) -> None:
+    """
+    Start rclpy with ``args`` and without rclpy's signal handlers (:func:`stop_on_signals`'s).
+
+    rclpy's own handling races with an executor's end: its signal thread walks the list of
+    executors' guard conditions while an executor it has just woken shuts down, which
+    unregisters its guard condition and frees that list under the walk.  The process then
+    dies of SIGSEGV in ``rcl_trigger_guard_condition`` (found by CI: ``trb-foxglove``
+    stopped at once after its start, 1 stop in about 300 here; rclpy 7.1, Jazzy).
+    :func:`stop_on_signals` does what rclpy's did (shut the context down, wake every
+    executor) through Python objects that outlive the walk.
+    """
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+
+
+#: what a stop signal wakes (each a callable), registered by :func:`wake_on_stop`; written by
+#: the main thread, read by the stop-signal thread
 _WAKE_ON_STOP: list = []
+
+
+def wake_on_stop(wake: Callable) -> None:
+    """Have a stop signal call ``wake()`` (an executor's) once :func:`stop_on_signals` runs."""
+    _WAKE_ON_STOP.append(wake)
 
 
 def stop_on_signals():
@@ -196,10 +218,10 @@ def stop_on_signals():
     Make SIGINT, SIGTERM and SIGHUP end ``spin`` at once, whatever it waits for (main thread).
 
     Call after :func:`trb_ros.host.stop_early_on_signals`: whichever thread a stop signal
-    reaches (the maths library's threads included), Python's handler it installed (rclpy's
-    handlers chain to it; SIGHUP's is not death) writes its number to a wake-up pipe; a
-    thread reading it shuts rclpy's context down and wakes every executor :func:`run`
-    registered.  rclpy's own path was not enough: a fleet
+    reaches (the maths library's threads included), Python's handler it installed (rclpy
+    installs none: :func:`init_ros`; SIGHUP's is not death) writes its number to a wake-up
+    pipe; a thread reading it shuts rclpy's context down and wakes every executor
+    :func:`wake_on_stop` registered.  rclpy's own path was not enough: a fleet
     shard under load did not stop in 30 s (CI), its stacks showing the fleet's own executor
     ended (its next timer found the context shut down) and the sections' executor, which has
     no timer, waiting on in ``rcl_wait`` with no timeout: rclpy triggers the executors'
@@ -336,7 +358,7 @@ def _run(prog, args, hint, build) -> int:
             return 0
         stop_on_signals()
         running = build()
-        _WAKE_ON_STOP.append(running.wake)
+        wake_on_stop(running.wake)
     except StartupError as e:
         print(f'{prog}: error: {e}', file=sys.stderr)
         rclpy.try_shutdown()
