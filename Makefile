@@ -6,6 +6,10 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.trb_ros-installed
+# our sources byte-compiled before a run (incremental: only what changed): where the
+# environment sets PYTHONDONTWRITEBYTECODE, every process of ours the tests start compiled
+# trb_ros again (0.3 s of a node's 0.8 s import, measured in docs/benchmarks.md)
+BYTECODE := $(PY) -m compileall -q -j 0 trb_ros benchmarks test
 
 .PHONY: demo test check test-under-load bench latency startup sweep-bench fleet-bench line-bench \
         identify-bench record-rate fit-bench imu-loss foxglove-bench seasons-bench \
@@ -21,15 +25,18 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml t
 	touch $(STAMP)
 
 demo: $(STAMP)
+	$(BYTECODE)
 	$(VENV)/bin/trb-demo
 
 # everything, a test file at a time on each of two workers (each its own ROS domain)
 test: $(STAMP)
+	$(BYTECODE)
 	$(PY) -m pytest -n 2 --dist loadfile --no-loadscope-reorder --durations=25
 
 # the fast tier while editing (test/unit, not slow): under a minute on 2 cores; two test
 # workers on the two cores, one maths thread each
 check: $(STAMP)
+	$(BYTECODE)
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 TRB_FUZZ_EXAMPLES=50 $(PY) -m pytest test/unit -m 'not slow' -q -n 2 --dist loadfile --no-loadscope-reorder --durations=10
 
 # the whole suite with two CPU-bound busy loops beside it (a shared 2-core machine)

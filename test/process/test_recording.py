@@ -838,9 +838,20 @@ def test_recorder_faults_keep_the_node_computing(ros, tmp_path, fault):
     msg = _recorder_health(diag).message
     expect = {'unwritable directory': 'Not a directory', 'directory removed': 'removed',
               'disk full': 'No space left on device'}[fault]
+    stamps = iter(range(2000, 3000))
+
+    def fed_until(condition, timeout_s=15):
+        # a monitoring feed goes on: a speed every 0.25 s gives the recorder something to
+        # write after its 1 s retry wait (else the next record is /diagnostics', 10 s later)
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            sp.publish(_twist(20.0, next(stamps)))
+            if ros.spin_until(condition, 0.25):
+                return True
+        return condition()
     if fault == 'disk full':
         # the file was removed first (like the directory case), then the new file fails
-        assert ros.spin_until(lambda: 'No space left' in _recorder_health(diag).message, 15)
+        assert fed_until(lambda: 'No space left' in _recorder_health(diag).message)
     else:
         assert expect in msg, msg
     # the node keeps computing and publishing
@@ -853,8 +864,8 @@ def test_recorder_faults_keep_the_node_computing(ros, tmp_path, fault):
         full.healed = True
     sp.publish(_twist(21.0, 901))
     assert ros.spin_until(lambda: bands[-1].header.stamp.sec == 901, 15)
-    assert ros.spin_until(lambda: _recorder_health(diag).level == DiagnosticStatus.OK and
-                          'recording to' in _recorder_health(diag).message, 15)
+    assert fed_until(lambda: _recorder_health(diag).level == DiagnosticStatus.OK and
+                     'recording to' in _recorder_health(diag).message)
 
 
 # -- review / replay on bad files ------------------------------------------------------------

@@ -73,31 +73,44 @@ def test_reciprocity_of_flexibility_matrices():
     np.testing.assert_allclose(H, np.swapaxes(H, 1, 2), rtol=1e-9, atol=0)
 
 
+#: (case, mirror split expected): the default pads mirror about mid-span (30 m = 50 a);
+#: 24 m with a = 0.625 m does not (38.4 a); 30.6 m = 51 a mirrors but has an odd pad count
+EQ16_CASES = [(TRBParameters(), True),
+              (TRBParameters().replace(**{'bridge.span_m': 24.0, 'fastener.spacing_m': 0.625}),
+               False),
+              (TRBParameters().replace(**{'bridge.span_m': 30.6, 'vehicle.position_m': 15.3,
+                                          'analysis.output_position_m': 15.3}), False),
+              (TRBParameters().replace(**{'fastener.stiffness_n_per_m': 1.0e7,
+                                          'analysis.f_max_hz': 1000.0, 'analysis.df_hz': 2.0,
+                                          'analysis.f_min_hz': 10.0,
+                                          'analysis.band_edges_hz': [10.0, 60.0, 200.0,
+                                                                     1000.0]}), True)]
+
+
+@pytest.fixture(scope='module')
+def dense_eq16():
+    """Give {(case index, model): Eq. (16) solved densely}, filled by the first solver's test."""
+    return {}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize('pad_solver', PAD_SOLVERS)
-def test_fast_pad_solvers_equal_dense_eq16(pad_solver):
-    # (case, mirror split expected): the default pads mirror about mid-span (30 m = 50 a);
-    # 24 m with a = 0.625 m does not (38.4 a); 30.6 m = 51 a mirrors but has an odd pad count
-    cases = [(TRBParameters(), True),
-             (TRBParameters().replace(**{'bridge.span_m': 24.0, 'fastener.spacing_m': 0.625}),
-              False),
-             (TRBParameters().replace(**{'bridge.span_m': 30.6, 'vehicle.position_m': 15.3,
-                                         'analysis.output_position_m': 15.3}), False),
-             (TRBParameters().replace(**{'fastener.stiffness_n_per_m': 1.0e7,
-                                         'analysis.f_max_hz': 1000.0, 'analysis.df_hz': 2.0,
-                                         'analysis.f_min_hz': 10.0,
-                                         'analysis.band_edges_hz': [10.0, 60.0, 200.0, 1000.0]}),
-              True)]
-    for p, split in cases:
+def test_fast_pad_solvers_equal_dense_eq16(pad_solver, dense_eq16):
+    # the dense solution is the same for either solver's geometry: solved once per case
+    for i, (p, split) in enumerate(EQ16_CASES):
         m = TRBModel(pad_solver=pad_solver)
         m.compute(p)
         f, omega, rb, _ = m._s.geometry
         assert rb.mirror_split is split
         # 'eigen' needs the mirror split and falls back to the banded sweep without it
         assert m.pad_solver_in_use == (pad_solver if split else 'sweep')
+        if m.pad_solver_in_use != pad_solver:
+            continue                    # the sweep, which its own case compares
         for model in MODELS:
             s = 1 / pad_stiffness(p.fastener, f, model)
-            fast, dense = rb.solve(s), rb.solve_dense(s)
+            if (i, model) not in dense_eq16:
+                dense_eq16[i, model] = rb.solve_dense(s)
+            fast, dense = rb.solve(s), dense_eq16[i, model]
             for name in ('beta_tb', 'rail_out', 'deck_out'):
                 a, b = getattr(fast, name), getattr(dense, name)
                 assert np.max(np.abs(a - b)) < 1e-9 * np.max(np.abs(b)), (name, model)
