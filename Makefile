@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.trb_ros-installed
 # our sources byte-compiled before a run (incremental: only what changed): where the
 # environment sets PYTHONDONTWRITEBYTECODE, every process of ours the tests start compiled
-# trb_ros again (0.3 s of a node's 0.8 s import, measured in docs/benchmarks.md)
+# trb_ros again (a node's import 0.71 s, 0.57 s compiled: docs/benchmarks.md)
 BYTECODE := $(PY) -m compileall -q -j 0 trb_ros benchmarks test
 
 .PHONY: demo test check test-under-load bench latency startup sweep-bench fleet-bench line-bench \
@@ -28,10 +28,12 @@ demo: $(STAMP)
 	$(BYTECODE)
 	$(VENV)/bin/trb-demo
 
-# everything, a test file at a time on each of two workers (each its own ROS domain)
+# everything, a test file at a time on each of two workers (each its own ROS domain), one
+# maths thread each: two workers of two OpenBLAS threads each fought for the two cores (a
+# node sets its own, model.math_threads, 1 by default)
 test: $(STAMP)
 	$(BYTECODE)
-	$(PY) -m pytest -n 2 --dist loadfile --no-loadscope-reorder --durations=25
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(PY) -m pytest -n 2 --dist loadfile --no-loadscope-reorder --durations=25
 
 # the fast tier while editing (test/unit, not slow): under a minute on 2 cores; two test
 # workers on the two cores, one maths thread each

@@ -21,9 +21,13 @@ INPUT_KINDS = {'speed': 'speed', 'fastener': 'fastener_params', 'roughness': 'ro
                'position': 'train_position', 'passage': 'measured_vibration'}
 
 
-#: a best-effort input (the speed) is sent this many times, 50 ms apart, as a sensor's stream
-#: repeats it: one sample may be lost on the way, and the node takes a repeat as no change
-BEST_EFFORT_REPEATS = 3
+#: a best-effort input (the speed) is sent this many times, :data:`BEST_EFFORT_PERIOD_S`
+#: apart, as a sensor's stream repeats it; the node takes a repeat as no change.  Over a
+#: second, not at once: our writer has matched the node's reader when it sends, but the
+#: reader may not have matched our writer yet, and a best-effort reader drops what comes
+#: from a writer it does not know (found in CI under load: 3 repeats within 0.1 s, all lost)
+BEST_EFFORT_REPEATS = 10
+BEST_EFFORT_PERIOD_S = 0.1
 
 
 class PublishError(RuntimeError):
@@ -66,7 +70,7 @@ def publish_once(kind: str, messages, *, topic: str | None = None, wait_s: float
     ``topic``: the name to publish on (default the input's, e.g. ``speed``, resolved in
     the root namespace).  Waits up to ``wait_s`` seconds for a subscriber, and after
     sending for a reliable input's acknowledgements; a best-effort one is sent
-    :data:`BEST_EFFORT_REPEATS` times.  Raises PublishError when no
+    :data:`BEST_EFFORT_REPEATS` times over a second.  Raises PublishError when no
     subscriber matched.
     """
     import rclpy
@@ -95,7 +99,9 @@ def publish_once(kind: str, messages, *, topic: str | None = None, wait_s: float
             for m in messages:
                 pub.publish(m)
             if not reliable:
-                executor.spin_once(timeout_sec=0.05)
+                next_send = time.monotonic() + BEST_EFFORT_PERIOD_S
+                while time.monotonic() < next_send:
+                    executor.spin_once(timeout_sec=max(0.0, next_send - time.monotonic()))
         if reliable:
             pub.wait_for_all_acked(rclpy.duration.Duration(seconds=wait_s))
         else:
