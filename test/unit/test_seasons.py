@@ -30,7 +30,9 @@ DECLARED_K0 = TRBParameters().fastener.stiffness_n_per_m
 #: are fitted (-10 to 40 degC)
 YEAR_C = (-10, -5, 5, 15, 25, 35, 40, 35, 25, 15, 5, -5)
 FITTED_MONTHS = (0, 3, 6, 9)
-TRIALS = 10
+#: seeded years a pad state: 4 fits each, 60 intervals a state, 120 pooled as in
+#: test_measurement.py's coverage test
+TRIALS = 15
 PER_FIT = 5                                     # identify.passages' default
 ALARM = NodeSettings().alarm
 
@@ -106,7 +108,7 @@ def test_healthy_pads_through_a_year_are_ok_only_when_compensated(healthy):
         assert min(jan.passage_temperature_c.values()) >= -15
         k_cold = jan.stiffness_at_passage_n_per_m
         assert all(k > 1.5 * jan.stiffness_at_identified_n_per_m for k in k_cold.values())
-    assert good >= 9, good
+    assert good >= 0.9 * TRIALS, good
     # the same data fitted without their temperatures: a cold January reads as pads about
     # twice as stiff (ERROR), a hot July as pads worn by a quarter (WARN): each more than
     # the drift alarm's ratio off, in every trial
@@ -126,9 +128,9 @@ def test_pads_worn_to_0_7_warn_all_year_with_the_estimate_within_5_percent(healt
         errs = [abs(e.estimate[K0] / truth - 1) for _, e, _ in trial]
         levels = [pad_estimate_level(e, ALARM)[0] for _, e, _ in trial]
         good += max(errs) < 0.05 and all(lv == Level.WARN for lv in levels)
-    assert good >= 9, good
+    assert good >= 0.9 * TRIALS, good
     # the 90 % intervals cover the truth as often as the fit at one temperature does (the
-    # rule of test_measurement.py: 85 % pooled, 75 % each state; 40 intervals a state here)
+    # rule of test_measurement.py: 85 % pooled, 75 % each state, on as many intervals)
     counts = [covered(healthy, DECLARED_K0), covered(worn, truth)]
     n = TRIALS * len(FITTED_MONTHS)
     assert sum(counts) >= 0.85 * 2 * n and min(counts) >= 0.75 * n, counts
