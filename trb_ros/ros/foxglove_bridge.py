@@ -334,8 +334,8 @@ def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        if rclpy.ok():                  # a stop shuts the context down under a callback
-            raise
+        if not EARLY_STOP.is_set():     # a stop shuts the context down under a callback;
+            raise                       # anything else (rclpy's start failing) is an error
     finally:
         ignore_stop_signals()           # a second stop must not cut the closing short
         server.stop()
