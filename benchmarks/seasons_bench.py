@@ -42,6 +42,11 @@ def _noisy(passages, rng, *, keep_temperature=True):
             for p in noisy(passages, rng)]
 
 
+def _year(name):
+    """Give one pad state's FE passages, ``{(temperature degC, speed m/s): Passage}``."""
+    return {(p.temperature_c, p.speed_mps): p for p in read_passages_csv(DATA / name)}
+
+
 def _month(table, month, rng, day0):
     speeds = sorted({v for _, v in table})
     chosen = []
@@ -64,7 +69,7 @@ def _main(argv):
     declared = base.fastener.stiffness_n_per_m
     res = {'coverage': {}, 'c1': {}}
     for state, (name, share) in STATES.items() if args.trials > 0 else ():
-        table = {(p.temperature_c, p.speed_mps): p for p in read_passages_csv(DATA / name)}
+        table = _year(name)
         truth, rng = share * declared, np.random.default_rng(2034)
         covered, err, unc = 0, [], {0: [], 6: []}
         for i in range(args.trials):
@@ -82,12 +87,12 @@ def _main(argv):
                'uncompensated_jan': statistics.median(unc[0]) if unc[0] else None,
                'uncompensated_jul': statistics.median(unc[6]) if unc[6] else None}
         res['coverage'][state] = row
+        jan, jul = (f'{v:+.1%}' if v is not None else 'none drawn'
+                    for v in (row['uncompensated_jan'], row['uncompensated_jul']))
         print(f'{state}: coverage {row["coverage"]:.1%} of {args.trials}, |error| median '
               f'{row["median_error"]:.2%}, 95th percentile {row["p95_error"]:.2%}; '
-              f'uncompensated January {row["uncompensated_jan"]:+.1%}, '
-              f'July {row["uncompensated_jul"]:+.1%}', flush=True)
-    table = {(p.temperature_c, p.speed_mps): p
-             for p in read_passages_csv(DATA / 'seasons_k0_40.csv')}
+              f'uncompensated January {jan}, July {jul}', flush=True)
+    table = _year('seasons_k0_40.csv')
     for lo_t, hi_t in WINDOWS_C:
         span = hi_t - lo_t
         chosen = [p for (t, _), p in table.items() if lo_t <= t <= hi_t]

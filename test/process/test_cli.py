@@ -184,6 +184,21 @@ def test_a_non_finite_result_never_reaches_the_json(tmp_path, monkeypatch, capsy
 
 
 @pytest.mark.slow
+def test_seasons_benchmark_script_runs():
+    # the seasons measurement (a script; no figure asserted): one trial a state is one month,
+    # so January or July (or both) is not drawn, and it says so (it was a format TypeError);
+    # C1 is reported per temperature window
+    r = run('--trials', '1', '--seeds', '1', '--json', tool='benchmarks.seasons_bench')
+    assert r.returncode == 0 and 'Traceback' not in r.stderr, r.stderr[-2000:]
+    d = json.loads(r.stdout.strip().splitlines()[-1])
+    assert set(d['coverage']) == {'healthy', 'worn'}
+    for row in d['coverage'].values():
+        assert None in (row['uncompensated_jan'], row['uncompensated_jul']), row
+    assert r.stdout.count('none drawn') >= 2, r.stdout
+    assert d['c1']['-10..40']['passages'] == 22                 # 11 temperatures x 2 speeds
+
+
+@pytest.mark.slow
 def test_record_rate_script_runs():
     # the data-rate measurement (a script; no rate is asserted here): a short run reports
     # MB/min and the messages per topic, with spectra fewer than bands (record.spectra_period_s)
