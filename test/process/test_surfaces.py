@@ -134,8 +134,10 @@ def test_the_probe_script_of_docs_does_what_ros2_topic_echo_and_param_do(ros, tm
         assert r.returncode == 0, r.stderr
         lines = r.stdout.strip().splitlines()
         assert len(lines) == 10 and ' CS car_body band RMS (m/s^2): ' in lines[0]
-        assert probe('set', 'fastener.stiffness_n_per_m', '3.0e+7').stdout.strip() == 'set'
-        assert probe('get', 'fastener.stiffness_n_per_m').stdout.strip() == '30000000.0'
+        r = probe('set', 'fastener.stiffness_n_per_m', '3.0e+7')
+        assert r.stdout.strip() == 'set', r.stderr[-2000:]
+        r = probe('get', 'fastener.stiffness_n_per_m')
+        assert r.stdout.strip() == '30000000.0', r.stderr[-2000:]
         refused = probe('set', 'fastener.loss_factor', '7').stdout.strip()
         assert refused.startswith('refused: fastener.loss_factor = 7 is out of range')
         r = probe('get', 'fastener.stifness_n_per_m')           # issue 33: was a traceback
