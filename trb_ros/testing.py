@@ -78,9 +78,23 @@ class RosHarness:
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.02)
 
-    def call(self, future, timeout=10.0):
-        """Spin until a service future is done; return its result."""
-        assert self.spin_until(future.done, timeout), 'service call timed out'
+    def call(self, send, timeout=10.0):
+        """
+        Call a service and spin until it answers; return the answer.
+
+        ``send`` sends the request and gives its future, e.g.
+        ``lambda: client.call_async(request)``: it is sent again while unanswered, since a
+        server's answer to another process can be lost while discovery settles
+        (:mod:`trb_ros.ros.service_call`).  A future (a request already sent) is waited
+        for as it is: enough within one Context.
+        """
+        if hasattr(send, 'done'):
+            assert self.spin_until(send.done, timeout), 'service call timed out'
+            return send.result()
+        from .ros.service_call import call
+        future = call(send, lambda s: self.executor.spin_once(timeout_sec=s),
+                      timeout * TIMEOUT_SCALE)
+        assert future is not None, 'service call timed out'
         return future.result()
 
     def close(self):

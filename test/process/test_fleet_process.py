@@ -48,7 +48,8 @@ def test_sigterm_stops_every_section_with_its_recording_finished(ros, tmp_path):
         assert pub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
         client = AsyncParameterClient(probe, '/line1/bridge_003/trb_spectra')
         assert client.wait_for_services(20)
-        value, slope = ros.call(client.get_parameters(['section_id', 'fastener.slope'])).values
+        value, slope = ros.call(
+            lambda: client.get_parameters(['section_id', 'fastener.slope'])).values
         assert value.string_value == 'bridge_003' and slope.double_value == 0.2
     finally:
         proc.send_signal(signal.SIGTERM)

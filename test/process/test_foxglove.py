@@ -321,6 +321,64 @@ def test_a_stalled_client_costs_the_bridge_a_bounded_amount(ros, tmp_path):
         stop(bridge)
 
 
+@pytest.mark.slow
+def test_a_section_whose_chainage_answer_is_lost_is_asked_again_and_drawn(ros):
+    # found by CI: a service's answer to another process is dropped when the server has not
+    # matched the caller's response reader yet (trb_ros.ros.service_call).  The bridge asked
+    # a section's chainage once, so such a section was never drawn on the line.  Here the
+    # first section takes the bridge's request and never answers, then goes; the section
+    # that takes its place (the same name: a restart) answers the bridge's next request.
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from lost_answers import Dropped, take_without_answering
+    from rcl_interfaces import srv
+    from rclpy.parameter import Parameter
+    from trb_ros.testing import RosHarness
+    taken = []
+
+    def drop(request, response):
+        taken.append(type(request).__name__)
+        raise Dropped
+    lost = RosHarness()
+    lossy = lost.add(rclpy.create_node('trb_spectra', namespace='/lost', context=lost.context,
+                                       start_parameter_services=False))
+    for name, kind in (('get_parameters', srv.GetParameters),
+                       ('set_parameters', srv.SetParameters),
+                       ('list_parameters', srv.ListParameters),
+                       ('describe_parameters', srv.DescribeParameters),
+                       ('get_parameter_types', srv.GetParameterTypes),
+                       ('set_parameters_atomically', srv.SetParametersAtomically)):
+        lossy.create_service(kind, f'/lost/trb_spectra/{name}', drop)
+    bands = TOPICS['~/bands']
+    lossy.create_publisher(DiagnosticArray, '/lost/trb_spectra/bands', bands.qos.profile())
+    bridge, port = start_bridge('--namespace', '/lost')
+    client = FoxgloveClient(port, spin=lambda: ros.spin_for(0.05))
+    try:
+        take_without_answering(lost, taken)
+        assert taken == ['GetParameters_Request'], taken     # asked, and never answered
+        ros.add(rclpy.create_node('trb_spectra', namespace='/lost', context=ros.context,
+                                  parameter_overrides=[Parameter('section.chainage_m',
+                                                                 value=500.0),
+                                                       Parameter('bridge.span_m', value=20.0)],
+                                  automatically_declare_parameters_from_overrides=True))
+
+        def drawn():
+            if '/trb_foxglove/line' not in client.channels:
+                return None
+            if not client.by_sub:
+                client.subscribe('/trb_foxglove/line')
+            scenes = client.messages('/trb_foxglove/line')
+            ents = {e.id: e for e in scenes[-1].entities} if scenes else {}
+            return ents.get('section:/lost/trb_spectra')
+        section = client.wait_for(drawn, 60)
+        assert section.cubes[0].pose.position.x == pytest.approx(510.0)
+        assert section.cubes[0].size.x == pytest.approx(20.0)
+    finally:
+        lost.close()                        # closed already, unless the test failed first
+        client.close()
+        stop(bridge)
+
+
 def test_a_stop_at_once_after_the_start_is_a_clean_end():
     # found by CI: a Ctrl-C between the "serving" line and the executor's spin was exit 130;
     # now the line comes once the node spins, and every stop says "stopped" and exits 0

@@ -287,7 +287,8 @@ def test_shipped_parameter_file_applies_under_a_namespace(ros, tmp_path):
         probe = ros.node('asker')
         client = AsyncParameterClient(probe, '/line1/bridge_a/trb_spectra')
         assert ros.spin_until(lambda: client.wait_for_services(timeout_sec=0.0), 60)
-        got = ros.call(client.get_parameters(['fastener.loss_factor', 'vehicle.position_m']))
+        got = ros.call(lambda: client.get_parameters(['fastener.loss_factor',
+                                                      'vehicle.position_m']))
         # the calibrated file's values, not the built-in defaults (0.25, 15.0)
         assert [v.double_value for v in got.values] == [0.374037, 10.1857]
     finally:

@@ -6,7 +6,8 @@ sections do not know it exists.  Every second it reads the graph: a topic
 ``<node>/bands`` of type DiagnosticArray is a section (a trb_spectra node or a fleet section,
 any process, any machine of the domain; ``namespace`` limits it to names under it), and it
 subscribes to the section's outputs with their declared QoS (:data:`trb_ros.ros.interface.TOPICS`),
-its health in ``/diagnostics``, its ``section.chainage_m`` (parameter service), and every
+its health in ``/diagnostics``, its ``section.chainage_m`` (parameter service, asked again
+while unanswered: :mod:`trb_ros.ros.service_call`), and every
 ``nav_msgs/Odometry`` topic a section listens to (the trains).  Each message is decoded by
 :mod:`trb_ros.ros.messages`, rendered by :mod:`trb_ros.view` and logged on one Foxglove
 channel per section and output, named after the ROS topic, with its JSON schema; the line
@@ -31,6 +32,7 @@ from rclpy.node import Node
 
 from . import messages as conv
 from .interface import NODE_NAME, TOPICS
+from .service_call import ServiceCall
 from ..model import MODELS
 from ..view import ALONG_LINE_TOPIC, figure_along_line, line_scene, LINE_TOPIC, LineState
 from ..view import render, schema_of, SectionView
@@ -213,6 +215,7 @@ class FoxgloveBridge(Node):
             listener.channels = channels
         self.feed = LineFeed(channels, figure)
         self._sections, self._odometry, self._params, self._subs = set(), set(), {}, []
+        self._asked = {}                # section: its ServiceCall for chainage and span
         from diagnostic_msgs.msg import DiagnosticArray
         self._subs.append(self.create_subscription(
             DiagnosticArray, '/diagnostics', self.feed.diagnostics,
@@ -243,10 +246,15 @@ class FoxgloveBridge(Node):
                         declared.message_class(), topic, self.feed.position,
                         declared.qos.profile()))
         for section, client in list(self._params.items()):
-            if client.services_are_ready():
-                del self._params[section]
-                future = client.get_parameters(['section.chainage_m', 'bridge.span_m'])
-                future.add_done_callback(lambda f, s=section: self._placed(s, f))
+            asked = self._asked.get(section)
+            if asked is None and client.services_are_ready():
+                # asked again while unanswered: an answer to another process can be lost
+                self._asked[section] = asked = ServiceCall(
+                    lambda c=client: c.get_parameters(['section.chainage_m', 'bridge.span_m']))
+            answer = asked.poll() if asked is not None else None
+            if answer is not None:
+                del self._params[section], self._asked[section]
+                self._placed(section, answer)
 
     def _add_section(self, section: str):
         self._sections.add(section)

@@ -300,12 +300,13 @@ def replay(plan: ReplayPlan, *, rate=1.0, remap=None, wait_s=10.0, linger_s=1.0,
 def _set_parameters(node, client, item: ParameterSet, wait_s, spin, warn):
     """Make one recorded parameter set, waiting for its answer; one line if it fails."""
     from rcl_interfaces.srv import SetParametersAtomically
-    future = client.call_async(SetParametersAtomically.Request(parameters=item.parameters))
-    end = time.monotonic() + wait_s
-    while not future.done() and time.monotonic() < end:
-        spin(0.05)
+    from .service_call import call
+    request = SetParametersAtomically.Request(parameters=item.parameters)
+    # sent again while unanswered (an answer to another process can be lost: service_call);
+    # the same values set twice are set once
+    future = call(lambda: client.call_async(request), spin, wait_s)
     names = ', '.join(p.name for p in item.parameters)
-    if not future.done():
+    if future is None:
         warn(f'setting {names} on {item.node}: no answer after {wait_s:g} s')
     elif not future.result().result.successful:
         warn(f'setting {names} on {item.node} was refused: {future.result().result.reason}')
