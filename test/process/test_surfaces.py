@@ -167,6 +167,13 @@ def test_trb_publish_sends_every_input_the_node_takes(ros, tmp_path):
         out, err = proc.communicate()
         assert proc.returncode == 0, err
         return out.strip()
+    watch = ros.node('speed_watch')
+
+    def subscribers():
+        return sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                      for i in watch.get_subscriptions_info_by_topic('/speed'))
+    # the node's is the only one (a CI run saw 2: say whose, should it come again)
+    assert ros.spin_until(lambda: subscribers() == ['/trb_spectra'], 20), subscribers()
     assert run(commands[0]) == 'trb-publish: sent speed 19.5 m/s on /speed (1 subscriber)'
     assert ros.spin_until(lambda: node.section.speed_mps == 19.5, 10)
     run(commands[1])
