@@ -32,54 +32,8 @@ TIERS = ('unit', 'node', 'process')
 for _d in (Path(__file__).parent, *(Path(__file__).parent / t for t in TIERS)):
     sys.path.insert(0, str(_d))
 
+from processes import children, commands, on_our_graph  # noqa: E402,I100
 import pytest  # noqa: E402
-
-
-#: Python's own per-interpreter helpers (Dask's worker processes start the resource tracker
-#: once; it ends with the interpreter): not a process a test left behind.
-_INTERPRETER_HELPERS = (b'multiprocessing.resource_tracker', b'multiprocessing.forkserver')
-
-
-def _processes(keep):
-    """
-    Give the pids of the live processes (from /proc) that ``keep(proc_dir, ppid)`` accepts.
-
-    Not this one, no zombie, no interpreter helper (:data:`_INTERPRETER_HELPERS`).
-    """
-    me, out = os.getpid(), set()
-    for d in Path('/proc').iterdir():
-        if not d.name.isdigit() or int(d.name) == me:
-            continue
-        try:
-            stat = (d / 'stat').read_text()
-            fields = stat[stat.rindex(')') + 2:].split()
-            if fields[0] == 'Z' or not keep(d, int(fields[1])):
-                continue
-            cmd = (d / 'cmdline').read_bytes()
-        except OSError:
-            continue
-        if not any(h in cmd for h in _INTERPRETER_HELPERS):
-            out.add(int(d.name))
-    return out
-
-
-def _children():
-    """Return the pids of this process's live child processes."""
-    me = os.getpid()
-    return _processes(lambda d, ppid: ppid == me)
-
-
-def _on_our_graph():
-    """
-    Give the pids of the other processes on this worker's ROS graph, children or not.
-
-    They carry its ROS_DOMAIN_ID and PYTEST_XDIST_WORKER in their environment: a grandchild
-    whose parent ended (a shell's, a fleet's shard) is no child of ours any more, and it
-    still answers on our graph.
-    """
-    mark = {f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}'.encode(),
-            f'PYTEST_XDIST_WORKER={_WORKER}'.encode()}
-    return _processes(lambda d, ppid: mark <= set((d / 'environ').read_bytes().split(b'\0')))
 
 
 from stop_signals import stop_signals_restored  # noqa: E402,F401 - an autouse fixture
@@ -88,9 +42,9 @@ from stop_signals import stop_signals_restored  # noqa: E402,F401 - an autouse f
 @pytest.fixture(autouse=True)
 def no_process_left_behind():
     """Fail a test that leaves a child process running (and end that process)."""
-    before = _children()
+    before = children()
     yield
-    left = _children() - before
+    left = children() - before
     for pid in left:
         try:
             os.kill(pid, signal.SIGKILL)
@@ -111,15 +65,14 @@ def nothing_left_on_the_graph(request):
     if request.node.get_closest_marker('process') is None:
         yield                               # the other tiers start no process
         return
-    before = _on_our_graph()
+    before = on_our_graph()
     yield
     end = time.monotonic() + 5.0            # a grandchild on its way out is not left behind
-    while _on_our_graph() - before and time.monotonic() < end:
+    while on_our_graph() - before and time.monotonic() < end:
         time.sleep(0.1)
-    left = {}
-    for pid in _on_our_graph() - before:
+    left = commands(on_our_graph() - before)
+    for pid in left:
         try:
-            left[pid] = Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ')[:200]
             os.kill(pid, signal.SIGKILL)
         except OSError:
             pass

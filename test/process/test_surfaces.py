@@ -121,6 +121,7 @@ WITHOUT_ROS2 = (ROOT / 'docs' / 'without-ros2.md').read_text()
 def test_the_probe_script_of_docs_does_what_ros2_topic_echo_and_param_do(ros, tmp_path):
     # docs/without-ros2.md gives the ros2 commands' counterparts; its script, run as written
     # against a node in its own process
+    from processes import commands, on_our_graph
     from test_node_process import start_node, stop
     script = re.search(r'<!-- begin probe.*?```python\n(.*?)```', WITHOUT_ROS2, re.S).group(1)
     path = tmp_path / 'trb_probe.py'
@@ -135,9 +136,9 @@ def test_the_probe_script_of_docs_does_what_ros2_topic_echo_and_param_do(ros, tm
         lines = r.stdout.strip().splitlines()
         assert len(lines) == 10 and ' CS car_body band RMS (m/s^2): ' in lines[0]
         r = probe('set', 'fastener.stiffness_n_per_m', '3.0e+7')
-        assert r.stdout.strip() == 'set', r.stderr[-2000:]
+        assert r.stdout.strip() == 'set', (r.stderr[-2000:], commands(on_our_graph()))
         r = probe('get', 'fastener.stiffness_n_per_m')
-        assert r.stdout.strip() == '30000000.0', r.stderr[-2000:]
+        assert r.stdout.strip() == '30000000.0', (r.stderr[-2000:], commands(on_our_graph()))
         refused = probe('set', 'fastener.loss_factor', '7').stdout.strip()
         assert refused.startswith('refused: fastener.loss_factor = 7 is out of range')
         r = probe('get', 'fastener.stifness_n_per_m')           # issue 33: was a traceback
@@ -173,7 +174,9 @@ def test_trb_publish_sends_every_input_the_node_takes(ros, tmp_path):
         return sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}'
                       for i in watch.get_subscriptions_info_by_topic('/speed'))
     # the node's is the only one (a CI run saw 2: say whose, should it come again)
-    assert ros.spin_until(lambda: subscribers() == ['/trb_spectra'], 20), subscribers()
+    import processes
+    assert ros.spin_until(lambda: subscribers() == ['/trb_spectra'], 20), (
+        subscribers(), processes.commands(processes.on_our_graph()))
     assert run(commands[0]) == 'trb-publish: sent speed 19.5 m/s on /speed (1 subscriber)'
     assert ros.spin_until(lambda: node.section.speed_mps == 19.5, 10)
     run(commands[1])
