@@ -458,6 +458,36 @@ def test_a_stop_after_the_sections_started_finishes_every_file_and_thread(ros, t
     assert {t for t in threading.enumerate() if t.name == 'trb-mcap-writer'} <= writers
 
 
+@pytest.mark.parametrize('fails', ['at its parameters', 'midway'])
+def test_a_node_that_cannot_start_leaves_nothing_on_the_graph(ros, tmp_path, monkeypatch,
+                                                              fails):
+    # a node whose start-up failed was left to the garbage collector with its subscriptions
+    # and parameter services on the graph, never answering: after the midway case, a
+    # trb-publish process counted its /speed reader with no node running (the likely cause
+    # of a CI failure: 2 /speed readers in a later test, and a parameter get timed out)
+    import trb_ros.ros.node as node_module
+    from trb_ros.ros.launch import StartupError
+    from trb_ros.testing import start_node
+    probe = ros.node('graph_probe')
+    if fails == 'midway':               # the section and its subscriptions made, then a stop
+        def stopped(*args, **kwargs):
+            raise KeyboardInterrupt
+        monkeypatch.setattr(node_module, 'record_budget_warnings', stopped)
+        with pytest.raises(KeyboardInterrupt):
+            start_node(ros, tmp_path)
+    else:
+        with pytest.raises(StartupError):
+            start_node(ros, tmp_path, section_id='../victim')
+
+    def on_the_graph():
+        return ([n for n in probe.get_node_names() if n == 'trb_spectra'],
+                probe.count_subscribers('/speed'),
+                # rclpy (jazzy) leaves get_type_description of any node it destroyed
+                [s for s, _ in probe.get_service_names_and_types()
+                 if '/trb_spectra/' in s and not s.endswith('/get_type_description')])
+    assert ros.spin_until(lambda: on_the_graph() == ([], 0, []), 10), on_the_graph()
+
+
 def test_a_node_whose_start_up_fails_midway_leaves_no_thread_running(ros, tmp_path,
                                                                      monkeypatch):
     # a failure after the section and its recorder started (here: the budget check) stops

@@ -68,20 +68,25 @@ class TRBSpectraNode(Node):
         """
         self._ready = (process_age_s(), time.monotonic())     # for the start-up figures
         super().__init__(NODE_NAME, **kwargs)
-        self.section = None
-        self.parameters = NodeParameters(
-            self, current=lambda: self.section.snapshot()[:2], on_reject=self._reject,
-            on_applied=self._on_parameters)
-        settings = self.parameters.settings
-        limit_math_threads(settings.model.math_threads)
-        keep_freed_memory()                 # process-wide: recomputes reuse their memory
-        self.recording = None
+        self.section = self.recording = None
         self._says_budget = budget
         try:
+            self.parameters = NodeParameters(
+                self, current=lambda: self.section.snapshot()[:2], on_reject=self._reject,
+                on_applied=self._on_parameters)
+            settings = self.parameters.settings
+            limit_math_threads(settings.model.math_threads)
+            keep_freed_memory()             # process-wide: recomputes reuse their memory
             self._start(settings, compute_share, parameter_events, line_inputs, timers)
         except BaseException:
-            self.request_stop()     # a start-up that failed midway leaves nothing running
+            # a start-up that failed midway leaves nothing running and nothing on the graph:
+            # a node left to the garbage collector kept its subscriptions and parameter
+            # services there, never answering (in a CI run, a later test's trb-publish
+            # counted 2 /speed readers and a parameter get timed out: reproduced here)
+            self.request_stop()
             self.finish(STOP_TIMEOUT_S)
+            if self.section is None or not self.section.abandoned:
+                super().destroy_node()
             raise
 
     def _start(self, settings, compute_share, parameter_events, line_inputs, timers):
