@@ -12,7 +12,7 @@ STAMP  := $(VENV)/.trb_ros-installed
 BYTECODE := $(PY) -m compileall -q -j 0 trb_ros benchmarks test
 
 .PHONY: demo test check test-under-load bench latency startup sweep-bench fleet-bench line-bench \
-        identify-bench record-rate fit-bench imu-loss foxglove-bench seasons-bench \
+        identify-bench record-rate fit-bench imu-loss foxglove-bench seasons-bench publish-bench \
         spectra paper venv clean
 
 venv: $(STAMP)
@@ -92,6 +92,10 @@ foxglove-bench: $(STAMP)
 # the temperature-compensated pad fit through a year, and what the data must span to see C1
 seasons-bench: $(STAMP)
 	$(PY) -m benchmarks.seasons_bench
+
+# trb-publish of a reliable input, with its Fast DDS profile and with the defaults (1 min)
+publish-bench: $(STAMP)
+	$(PY) -m benchmarks.publish_bench
 
 spectra: $(STAMP)
 	$(VENV)/bin/trb-spectra --params config/nanchang_metro.yaml

@@ -9,6 +9,7 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(include=['trb_ros', 'trb_ros.*']),
+    package_data={'trb_ros.ros': ['fast_acks.xml']},     # trb-publish's Fast DDS profile
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

@@ -199,6 +199,16 @@ def test_seasons_benchmark_script_runs():
 
 
 @pytest.mark.slow
+def test_publish_benchmark_script_runs():
+    # trb-publish with its profile and with Fast DDS's defaults (a script; no time asserted)
+    r = run('--runs', '1', '--json', tool='benchmarks.publish_bench')
+    assert r.returncode == 0 and 'Traceback' not in r.stderr, r.stderr[-2000:]
+    d = json.loads(r.stdout.strip().splitlines()[-1])
+    assert d['runs'] == 1 and d['with_profile_s']['median'] > 0
+    assert d['fast_dds_defaults_s']['median'] > 0
+
+
+@pytest.mark.slow
 def test_record_rate_script_runs():
     # the data-rate measurement (a script; no rate is asserted here): a short run reports
     # MB/min and the messages per topic, with spectra fewer than bands (record.spectra_period_s)

@@ -167,6 +167,7 @@ def test_trb_publish_sends_every_input_the_node_takes(ros, tmp_path):
         assert ros.spin_until(lambda: proc.poll() is not None, 60)
         out, err = proc.communicate()
         assert proc.returncode == 0, err
+        assert 'XMLPARSER' not in err, err           # Fast DDS took trb-publish's profile
         return out.strip()
     watch = ros.node('speed_watch')
 

@@ -21,7 +21,7 @@ import sys
 
 from .common import argument_parser, run_cli, UsageError
 from ..measurement import MeasurementError, read_passages_csv
-from ..ros.publish import input_message, publish_once, PublishError
+from ..ros.publish import input_message, publish_once, PublishError, use_fast_acks
 
 
 def _numbers(text: str, what: str) -> list:
@@ -84,6 +84,7 @@ def _main(argv):
     if not args.wait >= 0:
         raise UsageError(f'--wait = {args.wait:g}; allowed: >= 0 s')
     values, what = _values(args)
+    use_fast_acks()             # before rclpy starts: a reliable input acknowledged at once
     messages = [input_message(args.kind, v) for v in values]      # stamped now
     topic, n = publish_once(args.kind, messages, topic=args.topic, wait_s=args.wait)
     print(f'trb-publish: sent {what} on {topic} ({n} subscriber{"s" if n != 1 else ""})')

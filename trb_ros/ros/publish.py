@@ -5,16 +5,19 @@ One input message from the command line, where no ``ros2 topic pub`` exists (trb
 roughness, train position, measured passage) with the node's own encoders, and
 :func:`publish_once` sends it with the input's declared QoS once a subscriber has matched
 (a volatile message sent before discovery is lost), then waits for a reliable one to be
-acknowledged.
+acknowledged; :func:`use_fast_acks` (trb-publish's start) has that acknowledgement come at once.
 """
 from __future__ import annotations
 
+import os
+from pathlib import Path
 import time
 
 from . import messages as conv
 from .interface import TOPICS
 
-__all__ = ['INPUT_KINDS', 'input_message', 'publish_once', 'PublishError']
+__all__ = ['INPUT_KINDS', 'input_message', 'publish_once', 'PublishError', 'use_fast_acks',
+           'FAST_ACKS_PROFILE']
 
 #: what trb-publish sends: ``{kind: input topic key}``
 INPUT_KINDS = {'speed': 'speed', 'fastener': 'fastener_params', 'roughness': 'roughness',
@@ -28,6 +31,30 @@ INPUT_KINDS = {'speed': 'speed', 'fastener': 'fastener_params', 'roughness': 'ro
 #: from a writer it does not know (found in CI under load: 3 repeats within 0.1 s, all lost)
 BEST_EFFORT_REPEATS = 10
 BEST_EFFORT_PERIOD_S = 0.1
+
+
+#: trb-publish's Fast DDS profile: its writers' heartbeat every 50 ms.  A reliable reader
+#: acknowledges a sample when a heartbeat comes, Fast DDS sends one every 3 s by default, and
+#: trb-publish waits for the acknowledgement: every reliable input took 3 s more than it needs
+#: (docs/benchmarks.md, "trb-publish")
+FAST_ACKS_PROFILE = Path(__file__).with_name('fast_acks.xml')
+#: the variables that name a Fast DDS profiles file (2.x, 3.x): the user's own wins
+_PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def use_fast_acks(environ=os.environ) -> bool:
+    """
+    Have this process's Fast DDS writers send heartbeats every 50 ms (:data:`FAST_ACKS_PROFILE`).
+
+    Call before rclpy starts, in a process of its own (trb-publish's).  Left alone (False)
+    when the user names a profiles file of their own or another middleware
+    (``RMW_IMPLEMENTATION``); True when set.
+    """
+    if any(v in environ for v in _PROFILE_VARIABLES) or \
+            environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') != 'rmw_fastrtps_cpp':
+        return False
+    environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(FAST_ACKS_PROFILE)
+    return True
 
 
 class PublishError(RuntimeError):
