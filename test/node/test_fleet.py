@@ -463,8 +463,10 @@ def test_a_node_that_cannot_start_leaves_nothing_on_the_graph(ros, tmp_path, mon
                                                               fails):
     # a node whose start-up failed was left to the garbage collector with its subscriptions
     # and parameter services on the graph, never answering: after the midway case, a
-    # trb-publish process counted its /speed reader with no node running (the likely cause
-    # of a CI failure: 2 /speed readers in a later test, and a parameter get timed out)
+    # trb-publish process counted its /speed reader with no node running, and the section_id
+    # tests of test_parameter_policy left four nodes' parameter services (the likely cause of
+    # a CI failure: 2 /speed readers in a later test, and a parameter get timed out).  Both
+    # cases fail on the old constructor.
     import trb_ros.ros.node as node_module
     from trb_ros.ros.launch import StartupError
     from trb_ros.testing import start_node
@@ -473,11 +475,12 @@ def test_a_node_that_cannot_start_leaves_nothing_on_the_graph(ros, tmp_path, mon
         def stopped(*args, **kwargs):
             raise KeyboardInterrupt
         monkeypatch.setattr(node_module, 'record_budget_warnings', stopped)
-        with pytest.raises(KeyboardInterrupt):
+        with pytest.raises(KeyboardInterrupt) as failed:
             start_node(ros, tmp_path)
     else:
-        with pytest.raises(StartupError):
+        with pytest.raises(StartupError) as failed:
             start_node(ros, tmp_path, section_id='../victim')
+    # the caller still holds the exception (its traceback, the half-made node), as pytest does
 
     def on_the_graph():
         return ([n for n in probe.get_node_names() if n == 'trb_spectra'],
@@ -486,6 +489,7 @@ def test_a_node_that_cannot_start_leaves_nothing_on_the_graph(ros, tmp_path, mon
                 [s for s, _ in probe.get_service_names_and_types()
                  if '/trb_spectra/' in s and not s.endswith('/get_type_description')])
     assert ros.spin_until(lambda: on_the_graph() == ([], 0, []), 10), on_the_graph()
+    assert failed.value is not None
 
 
 def test_a_node_whose_start_up_fails_midway_leaves_no_thread_running(ros, tmp_path,
