@@ -84,9 +84,7 @@ class TRBSpectraNode(Node):
             # services there, never answering (in a CI run, a later test's trb-publish
             # counted 2 /speed readers and a parameter get timed out: reproduced here)
             self.request_stop()
-            self.finish(STOP_TIMEOUT_S)
-            if self.section is None or not self.section.abandoned:
-                super().destroy_node()
+            self.destroy_node(STOP_TIMEOUT_S)
             raise
 
     def _start(self, settings, compute_share, parameter_events, line_inputs, timers):
@@ -370,7 +368,7 @@ class TRBSpectraNode(Node):
     @property
     def compute_abandoned(self) -> bool:
         """Tell whether a compute (or a fit) was still running when the node was stopped."""
-        return self.section.abandoned
+        return self.section is not None and self.section.abandoned
 
 
 NODE_USAGE = """\
