@@ -12,7 +12,6 @@ The suite is in three tiers, one folder each, and the folder sets the marker:
 """
 import os
 from pathlib import Path
-import signal
 import sys
 import threading
 import time
@@ -32,7 +31,7 @@ TIERS = ('unit', 'node', 'process')
 for _d in (Path(__file__).parent, *(Path(__file__).parent / t for t in TIERS)):
     sys.path.insert(0, str(_d))
 
-from processes import children, commands, on_our_graph  # noqa: E402,I100
+from processes import children, commands, end_processes, on_our_graph  # noqa: E402,I100
 import pytest  # noqa: E402
 
 
@@ -45,12 +44,7 @@ def no_process_left_behind():
     before = children()
     yield
     left = children() - before
-    for pid in left:
-        try:
-            os.kill(pid, signal.SIGKILL)
-            os.waitpid(pid, 0)
-        except (OSError, ChildProcessError):
-            pass
+    end_processes(left)
     assert not left, f'the test left processes running: {sorted(left)} (killed)'
 
 
@@ -59,8 +53,10 @@ def nothing_left_on_the_graph(request):
     """
     Fail a test that leaves any process on this worker's ROS graph (and end it).
 
-    Found by CI: a later test saw two subscribers of ``/speed`` where its node was the only
-    one, and a service call went to a server that never answered.
+    The next test would count its subscribers and call its services: a CI run saw two
+    subscribers of ``/speed`` where a test's node was the only one, and a parameter get go
+    unanswered (that one was a node left in this process, not a process: see
+    test_fleet.py::test_a_node_that_cannot_start_leaves_nothing_on_the_graph).
     """
     if request.node.get_closest_marker('process') is None:
         yield                               # the other tiers start no process
@@ -71,11 +67,7 @@ def nothing_left_on_the_graph(request):
     while on_our_graph() - before and time.monotonic() < end:
         time.sleep(0.1)
     left = commands(on_our_graph() - before)
-    for pid in left:
-        try:
-            os.kill(pid, signal.SIGKILL)
-        except OSError:
-            pass
+    end_processes(left)
     assert not left, f'the test left processes on its ROS graph: {left} (killed)'
 
 

@@ -1,6 +1,7 @@
 """The processes a test may leave behind, read from /proc (conftest's checks, and tests')."""
 import os
 from pathlib import Path
+import signal
 
 #: Python's own per-interpreter helpers (Dask's worker processes start the resource tracker
 #: once; it ends with the interpreter): not a process a test left behind.
@@ -59,3 +60,13 @@ def commands(pids) -> dict:
         except OSError:
             pass
     return out
+
+
+def end_processes(pids):
+    """End ``pids`` with SIGKILL, reaping those that are this process's children."""
+    for pid in pids:
+        try:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        except (OSError, ChildProcessError):
+            pass

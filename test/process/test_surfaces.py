@@ -121,7 +121,7 @@ WITHOUT_ROS2 = (ROOT / 'docs' / 'without-ros2.md').read_text()
 def test_the_probe_script_of_docs_does_what_ros2_topic_echo_and_param_do(ros, tmp_path):
     # docs/without-ros2.md gives the ros2 commands' counterparts; its script, run as written
     # against a node in its own process
-    from processes import commands, on_our_graph
+    import processes
     from test_node_process import start_node, stop
     script = re.search(r'<!-- begin probe.*?```python\n(.*?)```', WITHOUT_ROS2, re.S).group(1)
     path = tmp_path / 'trb_probe.py'
@@ -136,9 +136,11 @@ def test_the_probe_script_of_docs_does_what_ros2_topic_echo_and_param_do(ros, tm
         lines = r.stdout.strip().splitlines()
         assert len(lines) == 10 and ' CS car_body band RMS (m/s^2): ' in lines[0]
         r = probe('set', 'fastener.stiffness_n_per_m', '3.0e+7')
-        assert r.stdout.strip() == 'set', (r.stderr[-2000:], commands(on_our_graph()))
+        assert r.stdout.strip() == 'set', (
+            r.stderr[-2000:], processes.commands(processes.on_our_graph()))
         r = probe('get', 'fastener.stiffness_n_per_m')
-        assert r.stdout.strip() == '30000000.0', (r.stderr[-2000:], commands(on_our_graph()))
+        assert r.stdout.strip() == '30000000.0', (
+            r.stderr[-2000:], processes.commands(processes.on_our_graph()))
         refused = probe('set', 'fastener.loss_factor', '7').stdout.strip()
         assert refused.startswith('refused: fastener.loss_factor = 7 is out of range')
         r = probe('get', 'fastener.stifness_n_per_m')           # issue 33: was a traceback
@@ -174,7 +176,8 @@ def test_trb_publish_sends_every_input_the_node_takes(ros, tmp_path):
     def subscribers():
         return sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}'
                       for i in watch.get_subscriptions_info_by_topic('/speed'))
-    # the node's is the only one (a CI run saw 2: say whose, should it come again)
+    # the node's is the only one (a CI run saw 2, likely a node an earlier test's failed start-up
+    # left in this process: say whose, should one come again)
     import processes
     assert ros.spin_until(lambda: subscribers() == ['/trb_spectra'], 20), (
         subscribers(), processes.commands(processes.on_our_graph()))
