@@ -32,12 +32,38 @@ def _fleet(path, *args):
     return p
 
 
-def _stop(p, timeout=30):
+def _stop(p, timeout=None):
+    """
+    Send SIGTERM to ``p``; give (status, output).
+
+    Waits longer than the supervisor's own bound (PROCESS_STOP_TIMEOUT_S, then it kills the
+    shard) and, past it, fails with the output: a stuck shard's stacks are in it
+    (trb_ros.ros.launch.say_stacks_if_stuck).
+    """
     import signal
+    import subprocess
+    from trb_ros.ros.fleet import PROCESS_STOP_TIMEOUT_S
     p.send_signal(signal.SIGTERM)
-    rc = p.wait(timeout=timeout)
+    try:
+        rc = p.wait(timeout=timeout or PROCESS_STOP_TIMEOUT_S + 15)
+    except subprocess.TimeoutExpired:
+        for c in _children_of(p.pid):
+            _kill(c)
+        p.kill()
+        p.wait()
+        p.out.seek(0)
+        raise AssertionError(f'the fleet did not stop; its output:\n{p.out.read()[-6000:]}')
     p.out.seek(0)
     return rc, p.out.read()
+
+
+def _kill(pid):
+    import os
+    import signal
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except OSError:
+        pass
 
 
 def _answering(ros, n):

@@ -256,7 +256,7 @@ import sys
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import uninstall_signal_handlers
-from trb_ros.ros.launch import run, Running
+from trb_ros.ros.launch import run, Running, spin_until_stop
 
 
 def build():
@@ -267,7 +267,11 @@ def build():
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     print('spinning', flush=True)
-    return Running(executor.spin, node.destroy_node, lambda: False,
+
+    def stop():
+        print('context up during the stop:', rclpy.ok(), flush=True)
+        node.destroy_node()
+    return Running(lambda: spin_until_stop(executor), stop, lambda: False,
                    close=executor.shutdown, wake=executor.wake)
 
 
@@ -280,8 +284,11 @@ def test_a_stop_signal_ends_a_spin_that_nothing_else_wakes(tmp_path, sig):
     # issue 32 (CI, a fleet shard under load did not stop in 30 s): rclpy's SIGTERM path
     # triggers the executors' guard conditions, then shuts the context down; an executor
     # woken between the two waited again with no timeout, and a section's executor has no
-    # timer.  Our stop path (trb_ros.ros.launch.stop_on_signals) shuts the context down and
-    # wakes the executors itself, so a spin ends even with rclpy's path taken away.
+    # timer.  Our stop path (trb_ros.ros.launch.stop_on_signals) ends the spin and wakes the
+    # executors itself, so a spin ends even with rclpy's path taken away.  It leaves the
+    # context up for the stop: shutting it down from the signal's thread held the GIL for
+    # 3.7 s in a 200-section fleet (every /rosout publisher finalized in one C call) before
+    # the stop could begin.
     import sys
     log = tmp_path / 'out.txt'
     started = []
@@ -293,6 +300,39 @@ def test_a_stop_signal_ends_a_spin_that_nothing_else_wakes(tmp_path, sig):
     code, text = _signal_when([sys.executable, '-c', _SPIN_WITHOUT_RCLPY_WAKE], log,
                               spinning, sig=sig)
     assert code == 0 and 'Traceback' not in text, text[-2000:]
+    assert 'context up during the stop: True' in text, text[-2000:]
+
+
+_STUCK_STOP = """
+import time
+from trb_ros.ros.launch import say_stacks_if_stuck
+
+
+def hung_in_the_stop():
+    time.sleep(30)
+
+
+say_stacks_if_stuck(0.5)
+hung_in_the_stop()
+"""
+
+
+def test_a_stop_that_hangs_says_where_on_stderr():
+    # CI: a fleet shard did not stop in 30 s and the log had nothing of why.  A stop now
+    # prints every thread's stack if its process is alive STUCK_STOP_S after it began.
+    import sys
+    proc = subprocess.Popen([sys.executable, '-c', _STUCK_STOP], stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        err = []
+        deadline = time.monotonic() + 60
+        while not any('hung_in_the_stop' in line for line in err):
+            assert proc.poll() is None and time.monotonic() < deadline, ''.join(err)
+            err.append(proc.stderr.readline())
+    finally:
+        proc.kill()
+        proc.wait()
+    assert any(line.startswith('Thread 0x') for line in err), ''.join(err)
 
 
 _WAY_OUT = """

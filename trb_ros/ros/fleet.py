@@ -54,7 +54,7 @@ from rclpy.serialization import deserialize_message
 from . import messages as conv
 from .interface import TOPICS
 from .launch import cli_parameters, ignore_stop_signals, run, Running, StartupError
-from .launch import stopped_starting
+from .launch import spin_until_stop, stopped_starting
 from .node import STOP_TIMEOUT_S, TRBSpectraNode
 from .parameters import parameter_overrides
 from .sections import assign_shards, parse_shard, record_budget_warnings, SectionsError
@@ -496,7 +496,8 @@ def _running(sections, workers) -> Running:
         return (f'{n} sections, every file finished' + (
             f'; {gone} of {n} sections leave the graph with the process (the DDS lease drops '
             'them)' if gone else ''))
-    return Running(executor.spin, stop, lambda: fleet.compute_abandoned or fleet.left_to_exit,
+    return Running(lambda: spin_until_stop(executor), stop,
+                   lambda: fleet.compute_abandoned or fleet.left_to_exit,
                    close=lambda: executor.shutdown(timeout_sec=STOP_TIMEOUT_S),
                    wake=lambda: (executor.wake(), own.wake()), summary=summary)
 

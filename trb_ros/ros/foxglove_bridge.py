@@ -315,7 +315,8 @@ def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from .launch import init_ros, stop_on_signals, wake_on_stop
+    from .launch import init_ros, say_stacks_if_stuck, spin_until_stop, stop_on_signals
+    from .launch import wake_on_stop
     from ..host import EARLY_STOP, ignore_stop_signals, stop_early_on_signals
     stop_early_on_signals()             # a stop from here on is a flag, then a wake: launch's
     listener = Listener()
@@ -338,7 +339,7 @@ def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
         if not EARLY_STOP.is_set():     # a stop before here: the pipe's thread shut rclpy down
             say(f'serving ws://{host}:{server.port} (sections under {namespace}); open it in '
                 'Foxglove: Open connection, Foxglove WebSocket')
-            executor.spin()
+            spin_until_stop(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
@@ -346,6 +347,7 @@ def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
             raise                       # anything else (rclpy's start failing) is an error
     finally:
         ignore_stop_signals()           # a second stop must not cut the closing short
+        say_stacks_if_stuck()
         server.stop()
         if executor is not None:
             executor.shutdown()

@@ -21,6 +21,7 @@ from typing import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.task import Future
 
 from .interface import NODE_NAME
 from .settings import ALL_PARAMETER_SPECS
@@ -29,7 +30,7 @@ from ..host import STOP_SIGNALS
 from ..live.health import truncate
 
 __all__ = ['StartupError', 'Running', 'run', 'start_ros', 'init_ros', 'stop_on_signals',
-           'wake_on_stop',
+           'wake_on_stop', 'spin_until_stop',
            'ignore_stop_signals', 'spin_until_stopped', 'own_arguments', 'STOP_SIGNALS',
            'RCLPY_PARAMETERS', 'check_params_files', 'cli_parameters', 'check_cli_parameters',
            'stopped_starting']
@@ -206,6 +207,13 @@ def init_ros(args) -> None:
 #: what a stop signal wakes (each a callable), registered by :func:`wake_on_stop`; written by
 #: the main thread, read by the stop-signal thread
 _WAKE_ON_STOP: list = []
+#: the stop of this process: done when a stop signal comes (the stop-signal thread sets it);
+#: :func:`spin_until_stop` spins until then
+_STOP = Future()
+#: set by the main thread as it begins to spin (:func:`spin_until_stop`); read by the
+#: stop-signal thread: before it, a stop shuts the context down (the start-up's next rcl call
+#: fails), after it, a stop only ends the spin
+_SPINNING = threading.Event()
 
 
 def wake_on_stop(wake: Callable) -> None:
@@ -220,13 +228,24 @@ def stop_on_signals():
     Call after :func:`trb_ros.host.stop_early_on_signals`: whichever thread a stop signal
     reaches (the maths library's threads included), Python's handler it installed (rclpy
     installs none: :func:`init_ros`; SIGHUP's is not death) writes its number to a wake-up
-    pipe; a thread reading it shuts rclpy's context down and wakes every executor
-    :func:`wake_on_stop` registered.  rclpy's own path was not enough: a fleet
-    shard under load did not stop in 30 s (CI), its stacks showing the fleet's own executor
-    ended (its next timer found the context shut down) and the sections' executor, which has
-    no timer, waiting on in ``rcl_wait`` with no timeout: rclpy triggers the executors'
-    signal guard conditions and shuts the context down separately, and an executor woken
-    between the two waits again.  SIGHUP, which rclpy does not handle, stops the same way.
+    pipe, and a thread reading it stops the process in one of two ways:
+
+    - while the process spins (:func:`spin_until_stop`), it ends the spin and nothing else:
+      the stop future is done, every executor :func:`wake_on_stop` registered is woken, and
+      the main thread finishes the files, then shuts the context down itself.  Shutting the
+      context down here held the interpreter's lock for seconds in a fleet:
+      ``rclpy.try_shutdown`` finalizes every node's ``/rosout`` publisher in one C call with
+      the GIL held (``rclpy_logging_fini``; 200 sections: 3.7 s before the main thread could
+      begin the stop, and every other thread of the process stood still);
+    - during the start-up, it shuts rclpy's context down, so that the build's next rcl call
+      fails and the start-up ends (:func:`run`: exit 0, every file opened finished).
+
+    rclpy's own path was not enough: a fleet shard under load did not stop in 30 s (CI), its
+    stacks showing the fleet's own executor ended (its next timer found the context shut
+    down) and the sections' executor, which has no timer, waiting on in ``rcl_wait`` with no
+    timeout: rclpy triggers the executors' signal guard conditions and shuts the context down
+    separately, and an executor woken between the two waits again.  SIGHUP, which rclpy does
+    not handle, stops the same way.
     """
     read_end, write_end = os.pipe()
     os.set_blocking(write_end, False)
@@ -236,12 +255,50 @@ def stop_on_signals():
     def wait():
         while True:
             if stops & set(os.read(read_end, 64)):
-                for step in (rclpy.try_shutdown, *_WAKE_ON_STOP):
+                steps = () if _SPINNING.is_set() else (rclpy.try_shutdown,)
+                for step in (*steps, _end_spin, *_WAKE_ON_STOP):
                     try:
                         step()
                     except Exception:   # noqa: BLE001 - rclpy's own path got there first
                         pass            # ("rcl_shutdown already called"): nothing left to do
     threading.Thread(target=wait, name='trb-stop-signals', daemon=True).start()
+
+
+def _end_spin():
+    """Make :func:`spin_until_stop` return (the stop-signal thread; once)."""
+    if not _STOP.done():
+        _STOP.set_result(True)
+
+
+def spin_until_stop(executor) -> None:
+    """
+    Spin ``executor`` until a stop signal (:func:`stop_on_signals`) or the context's shutdown.
+
+    Main thread.  The context stays up: the caller finishes the files, then shuts it down.
+    """
+    _SPINNING.set()
+    executor.spin_until_future_complete(_STOP)
+
+
+#: a stop that has not ended its process this long after it began (s) prints every thread's
+#: stack on stderr (:func:`say_stacks_if_stuck`); a fleet's supervisor kills a shard after
+#: trb_ros.ros.fleet.PROCESS_STOP_TIMEOUT_S
+STUCK_STOP_S = 10.0
+
+
+def say_stacks_if_stuck(after_s: float = STUCK_STOP_S) -> None:
+    """
+    Print every thread's Python stack on stderr if this process is still alive ``after_s`` s on.
+
+    Called as a stop begins; the process's end cancels it.  A stop that hangs (a lock, the
+    middleware) then says where, in the log a supervisor or CI keeps, without a debugger:
+    Python's faulthandler prints from a thread of its own, which needs no interpreter lock.
+    """
+    import faulthandler
+    try:
+        faulthandler.dump_traceback_later(after_s, repeat=False, file=sys.stderr, exit=False)
+    except (ValueError, OSError, AttributeError):   # stderr closed or not a file: no report
+        pass
 
 
 def spin_until_stopped(spin, stop, abandoned, close=lambda: None, said=None) -> int:
@@ -268,6 +325,7 @@ def spin_until_stopped(spin, stop, abandoned, close=lambda: None, said=None) -> 
     finally:
         # stop means stop: within 2 s at any moment, the recording finished, exit 0
         ignore_stop_signals()
+        say_stacks_if_stuck()
         began = time.monotonic()
         stop()
         if said is not None:

@@ -24,7 +24,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from . import messages as conv
 from .interface import NODE_NAME, TOPICS
-from .launch import own_arguments, run, Running, StartupError
+from .launch import own_arguments, run, Running, spin_until_stop, StartupError
 from .parameters import NodeParameters
 from .recording import Recording
 from .section_io import NodeOutputs, section_inputs
@@ -401,7 +401,7 @@ def main(args=None) -> int:
             ignore_stop_signals()       # the context shut down under the start-up
             node.finish(STOP_TIMEOUT_S)
             raise
-        return Running(executor.spin,
+        return Running(lambda: spin_until_stop(executor),
                        lambda: node.destroy_node(timeout=STOP_TIMEOUT_S),
                        lambda: node.compute_abandoned,
                        close=lambda: executor.shutdown(timeout_sec=STOP_TIMEOUT_S),
