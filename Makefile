@@ -17,10 +17,13 @@ BYTECODE := $(PY) -m compileall -q -j 0 trb_ros benchmarks test
 
 venv: $(STAMP)
 
+# the libraries byte-compiled on every core after pip, not by pip one file at a time (where the
+# environment sets PYTHONDONTWRITEBYTECODE, nothing else compiles them): docs/benchmarks.md
 $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml trb_ros/model/_csweep.c
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -r requirements.txt -r requirements-dev.txt
+	$(PY) -m pip install --quiet --no-compile -r requirements.txt -r requirements-dev.txt
+	$(PY) -m compileall -q -j 0 $$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])') > /dev/null
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
