@@ -20,6 +20,7 @@ import tempfile
 import threading
 
 __all__ = ['EARLY_STOP', 'STOP_SIGNALS', 'stop_early_on_signals', 'ignore_stop_signals',
+           'say_stacks_if_stuck', 'STUCK_STOP_S',
            'available_cores',
            'limit_math_threads',
            'keep_freed_memory', 'process_age_s',
@@ -65,6 +66,29 @@ def ignore_stop_signals() -> None:
             signal.signal(s, signal.SIG_IGN)
         except ValueError:              # not the main thread: nothing to protect here
             return
+
+
+#: a stop that has not ended its process this long after it began (s) prints every thread's
+#: stack on stderr (:func:`say_stacks_if_stuck`); a fleet's supervisor kills a shard after
+#: trb_ros.ros.fleet.PROCESS_STOP_TIMEOUT_S
+STUCK_STOP_S = 10.0
+
+
+def say_stacks_if_stuck(after_s: float = STUCK_STOP_S) -> None:
+    """
+    Print every thread's Python stack on stderr if this process is still alive ``after_s`` s on.
+
+    Called as a stop begins (a later call replaces the earlier one); the process's end
+    cancels it.  A stop that hangs (a lock, the middleware) then says where, in the log a
+    supervisor or CI keeps, without a debugger: Python's faulthandler prints from a thread of
+    its own, which needs no interpreter lock.
+    """
+    import faulthandler
+    import sys
+    try:
+        faulthandler.dump_traceback_later(after_s, repeat=False, file=sys.stderr, exit=False)
+    except (ValueError, OSError, AttributeError):   # stderr closed or not a file: no report
+        pass
 
 
 def available_cores() -> int:

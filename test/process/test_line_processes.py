@@ -38,7 +38,7 @@ def _stop(p, timeout=None):
 
     Waits longer than the supervisor's own bound (PROCESS_STOP_TIMEOUT_S, then it kills the
     shard) and, past it, fails with the output: a stuck shard's stacks are in it
-    (trb_ros.ros.launch.say_stacks_if_stuck).
+    (trb_ros.host.say_stacks_if_stuck).
     """
     import signal
     import subprocess

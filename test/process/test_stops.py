@@ -305,7 +305,7 @@ def test_a_stop_signal_ends_a_spin_that_nothing_else_wakes(tmp_path, sig):
 
 _STUCK_STOP = """
 import time
-from trb_ros.ros.launch import say_stacks_if_stuck
+from trb_ros.host import say_stacks_if_stuck
 
 
 def hung_in_the_stop():

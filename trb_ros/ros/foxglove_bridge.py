@@ -315,9 +315,9 @@ def serve(*, host: str = '127.0.0.1', port: int = 8765, namespace: str = '/',
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from .launch import init_ros, say_stacks_if_stuck, spin_until_stop, stop_on_signals
-    from .launch import wake_on_stop
-    from ..host import EARLY_STOP, ignore_stop_signals, stop_early_on_signals
+    from .launch import init_ros, spin_until_stop, stop_on_signals, wake_on_stop
+    from ..host import EARLY_STOP, ignore_stop_signals, say_stacks_if_stuck
+    from ..host import stop_early_on_signals
     stop_early_on_signals()             # a stop from here on is a flag, then a wake: launch's
     listener = Listener()
     try:

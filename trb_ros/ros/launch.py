@@ -25,7 +25,8 @@ from rclpy.task import Future
 
 from .interface import NODE_NAME
 from .settings import ALL_PARAMETER_SPECS
-from ..host import EARLY_STOP, ignore_stop_signals, keep_freed_memory, stop_early_on_signals
+from ..host import EARLY_STOP, ignore_stop_signals, keep_freed_memory, say_stacks_if_stuck
+from ..host import stop_early_on_signals
 from ..host import STOP_SIGNALS
 from ..live.health import truncate
 
@@ -278,27 +279,6 @@ def spin_until_stop(executor) -> None:
     """
     _SPINNING.set()
     executor.spin_until_future_complete(_STOP)
-
-
-#: a stop that has not ended its process this long after it began (s) prints every thread's
-#: stack on stderr (:func:`say_stacks_if_stuck`); a fleet's supervisor kills a shard after
-#: trb_ros.ros.fleet.PROCESS_STOP_TIMEOUT_S
-STUCK_STOP_S = 10.0
-
-
-def say_stacks_if_stuck(after_s: float = STUCK_STOP_S) -> None:
-    """
-    Print every thread's Python stack on stderr if this process is still alive ``after_s`` s on.
-
-    Called as a stop begins; the process's end cancels it.  A stop that hangs (a lock, the
-    middleware) then says where, in the log a supervisor or CI keeps, without a debugger:
-    Python's faulthandler prints from a thread of its own, which needs no interpreter lock.
-    """
-    import faulthandler
-    try:
-        faulthandler.dump_traceback_later(after_s, repeat=False, file=sys.stderr, exit=False)
-    except (ValueError, OSError, AttributeError):   # stderr closed or not a file: no report
-        pass
 
 
 def spin_until_stopped(spin, stop, abandoned, close=lambda: None, said=None) -> int:

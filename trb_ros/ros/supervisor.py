@@ -27,7 +27,7 @@ import subprocess
 import sys
 import time
 
-from ..host import STOP_SIGNALS
+from ..host import say_stacks_if_stuck, STOP_SIGNALS, STUCK_STOP_S
 
 __all__ = ['Supervisor', 'die_with_parent', 'RESTART_BACKOFF_S', 'MAX_BACKOFF_S',
            'PARENT_ENV']
@@ -118,6 +118,8 @@ class Supervisor:
         self._report = report or (lambda states: None)
         self._say = say or (lambda line: print(f'trb_spectra_fleet: {line}', file=sys.stderr))
         self.stopping = False
+        #: how long a stop waits for the children before it kills them (s; :meth:`run` sets it)
+        self.stop_timeout_s = 30.0
 
     def start(self):
         """Start every shard's process (none once a stop has come)."""
@@ -129,6 +131,8 @@ class Supervisor:
 
     def stop(self, signum=None, frame=None):
         """Stop every child (SIGTERM: each finishes its files); no restart from now on."""
+        if not self.stopping:       # this process's stacks if it outlives its own bound
+            say_stacks_if_stuck(self.stop_timeout_s + STUCK_STOP_S)
         self.stopping = True
         for s in self.shards:
             if s.proc is not None and s.proc.poll() is None:
@@ -178,6 +182,7 @@ class Supervisor:
 
     def run(self, stop_timeout_s: float, period_s: float = 0.05) -> int:
         """Supervise until every child has stopped after a stop; return the worst status."""
+        self.stop_timeout_s = stop_timeout_s
         end, next_report = None, 0.0
         while True:
             now = time.monotonic()
@@ -201,6 +206,7 @@ class Supervisor:
             elif not alive and all(s.state in ('stopped', 'failed') for s in self.shards):
                 break                   # every child stopped by itself: nothing to run
             time.sleep(period_s)
+        say_stacks_if_stuck()           # every child gone: what is left is this process's end
         codes = [s.last_exit if s.last_exit is not None
                  else s.proc.returncode if s.proc is not None else None
                  for s in self.shards]
