@@ -193,6 +193,11 @@ def test_a_200_section_fleet_stops_within_5_s_with_every_file_finished(ros, tmp_
     # to the process's end (trb_ros.ros.fleet.FLEET_STOP_S).
     n = 200
     path = _write_line(tmp_path, n=n, **{'record.max_total_bytes': 10 ** 8})
+    from trb_ros.ros.interface import TOPICS
+    diagnostics = []
+    ros.node('stop_watch').create_subscription(DiagnosticArray, '/diagnostics',
+                                               diagnostics.append,
+                                               TOPICS['/diagnostics'].qos.profile())
     proc = _start(path, tmp_path, '--processes', '1')       # all 200 in one process
     root = tmp_path / 'trb_recordings'
     try:
@@ -201,6 +206,10 @@ def test_a_200_section_fleet_stops_within_5_s_with_every_file_finished(ros, tmp_
             assert proc.poll() is None, 'the fleet ended before every section recorded'
             time.sleep(0.2)
         assert len(list(root.rglob('*.mcap'))) == n
+        # the fleet's housekeeping publishes: it spins (a stop during its start-up, before
+        # the spin, shuts rclpy down instead, which the start-up tests hold to their bound)
+        diagnostics.clear()
+        assert ros.spin_until(lambda: diagnostics, 60), 'no /diagnostics from the fleet'
         share = _share_of_a_core()
         t0 = time.monotonic()
         proc.send_signal(signal.SIGTERM)
@@ -261,12 +270,17 @@ from trb_ros.ros.launch import run, Running, spin_until_stop
 
 def build():
     # rclpy's own SIGINT/SIGTERM path (guard conditions, then the context shut down) taken
-    # away: what is left is ours.  A node with no timer: nothing else wakes its executor.
+    # away: what is left is ours.  A node whose one timer fires once, from the spin (so the
+    # test signals a spinning process), and is cancelled: nothing else wakes its executor.
     uninstall_signal_handlers()
     node = rclpy.create_node('no_timers')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    print('spinning', flush=True)
+
+    def spinning():
+        timer.cancel()
+        print('spinning', flush=True)
+    timer = node.create_timer(0.01, spinning)
 
     def stop():
         print('context up during the stop:', rclpy.ok(), flush=True)
