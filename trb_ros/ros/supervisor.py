@@ -118,8 +118,6 @@ class Supervisor:
         self._report = report or (lambda states: None)
         self._say = say or (lambda line: print(f'trb_spectra_fleet: {line}', file=sys.stderr))
         self.stopping = False
-        #: how long a stop waits for the children before it kills them (s; :meth:`run` sets it)
-        self.stop_timeout_s = 30.0
 
     def start(self):
         """Start every shard's process (none once a stop has come)."""
@@ -131,8 +129,6 @@ class Supervisor:
 
     def stop(self, signum=None, frame=None):
         """Stop every child (SIGTERM: each finishes its files); no restart from now on."""
-        if not self.stopping:       # this process's stacks if it outlives its own bound
-            say_stacks_if_stuck(self.stop_timeout_s + STUCK_STOP_S)
         self.stopping = True
         for s in self.shards:
             if s.proc is not None and s.proc.poll() is None:
@@ -182,7 +178,6 @@ class Supervisor:
 
     def run(self, stop_timeout_s: float, period_s: float = 0.05) -> int:
         """Supervise until every child has stopped after a stop; return the worst status."""
-        self.stop_timeout_s = stop_timeout_s
         end, next_report = None, 0.0
         while True:
             now = time.monotonic()
@@ -194,7 +189,9 @@ class Supervisor:
             if self.stopping:
                 if not alive:
                     break
-                end = end or now + stop_timeout_s
+                if end is None:         # the stop's first look: its bound, then this
+                    end = now + stop_timeout_s      # process's stacks if it outlives it
+                    say_stacks_if_stuck(stop_timeout_s + STUCK_STOP_S)
                 if now > end:
                     for s in alive:
                         if s.killed:
