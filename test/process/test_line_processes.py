@@ -42,28 +42,19 @@ def _stop(p, timeout=None):
     """
     import signal
     import subprocess
+    import processes
     from trb_ros.ros.fleet import PROCESS_STOP_TIMEOUT_S
     p.send_signal(signal.SIGTERM)
     try:
         rc = p.wait(timeout=timeout or PROCESS_STOP_TIMEOUT_S + 15)
     except subprocess.TimeoutExpired:
-        for c in _children_of(p.pid):
-            _kill(c)
+        processes.end_processes(_children_of(p.pid))
         p.kill()
         p.wait()
         p.out.seek(0)
         raise AssertionError(f'the fleet did not stop; its output:\n{p.out.read()[-6000:]}')
     p.out.seek(0)
     return rc, p.out.read()
-
-
-def _kill(pid):
-    import os
-    import signal
-    try:
-        os.kill(pid, signal.SIGKILL)
-    except OSError:
-        pass
 
 
 def _answering(ros, n):

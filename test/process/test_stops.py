@@ -331,22 +331,21 @@ hung_in_the_stop()
 """
 
 
-def test_a_stop_that_hangs_says_where_on_stderr():
+def test_a_stop_that_hangs_says_where_on_stderr(tmp_path):
     # CI: a fleet shard did not stop in 30 s and the log had nothing of why.  A stop now
     # prints every thread's stack if its process is alive STUCK_STOP_S after it began.
     import sys
-    proc = subprocess.Popen([sys.executable, '-c', _STUCK_STOP], stderr=subprocess.PIPE,
-                            text=True)
+    log = tmp_path / 'err.txt'
+    with open(log, 'a') as out:
+        proc = subprocess.Popen([sys.executable, '-c', _STUCK_STOP], stderr=out, text=True)
     try:
-        err = []
-        deadline = time.monotonic() + 60
-        while not any('hung_in_the_stop' in line for line in err):
-            assert proc.poll() is None and time.monotonic() < deadline, ''.join(err)
-            err.append(proc.stderr.readline())
+        _until(proc, lambda p: 'hung_in_the_stop' in log.read_text(), log.read_text,
+               timeout_s=60)
     finally:
         proc.kill()
         proc.wait()
-    assert any(line.startswith('Thread 0x') for line in err), ''.join(err)
+    err = log.read_text().splitlines()
+    assert any(line.startswith('Thread 0x') for line in err), '\n'.join(err)
 
 
 _WAY_OUT = """
